@@ -1,0 +1,74 @@
+"""Jacobi-preconditioned conjugate gradients, matrix-free, differentiated implicitly.
+
+:func:`solve` wraps the iteration in ``lax.custom_linear_solve`` (symmetric), so reverse
+mode solves the transposed (same) system instead of unrolling the iterations: no
+gradient ever passes through the ``while_loop``. The stopping test is
+||r|| <= max(rtol ||b||, atol); a zero right-hand side returns zero at once (no 0/0 in
+float32 when a cotangent vanishes).
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+
+class SolveInfo(NamedTuple):
+    """iterations: CG iterations taken; residual: the true ||b - A x|| / max(||b||, tiny)
+    recomputed after the loop; converged: residual test met within max_iter."""
+
+    iterations: jax.Array
+    residual: jax.Array
+    converged: jax.Array
+
+
+def _dot(a, b):
+    return sum(jnp.vdot(x, y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+def pcg(matvec, b, inv_diag, *, rtol, atol, max_iter):
+    """Preconditioned CG from x = 0 for A x = b (A symmetric positive (semi-)definite on
+    the range of b). Returns ``(x, SolveInfo)``."""
+    b_norm = jnp.sqrt(_dot(b, b))
+    tol = jnp.maximum(rtol * b_norm, atol)
+    x0 = jnp.zeros_like(b)
+    z0 = inv_diag * b
+    rz0 = _dot(b, z0)
+
+    def cond(c):
+        _, r, _, _, k = c
+        return (jnp.sqrt(_dot(r, r)) > tol) & (k < max_iter)
+
+    def body(c):
+        x, r, p, rz, k = c
+        Ap = matvec(p)
+        pAp = _dot(p, Ap)
+        alpha = jnp.where(pAp > 0, rz / jnp.where(pAp > 0, pAp, 1.0), 0.0)
+        x = x + alpha * p
+        r = r - alpha * Ap
+        z = inv_diag * r
+        rz_new = _dot(r, z)
+        beta = jnp.where(rz > 0, rz_new / jnp.where(rz > 0, rz, 1.0), 0.0)
+        return x, r, z + beta * p, rz_new, k + 1
+
+    x, r_rec, _, _, k = jax.lax.while_loop(cond, body, (x0, b, z0, rz0, jnp.int32(0)))
+    r = b - matvec(x)
+    res = jnp.sqrt(_dot(r, r))
+    tiny = jnp.finfo(b.dtype).tiny
+    rel = jnp.where(b_norm > 0, res / jnp.maximum(b_norm, tiny), res)
+    # Met: the recursive residual passed the test and the true one agrees within 10x
+    # (round-off makes them part ways near the tolerance; a divergence would not).
+    converged = (jnp.sqrt(_dot(r_rec, r_rec)) <= tol) & (res <= 10 * tol)
+    return x, SolveInfo(k, rel, converged)
+
+
+def solve(matvec, b, inv_diag, *, rtol=1e-10, atol=0.0, max_iter=10000):
+    """x = A^-1 b by PCG, differentiable through ``lax.custom_linear_solve``; returns
+    ``(x, SolveInfo)`` of the forward solve. ``inv_diag`` is held constant for the
+    gradient (a preconditioner changes the path, not the answer)."""
+    inv_diag = jax.lax.stop_gradient(inv_diag)
+
+    def run(mv, rhs):
+        return pcg(mv, rhs, inv_diag, rtol=rtol, atol=atol, max_iter=max_iter)
+
+    return jax.lax.custom_linear_solve(matvec, b, run, symmetric=True, has_aux=True)

@@ -1,0 +1,141 @@
+"""Implicit NMM dynamics and statics on masked DOFs, solved by matrix-free PCG.
+
+Newmark's family (beta, gamma): average acceleration (1/4, 1/2) conserves the energy of a
+linear system; Shi's DDA scheme (1/2, 1) is the classic NMM/DDA integrator, numerically
+dissipative, and with ``velocity_factor`` = 0 (velocities reset each step) it marches to
+the static solution. Each step solves (M / (beta dt^2) + K_T) du = -R by Newton with a
+fixed, static number of iterations (one is exact for linear elasticity), CG warm-started
+from the Newmark predictor. Constrained DOFs (``free`` = 0) stay at their value.
+"""
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from . import cg, elastic
+
+
+@dataclasses.dataclass(frozen=True)
+class Newmark:
+    """Newmark's scheme; ``velocity_factor`` scales the velocity carried to the next
+    step (1: dynamics; 0: Shi's static mode)."""
+
+    beta: float = 0.25
+    gamma: float = 0.5
+    velocity_factor: float = 1.0
+
+    def __post_init__(self):
+        if not (0 < self.beta <= 0.5 and 0.5 <= self.gamma <= 1.0):
+            raise ValueError(f"Newmark needs 0 < beta <= 1/2 and 1/2 <= gamma <= 1, got "
+                             f"{self.beta}, {self.gamma}")
+        if not 0 <= self.velocity_factor <= 1:
+            raise ValueError(f"velocity_factor must be in [0, 1], got {self.velocity_factor}")
+
+
+AVERAGE_ACCELERATION = Newmark(0.25, 0.5)
+SHI_DDA = Newmark(0.5, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverOptions:
+    """Newton iterations per step (static) and the CG tolerances."""
+
+    newton_iterations: int = 1
+    rtol: float = 1e-10
+    atol: float = 0.0
+    max_iter: int = 20000
+
+
+class SolidState(NamedTuple):
+    """Patch DOFs (n_patches, k): displacement u [m], velocity v [m/s], acceleration a
+    [m/s^2]."""
+
+    u: jax.Array
+    v: jax.Array
+    a: jax.Array
+
+
+class StepInfo(NamedTuple):
+    """The worst CG solve of a step: iterations, relative residual, all converged; and the
+    Newton residual norm after the last iteration [N/m]."""
+
+    cg_iterations: jax.Array
+    cg_residual: jax.Array
+    converged: jax.Array
+    newton_residual: jax.Array
+
+
+def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
+    if b is None:
+        return a
+    return cg.SolveInfo(jnp.maximum(a.iterations, b.iterations), jnp.maximum(a.residual, b.residual),
+                        a.converged & b.converged)
+
+
+def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions):
+    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
+    applied element by element (:func:`elastic.element_matrices`)."""
+    n_patches, k = u.shape
+    info = None
+    for _ in range(options.newton_iterations):
+        consistent = mass_coef if lumped is None else 0.0
+        A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
+        diag = elastic.element_diagonal(A, elements, n_patches, k)
+        if lumped is not None:
+            diag = diag + mass_coef * lumped
+
+        def matvec(w, A=A):
+            w = free * w
+            out = elastic.apply_elements(A, elements, w)
+            if lumped is not None:
+                out = out + mass_coef * lumped * w
+            return free * out + (1 - free) * w
+
+        inv_diag = jnp.where(free > 0, 1.0 / jnp.where(diag > 0, diag, 1.0), 1.0)
+        du, solve_info = cg.solve(matvec, -free * residual(u), inv_diag, rtol=options.rtol,
+                                  atol=options.atol, max_iter=options.max_iter)
+        u = u + free * du
+        info = _merge(solve_info, info)
+    return u, info, jnp.sqrt(jnp.sum((free * residual(u)) ** 2))
+
+
+def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverOptions):
+    """u with f_int(u) = f_ext on the free DOFs. Returns ``(u, StepInfo)``."""
+    def residual(u):
+        return elastic.internal_force(model, material, Q, u) - f_ext
+
+    u, info, res = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options)
+    return u, StepInfo(info.iterations, info.residual, info.converged, res)
+
+
+def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
+                 options: SolverOptions, lumped=None):
+    """One implicit step: M a1 + f_int(u1) = f_ext with Newmark's relations. Returns
+    ``(state, StepInfo)``."""
+    beta, gamma = scheme.beta, scheme.gamma
+    v0 = scheme.velocity_factor * state.v
+    a0 = scheme.velocity_factor * state.a
+    pred = state.u + dt * v0 + dt * dt * (0.5 - beta) * a0
+    c = 1.0 / (beta * dt * dt)
+
+    def accel(u1):
+        return c * (u1 - pred)
+
+    def residual(u1):
+        return (elastic.mass_times(model, material, Q, accel(u1), lumped)
+                + elastic.internal_force(model, material, Q, u1) - f_ext)
+
+    guess = pred + beta * dt * dt * a0
+    u1, info, res = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
+                            residual, c, lumped, options)
+    a1 = free * accel(u1)
+    v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
+    return SolidState(u1, v1, a1), StepInfo(info.iterations, info.residual, info.converged, res)
+
+
+def energy(model, material, Q, state: SolidState, f_ext, lumped=None):
+    """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads)."""
+    return (elastic.kinetic_energy(model, material, Q, state.v, lumped)
+            + elastic.strain_energy(model, material, Q, state.u) - jnp.sum(f_ext * state.u))

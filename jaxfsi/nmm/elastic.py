@@ -1,0 +1,270 @@
+"""NMM displacement field, strain energy, mass and loads (paper eq. 8), matrix-free.
+
+The displacement on a manifold element is u(x) = sum_i w_i(x) u_i(x) over the three
+physical patches covering it (eq. 8), w_i the linear weight function of patch i's node.
+Cover functions u_i: constant (the paper; 2 DOF a patch) or first order,
+u_i(x) = d_i + A_i (x - x_i) (6 DOF a patch), which removes the shear locking of
+constant covers in bending. Everything is evaluated at :class:`Points`: the simplex
+quadrature points of the manifold elements, or any probe or load point.
+
+Forces are gradients of energies, so the stiffness is never assembled: f_int = dPi/du,
+K v = f_int(v) for linear elasticity and the JVP of f_int for St. Venant-Kirchhoff.
+"""
+
+import dataclasses
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .cover import Cover
+
+
+class Material(eqx.Module):
+    """Differentiable solid parameters, one entry per material: E (n,) [Pa], nu (n,)
+    Poisson's ratio [-], rho (n,) [kg/m^3]; gravity (2,) [m/s^2]."""
+
+    E: jax.Array
+    nu: jax.Array
+    rho: jax.Array
+    gravity: jax.Array
+
+    def __init__(self, *, E, nu, rho, gravity=(0.0, 0.0), dtype=None):
+        dtype = dtype or jnp.result_type(float)
+        E, nu, rho = (np.atleast_1d(np.asarray(v, np.float64)) for v in (E, nu, rho))
+        if not (E.shape == nu.shape == rho.shape):
+            raise ValueError("E, nu and rho need one value per material")
+        if np.any(~np.isfinite(E)) or np.any(E <= 0):
+            raise ValueError(f"Young's modulus E must be positive, got {E.tolist()}")
+        if np.any(~(nu >= 0)) or np.any(nu >= 0.5):
+            raise ValueError(f"Poisson's ratio nu must be in [0, 0.5), got {nu.tolist()}")
+        if np.any(~np.isfinite(rho)) or np.any(rho <= 0):
+            raise ValueError(f"density rho must be positive, got {rho.tolist()}")
+        self.E = jnp.asarray(E, dtype)
+        self.nu = jnp.asarray(nu, dtype)
+        self.rho = jnp.asarray(rho, dtype)
+        self.gravity = jnp.asarray(gravity, dtype)
+
+    def lame(self, plane):
+        """Lame constants (lambda, mu) [Pa] per material; plane stress uses the reduced
+        lambda* = 2 lambda mu / (lambda + 2 mu)."""
+        mu = self.E / (2 * (1 + self.nu))
+        if plane == "strain":
+            lam = self.E * self.nu / ((1 + self.nu) * (1 - 2 * self.nu))
+        elif plane == "stress":
+            lam = self.E * self.nu / (1 - self.nu ** 2)
+        else:
+            raise ValueError(f"plane must be 'strain' or 'stress', got {plane!r}")
+        return lam, mu
+
+
+@dataclasses.dataclass(frozen=True)
+class SolidModel:
+    """Static choices: ``order`` of the cover functions (0 constant, 1 linear),
+    ``plane`` ('strain' or 'stress'), ``kinematics`` ('linear' small strain or 'svk',
+    total-Lagrangian St. Venant-Kirchhoff for large rotations), ``mass`` ('consistent'
+    or 'lumped', lumped only with constant covers)."""
+
+    order: int = 0
+    plane: str = "stress"
+    kinematics: str = "linear"
+    mass: str = "consistent"
+
+    def __post_init__(self):
+        if self.order not in (0, 1):
+            raise ValueError(f"order must be 0 or 1, got {self.order!r}")
+        if self.plane not in ("strain", "stress"):
+            raise ValueError(f"plane must be 'strain' or 'stress', got {self.plane!r}")
+        if self.kinematics not in ("linear", "svk"):
+            raise ValueError(f"kinematics must be 'linear' or 'svk', got {self.kinematics!r}")
+        if self.mass not in ("consistent", "lumped"):
+            raise ValueError(f"mass must be 'consistent' or 'lumped', got {self.mass!r}")
+        if self.mass == "lumped" and self.order != 0:
+            raise ValueError("a lumped mass needs constant cover functions (order 0)")
+
+    @property
+    def dofs_per_patch(self) -> int:
+        return 2 if self.order == 0 else 6
+
+    @property
+    def degree(self) -> int:
+        """Polynomial degree the element quadrature must integrate exactly (mass)."""
+        return 2 if self.order == 0 else 4
+
+
+class Points(eqx.Module):
+    """Points in manifold elements, with what the field needs there: patches (n, 3),
+    weight-function values w (n, 3) and gradients dw (n, 3, 2) [1/m], offsets from the
+    patches' nodes rel (n, 3, 2) [m], quadrature weight (n,) [m^2] (1 for probes),
+    material index (n,), manifold element (n,)."""
+
+    patches: jax.Array
+    w: jax.Array
+    dw: jax.Array
+    rel: jax.Array
+    weight: jax.Array
+    material: jax.Array
+    element: jax.Array
+
+    @property
+    def n(self):
+        return self.w.shape[0]
+
+
+def points(cover: Cover, x, element, weight=None) -> Points:
+    """:class:`Points` at positions x (n, 2) [m] in the given manifold elements."""
+    x = np.asarray(x, np.float64).reshape(-1, 2)
+    element = np.asarray(element, np.int64)
+    t = cover.element_triangle[element]
+    W = cover.weights[t]  # (n, 3, 3)
+    w = W[:, :, 0] + np.einsum("nkc,nc->nk", W[:, :, 1:], x)
+    rel = x[:, None, :] - cover.mesh.nodes[cover.mesh.triangles[t]]
+    weight = np.ones(len(x)) if weight is None else np.asarray(weight, np.float64)
+    dtype = jnp.result_type(float)
+    return Points(jnp.asarray(cover.element_patches[element], jnp.int32), jnp.asarray(w, dtype),
+                  jnp.asarray(W[:, :, 1:], dtype), jnp.asarray(rel, dtype), jnp.asarray(weight, dtype),
+                  jnp.asarray(cover.element_material[element], jnp.int32), jnp.asarray(element, jnp.int32))
+
+
+def quadrature_points(cover: Cover, model: SolidModel) -> Points:
+    """The simplex quadrature of every manifold element, exact for the mass integrand."""
+    x, weight, element = cover.quadrature(model.degree)
+    return points(cover, x, element, weight)
+
+
+def probe(cover: Cover, x) -> Points:
+    """:class:`Points` at arbitrary positions x (n, 2) of the body (located on the host)."""
+    x = np.asarray(x, np.float64).reshape(-1, 2)
+    return points(cover, x, cover.locate(x))
+
+
+def _local(model, P: Points, u):
+    """Displacement (n, 2) and its gradient H_ab = du_a/dx_b (n, 2, 2) at the points."""
+    U = u[P.patches]  # (n, 3, k)
+    if model.order == 0:
+        disp = jnp.einsum("nk,nka->na", P.w, U)
+        H = jnp.einsum("nka,nkb->nab", U, P.dw)
+        return disp, H
+    d, A = U[..., :2], U[..., 2:].reshape(U.shape[:2] + (2, 2))
+    ui = d + jnp.einsum("nkab,nkb->nka", A, P.rel)
+    disp = jnp.einsum("nk,nka->na", P.w, ui)
+    H = jnp.einsum("nka,nkb->nab", ui, P.dw) + jnp.einsum("nk,nkab->nab", P.w, A)
+    return disp, H
+
+
+def displacement(model, P: Points, u):
+    """u(x) (n, 2) [m] at the points (eq. 8)."""
+    return _local(model, P, u)[0]
+
+
+def _strain(model, H):
+    if model.kinematics == "linear":
+        return 0.5 * (H + jnp.swapaxes(H, 1, 2))
+    return 0.5 * (H + jnp.swapaxes(H, 1, 2) + jnp.einsum("nca,ncb->nab", H, H))
+
+
+def _energy_density(model, material: Material, mat, H):
+    lam, mu = material.lame(model.plane)
+    e = _strain(model, H)
+    tr = e[:, 0, 0] + e[:, 1, 1]
+    return mu[mat] * jnp.sum(e * e, axis=(1, 2)) + 0.5 * lam[mat] * tr ** 2
+
+
+def strain_energy(model, material, P: Points, u):
+    """Pi_int = sum_q w_q psi(E(u)) [J/m] (per unit thickness)."""
+    _, H = _local(model, P, u)
+    return jnp.sum(P.weight * _energy_density(model, material, P.material, H))
+
+
+def internal_force(model, material, P: Points, u):
+    """f_int = dPi_int/du (n_patches, k) [N/m]."""
+    return jax.grad(strain_energy, argnums=3)(model, material, P, u)
+
+
+def kinetic_energy(model, material, P: Points, v, lumped=None):
+    """T = 1/2 int rho |v|^2 [J/m]; with a lumped mass vector, 1/2 m v^2."""
+    if lumped is not None:
+        return 0.5 * jnp.sum(lumped * v * v)
+    vel = displacement(model, P, v)
+    return 0.5 * jnp.sum(P.weight * material.rho[P.material] * jnp.sum(vel * vel, axis=1))
+
+
+def mass_times(model, material, P: Points, v, lumped=None):
+    """M v (n_patches, k) [kg m/s^2 per ...]: consistent, or lumped when given."""
+    if lumped is not None:
+        return lumped * v
+    return jax.grad(kinetic_energy, argnums=3)(model, material, P, v)
+
+
+def lumped_mass(model, material, P: Points, n_patches):
+    """Row-sum lumped mass (n_patches, 2) [kg/m]: m_i = int rho w_i (constant covers)."""
+    m = jnp.zeros(n_patches, P.w.dtype).at[P.patches].add(
+        (P.weight * material.rho[P.material])[:, None] * P.w)
+    return jnp.stack([m, m], axis=1)
+
+
+def work(model, P: Points, forces, u):
+    """External work sum_k F_k . u(x_k) [J/m] of forces (n, 2) at the points."""
+    return jnp.sum(forces * displacement(model, P, u))
+
+
+def nodal_force(model, P: Points, forces, n_patches):
+    """Generalised force of point forces (n, 2) [N/m] at the points, spread through the
+    weight functions (the coupling's point loads, eq. 10)."""
+    zero = jnp.zeros((n_patches, model.dofs_per_patch), forces.dtype)
+    return jax.grad(work, argnums=3)(model, P, forces, zero)
+
+
+def gravity_force(model, material, P: Points, n_patches):
+    """Generalised body force of gravity rho g over the body [N/m]."""
+    forces = (P.weight * material.rho[P.material])[:, None] * material.gravity[None, :]
+    return nodal_force(model, P, forces, n_patches)
+
+
+def element_matrices(model, material, P: Points, u, n_elements, stiffness_coef=1.0, mass_coef=0.0):
+    """Local matrices (ne, 3k, 3k) of stiffness_coef K_T(u) + mass_coef M (consistent
+    mass), from the Hessian of each quadrature point's energy, summed per manifold
+    element (points of an element are contiguous). K_T is the tangent at u (constant for
+    linear elasticity)."""
+    k = model.dofs_per_patch
+
+    def point_energy(U, one):
+        Pq = jax.tree.map(lambda a: a[None], one)
+        Pq = eqx.tree_at(lambda p: p.patches, Pq, jnp.arange(3, dtype=jnp.int32)[None])
+        return (stiffness_coef * strain_energy(model, material, Pq, U)
+                + mass_coef * kinetic_energy(model, material, Pq, U))
+
+    def hessian(one):
+        return jax.hessian(point_energy)(u[one.patches], one).reshape(3 * k, 3 * k)
+
+    Hq = jax.vmap(hessian)(P)
+    return jax.ops.segment_sum(Hq, P.element, n_elements, indices_are_sorted=True)
+
+
+def apply_elements(A, element_patches, v):
+    """sum_e A_e v_e scattered to the patches: the matrix-free product (n_patches, k)."""
+    ne = element_patches.shape[0]
+    out = jnp.einsum("eij,ej->ei", A, v[element_patches].reshape(ne, -1))
+    return jnp.zeros_like(v).at[element_patches].add(out.reshape(ne, 3, -1))
+
+
+def element_diagonal(A, element_patches, n_patches, k):
+    """The diagonal (n_patches, k) of the operator of :func:`apply_elements`."""
+    d = jnp.diagonal(A, axis1=1, axis2=2).reshape(-1, 3, k)
+    return jnp.zeros((n_patches, k), A.dtype).at[element_patches].add(d)
+
+
+def stress(model, material, P: Points, u):
+    """Cauchy stress (n, 2, 2) [Pa] at the points (plane strain keeps sigma_zz aside)."""
+    lam, mu = material.lame(model.plane)
+    _, H = _local(model, P, u)
+    e = _strain(model, H)
+    tr = e[:, 0, 0] + e[:, 1, 1]
+    eye = jnp.eye(2, dtype=e.dtype)
+    S = lam[P.material][:, None, None] * tr[:, None, None] * eye + 2 * mu[P.material][:, None, None] * e
+    if model.kinematics == "linear":
+        return S
+    F = eye + H
+    J = jnp.linalg.det(F)
+    return jnp.einsum("nab,nbc,ndc->nad", F, S, F) / J[:, None, None]

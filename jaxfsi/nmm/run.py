@@ -1,0 +1,365 @@
+"""A solid-only scene (no fluid: no particles, no cell list traced) and its run.
+
+:func:`make_solid_scene` builds the cover, quadrature, constraints, loads and probes on
+the host and checks them; :func:`rollout` is the pure, differentiable run (nested
+``lax.scan`` with ``jax.checkpoint``); :func:`simulate` is the host driver that the
+package-level ``jaxfsi.simulate`` calls for a :class:`SolidScene`.
+"""
+
+import dataclasses
+import functools
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import cg, dynamics, elastic
+from .cover import Cover
+
+
+@dataclasses.dataclass(frozen=True)
+class SolidStructure:
+    """What is fixed at trace time (the jit key): model, time scheme (None: static),
+    solver options, patch count, probe names."""
+
+    model: elastic.SolidModel
+    scheme: dynamics.Newmark | None
+    options: dynamics.SolverOptions
+    n_patches: int
+    probe_names: tuple[str, ...]
+
+
+class SolidScene(eqx.Module):
+    """A built solid scene: quadrature (simplex integration of every manifold element),
+    ``free`` DOF mask (n_patches, k), point loads (``load_points``, ``load_forces`` (n, 2)
+    [N/m]), ``probes`` (one point per name in ``structure.probe_names``), initial
+    displacement/velocity (n_patches, k), ``params`` (:class:`elastic.Material`)."""
+
+    name: str = eqx.field(static=True)
+    structure: SolidStructure = eqx.field(static=True)
+    cover: Cover = eqx.field(static=True)
+    quadrature: elastic.Points
+    elements: jax.Array
+    free: jax.Array
+    load_points: elastic.Points
+    load_forces: jax.Array
+    probes: elastic.Points
+    u0: jax.Array
+    v0: jax.Array
+    params: elastic.Material
+    dt: float = eqx.field(static=True)
+    t_end: float = eqx.field(static=True)
+    save_every: int = eqx.field(static=True)
+    metrics: Callable | None = eqx.field(static=True)
+    info: tuple[tuple[str, Any], ...] = eqx.field(static=True)
+
+    n_fluid = 0
+    n_wall = 0
+
+    @property
+    def n_patches(self) -> int:
+        return self.structure.n_patches
+
+    def get(self, key, default=None):
+        return dict(self.info).get(key, default)
+
+
+def edge_load(cover: Cover, a, b, traction):
+    """Points and forces [N/m] of a distributed load along the segment a-b of the body:
+    ``traction(s)`` (k,) -> (k, 2) [Pa] at arc-length fractions s in [0, 1]. The segment is
+    split where it crosses mesh edges and each piece integrated by 2-point Gauss, so the
+    work on the piecewise-linear weight functions is exact for a linear traction."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    nodes, tri = cover.mesh.nodes, cover.mesh.triangles
+    p, q = nodes[tri], nodes[np.roll(tri, -1, axis=1)]
+    r, s = b - a, q - p
+    den = np.cross(r, s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.cross(p - a, s) / den
+        v = np.cross(p - a, r) / den
+    hit = (np.abs(den) > 0) & (t > 0) & (t < 1) & (v >= 0) & (v <= 1)
+    cuts = np.unique(np.concatenate([[0.0, 1.0], t[hit]]))
+    g = 0.5 / math.sqrt(3.0)
+    mid, half = 0.5 * (cuts[1:] + cuts[:-1]), 0.5 * (cuts[1:] - cuts[:-1])
+    s = np.concatenate([mid - 2 * g * half, mid + 2 * g * half])
+    ds = np.concatenate([half, half]) * np.linalg.norm(r)
+    x = a + s[:, None] * r
+    forces = np.asarray(traction(s), np.float64).reshape(-1, 2) * ds[:, None]
+    return x, forces
+
+
+def rigid_modes(cover: Cover, model: elastic.SolidModel):
+    """The three rigid-body modes as DOF arrays (3, n_patches, k): x, y translation and
+    rotation about the origin."""
+    xn = cover.mesh.nodes[cover.patch_node]
+    k = model.dofs_per_patch
+    modes = np.zeros((3, cover.n_patches, k))
+    modes[0, :, 0] = 1.0
+    modes[1, :, 1] = 1.0
+    modes[2, :, 0], modes[2, :, 1] = -xn[:, 1], xn[:, 0]
+    if model.order == 1:
+        modes[2, :, 3], modes[2, :, 4] = -1.0, 1.0  # A = [[0, -1], [1, 0]]
+    return modes
+
+
+def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: elastic.Material,
+                     fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
+                     u0=None, v0=None, save_every=None, metrics=None, info=None) -> SolidScene:
+    """Assemble a solid scene.
+
+    Args:
+      fixed: bool mask (n_patches, k) of constrained DOFs (held at their initial value).
+      loads: pairs (points (n, 2) [m], forces (n, 2) [N/m]) of point loads.
+      probes: pairs (name, point (2,) [m]) recorded every step.
+      scheme: a :class:`dynamics.Newmark` for a dynamic run, None for one static solve.
+      dt, t_end: the step and end time [s] of a dynamic run.
+    """
+    k = model.dofs_per_patch
+    fixed = np.asarray(fixed, bool)
+    if fixed.shape != (cover.n_patches, k):
+        raise ValueError(f"fixed must have shape {(cover.n_patches, k)}, got {fixed.shape}")
+    if scheme is None or scheme.velocity_factor == 0:
+        held = rigid_modes(cover, model)[:, fixed]
+        if np.linalg.matrix_rank(held.T, tol=1e-9 * max(np.abs(held).max(), 1.0)) < 3:
+            raise ValueError("the constraints leave the body free to move (a rigid-body mode is "
+                             "unconstrained): fix more DOFs for a static solve")
+    options = options or dynamics.SolverOptions()
+    if scheme is not None:
+        if dt is None or not dt > 0 or t_end is None or not t_end > 0:
+            raise ValueError(f"a dynamic scene needs positive dt and t_end, got {dt}, {t_end}")
+    dt, t_end = (float(dt), float(t_end)) if scheme is not None else (0.0, 0.0)
+    dtype = jnp.result_type(float)
+
+    def stack(arrays):
+        rows = [np.asarray(a, np.float64).reshape(-1, 2) for a in arrays]
+        return np.concatenate(rows or [np.zeros((0, 2))])
+
+    load_x, load_f = stack(p for p, _ in loads), stack(f for _, f in loads)
+    names = tuple(n for n, _ in probes)
+    probe_x = np.array([p for _, p in probes], np.float64).reshape(-1, 2)
+    zeros = np.zeros((cover.n_patches, k))
+    n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
+    structure = SolidStructure(model, scheme, options, cover.n_patches, names)
+    return SolidScene(
+        name=name, structure=structure, cover=cover,
+        quadrature=elastic.quadrature_points(cover, model),
+        elements=jnp.asarray(cover.element_patches, jnp.int32),
+        free=jnp.asarray(~fixed, dtype), load_points=elastic.probe(cover, load_x),
+        load_forces=jnp.asarray(load_f, dtype), probes=elastic.probe(cover, probe_x),
+        u0=jnp.asarray(zeros if u0 is None else u0, dtype),
+        v0=jnp.asarray(zeros if v0 is None else v0, dtype),
+        params=material, dt=dt, t_end=t_end,
+        save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
+        info=tuple((info or {}).items()),
+    )
+
+
+class Record(NamedTuple):
+    """Per step: t [s], probe displacements (n_probes, 2) [m], energy [J/m], and the
+    step's :class:`dynamics.StepInfo`."""
+
+    t: jax.Array
+    probes: jax.Array
+    energy: jax.Array
+    info: dynamics.StepInfo
+
+
+class State(NamedTuple):
+    solid: dynamics.SolidState
+    step: jax.Array
+    t: jax.Array
+
+
+def _lumped(S: SolidStructure, scene, params):
+    if S.model.mass == "lumped":
+        return elastic.lumped_mass(S.model, params, scene.quadrature, S.n_patches)
+    return None
+
+
+def external_force(scene: SolidScene, params):
+    """Gravity plus the scene's point loads, as generalised forces (n_patches, k)."""
+    S = scene.structure
+    f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
+    if scene.load_forces.shape[0]:
+        f = f + elastic.nodal_force(S.model, scene.load_points, scene.load_forces.astype(f.dtype),
+                                    S.n_patches)
+    return f
+
+
+def _record(scene, params, state, f_ext, lumped, info):
+    S = scene.structure
+    return Record(state.t, elastic.displacement(S.model, scene.probes, state.solid.u),
+                  dynamics.energy(S.model, params, scene.quadrature, state.solid, f_ext, lumped), info)
+
+
+def initial_state(scene: SolidScene, params) -> State:
+    """Initial displacement and velocity; the acceleration from M a0 = f_ext - f_int(u0)."""
+    S = scene.structure
+    zero = jnp.zeros_like(scene.u0)
+    if S.scheme is None:
+        return State(dynamics.SolidState(scene.u0, zero, zero), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
+    lumped = _lumped(S, scene, params)
+    rhs = scene.free * (external_force(scene, params)
+                        - elastic.internal_force(S.model, params, scene.quadrature, scene.u0))
+    a0 = zero
+    if lumped is not None:
+        a0 = scene.free * rhs / lumped
+    else:
+        def matvec(w):
+            w = scene.free * w
+            Mw = elastic.mass_times(S.model, params, scene.quadrature, w)
+            return scene.free * Mw + (1 - scene.free) * w
+
+        M = elastic.element_matrices(S.model, params, scene.quadrature, scene.u0,
+                                     scene.elements.shape[0], stiffness_coef=0.0, mass_coef=1.0)
+        diag = elastic.element_diagonal(M, scene.elements, S.n_patches, S.model.dofs_per_patch)
+        inv = jnp.where(scene.free > 0, 1.0 / jnp.where(diag > 0, diag, 1.0), 1.0)
+        a0, _ = cg.solve(matvec, rhs, inv, rtol=S.options.rtol, atol=S.options.atol,
+                         max_iter=S.options.max_iter)
+    return State(dynamics.SolidState(scene.u0, scene.v0, a0), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
+
+
+def step(scene: SolidScene, params, state: State, dt):
+    """One Newmark step of the solid; returns ``(state, record)``."""
+    S = scene.structure
+    f_ext = external_force(scene, params)
+    lumped = _lumped(S, scene, params)
+    solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
+                                        scene.free,
+                                        f_ext, state.solid, dt, S.options, lumped)
+    new = State(solid, state.step + 1, state.t + dt)
+    return new, _record(scene, params, new, f_ext, lumped, info)
+
+
+def static(scene: SolidScene, params):
+    """The static solution ``(state, record)``: f_int(u) = f_ext on the free DOFs."""
+    S = scene.structure
+    f_ext = external_force(scene, params)
+    u, info = dynamics.static_solve(S.model, params, scene.quadrature, scene.elements, scene.free,
+                                    f_ext, scene.u0, S.options)
+    zero = jnp.zeros_like(u)
+    state = State(dynamics.SolidState(u, zero, zero), jnp.int32(1), jnp.zeros((), u.dtype))
+    return state, _record(scene, params, state, f_ext, None, info)
+
+
+def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None, *, chunk=None):
+    """Pure, differentiable run of ``n_steps`` steps: ``(final_state, records)``, records
+    stacked on axis 0; reverse mode stores one state per chunk (``jax.checkpoint``)."""
+    state = initial_state(scene, params) if state is None else state
+    dt = jnp.asarray(scene.dt, scene.u0.dtype)
+    chunk = chunk or max(int(math.sqrt(n_steps)), 1)
+    if n_steps % chunk:
+        raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
+
+    @jax.checkpoint
+    def run_chunk(state, _):
+        return jax.lax.scan(lambda s, _: step(scene, params, s, dt), state, None, length=chunk)
+
+    state, records = jax.lax.scan(run_chunk, state, None, length=n_steps // chunk)
+    return state, jax.tree.map(lambda r: r.reshape((n_steps,) + r.shape[2:]), records)
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(S: SolidStructure, n: int):
+    def run(scene, params, state):
+        dt = jnp.asarray(scene.dt, scene.u0.dtype)
+        return jax.lax.scan(lambda s, _: step(scene, params, s, dt), state, None, length=n)
+
+    return jax.jit(run)
+
+
+def _check(scene, records, first_step):
+    from ..simulate import SimulationError
+
+    bad = ~np.isfinite(np.asarray(records.probes)).all(axis=(1, 2)) | ~np.isfinite(np.asarray(records.energy))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(f"non-finite displacement of the solid at step {first_step + k + 1} "
+                              f"in scene {scene.name!r}")
+
+
+def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progress=None):
+    """Run a solid scene: one static solve, or Newmark steps to ``t_end`` in compiled
+    chunks of ``save_every`` steps. A CG solve that missed its tolerance gives a warning
+    and ``cg_converged: false`` in the summary."""
+    from ..simulate import Result
+
+    S = scene.structure
+    params = scene.params if params is None else params
+    t0 = time.perf_counter()
+    if S.scheme is None:
+        fn = jax.jit(static)
+        compiled = fn.lower(scene, params).compile()
+        compile_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        state, rec = compiled(scene, params)
+        rec = jax.tree.map(lambda r: np.asarray(r)[None], rec)
+        run_s = time.perf_counter() - t0
+        _check(scene, rec, 0)
+        frames = [(0.0, np.asarray(state.solid.u))]
+        n_steps = 1
+    else:
+        if n_steps is None:
+            t_end = scene.t_end if t_end is None else t_end
+            if not t_end > 0:
+                raise ValueError(f"t_end must be positive, got {t_end}")
+            n_steps = int(math.ceil(t_end / scene.dt - 1e-9))
+        chunk = min(scene.save_every, n_steps)
+        n_chunks = int(math.ceil(n_steps / chunk))
+        n_steps = n_chunks * chunk
+        state = initial_state(scene, params)
+        compiled = _compiled(S, chunk).lower(scene, params, state).compile()
+        compile_s = time.perf_counter() - t0
+        frames = [(0.0, np.asarray(state.solid.u))]
+        chunks = []
+        t0 = time.perf_counter()
+        progress = sys.stderr.isatty() if progress is None else progress
+        for c in range(n_chunks):
+            state, rec = compiled(scene, params, state)
+            rec = jax.device_get(rec)
+            _check(scene, rec, c * chunk)
+            chunks.append(rec)
+            frames.append((float(state.t), np.asarray(state.solid.u)))
+            if progress:
+                sys.stderr.write(f"\rstep {(c + 1) * chunk}/{n_steps}  t = {float(state.t):.4g} s")
+        if progress:
+            sys.stderr.write("\n")
+        run_s = time.perf_counter() - t0
+        rec = jax.tree.map(lambda *r: np.concatenate(r), *chunks)
+    info = rec.info
+    converged = bool(np.all(info.converged))
+    if not converged:
+        k = int(np.argmin(info.converged))
+        warnings.warn(f"a CG solve missed its tolerance at step {k + 1} (relative residual "
+                      f"{float(info.cg_residual[k]):.3g} after {int(info.cg_iterations[k])} iterations)",
+                      stacklevel=2)
+    records = {"t": np.asarray(rec.t), "energy": np.asarray(rec.energy)}
+    for j, name in enumerate(S.probe_names):
+        records[name] = np.asarray(rec.probes[:, j])
+    summary = {
+        "scene": scene.name,
+        "precision": "float64" if scene.u0.dtype == jnp.float64 else "float32",
+        "n_fluid": 0, "n_virtual": 0,
+        "n_patches": S.n_patches, "n_elements": scene.cover.n_elements,
+        "n_dof": S.n_patches * S.model.dofs_per_patch,
+        "cover_order": S.model.order,
+        "n_steps": n_steps, "dt_s": scene.dt, "t_end_s": float(state.t),
+        "compile_s": compile_s, "run_s": run_s, "particle_steps_per_s": 0.0,
+        "finite": True,
+        "cg_converged": converged,
+        "metrics": {"cg_iterations_max": int(np.max(info.cg_iterations)),
+                    "cg_residual_max": float(np.max(info.cg_residual))},
+        "series": {},
+    }
+    if scene.metrics is not None:
+        metrics, series = scene.metrics(scene, records, state, frames)
+        summary["metrics"].update(metrics)
+        summary["series"] = series
+    return Result(summary, state, frames, records)

@@ -1,0 +1,94 @@
+"""A cantilever under a tip shear load: statics against Timoshenko beam theory, dynamics
+(released from its static deflection) against the Euler-Bernoulli first-mode period."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..nmm import dynamics, elastic
+from ..nmm import run as nmm_run
+from . import _beam
+
+
+def timoshenko_tip_deflection(length, height, E, nu, load, plane="stress"):
+    """Tip deflection [m] of a clamped beam (unit thickness) under an end shear ``load``
+    [N/m]: P L^3 / (3 E I) + P L / (kappa G A), kappa = 5/6 (plane strain: E / (1 - nu^2),
+    nu / (1 - nu))."""
+    if plane == "strain":
+        E, nu = E / (1 - nu ** 2), nu / (1 - nu)
+    inertia = height ** 3 / 12
+    G = E / (2 * (1 + nu))
+    return load * length ** 3 / (3 * E * inertia) + load * length / (5 / 6 * G * height)
+
+
+def euler_bernoulli_period(length, height, E, rho, nu=0.0, plane="stress"):
+    """First-mode period [s] of a clamped-free beam: omega = (1.8751)^2 sqrt(E I / (rho A L^4))."""
+    if plane == "strain":
+        E = E / (1 - nu ** 2)
+    kl = 1.8751040687
+    omega = kl ** 2 * math.sqrt(E * height ** 2 / (12 * rho * length ** 4))
+    return 2 * math.pi / omega
+
+
+def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3, mesh_size=None,
+               conforming=True, dynamic=False, *, order=1, plane="stress", periods=10,
+               steps_per_period=100, rtol=1e-10):
+    """Steel-like cantilever ``length`` x ``height`` [m] clamped at x = 0, a parabolic shear
+    traction of resultant ``load`` [N/m] (downward) at the free end.
+
+    ``mesh_size`` [m] defaults to height/4; ``conforming=False`` uses a cover whose lines
+    miss the top, bottom and free end. ``order``: cover functions, 0 (constant, the
+    paper's) or 1 (linear). Static: one solve, metrics ``tip_deflection_m`` against
+    Timoshenko. ``dynamic=True``: released from the static deflection and run ``periods``
+    Euler-Bernoulli periods with average-acceleration Newmark; metrics ``period_s``,
+    ``energy_drift_rel``.
+    """
+    mesh_size = height / 4 if mesh_size is None else mesh_size
+    model = elastic.SolidModel(order=order, plane=plane)
+    material = elastic.Material(E=E, nu=nu, rho=rho)
+    cover, fixed = _beam.clamped_beam(length, height, mesh_size, conforming, model)
+
+    def traction(s):
+        y = s * height
+        return np.stack([0 * y, -6 * load / height ** 3 * y * (height - y)], axis=1)
+
+    tip_load = nmm_run.edge_load(cover, (length, 0.0), (length, height), traction)
+    probes = (("tip", (length, 0.5 * height)),)
+    options = dynamics.SolverOptions(rtol=rtol)
+    ref = timoshenko_tip_deflection(length, height, E, nu, load, plane)
+    info = {"length": length, "height": height, "load": load}
+    static = nmm_run.make_solid_scene("cantilever", cover=cover, model=model, material=material,
+                                      fixed=fixed, loads=[tip_load], probes=probes, options=options,
+                                      metrics=_static_metrics(ref), info=info)
+    if not dynamic:
+        return static
+    state, _ = nmm_run.static(static, material)
+    period_ref = euler_bernoulli_period(length, height, E, rho, nu, plane)
+    dt = period_ref / steps_per_period
+    return nmm_run.make_solid_scene(
+        "cantilever", cover=cover, model=model, material=material, fixed=fixed, probes=probes,
+        scheme=dynamics.AVERAGE_ACCELERATION, options=options, dt=dt, t_end=periods * period_ref,
+        u0=jnp.asarray(state.solid.u), metrics=_dynamic_metrics(period_ref), info=info,
+        save_every=max(steps_per_period // 4, 1))
+
+
+def _static_metrics(ref):
+    def metrics(scene, records, final, frames):
+        tip = -float(records["tip"][-1, 1])
+        return ({"tip_deflection_m": tip, "tip_deflection_ref_m": ref,
+                 "tip_deflection_rel_error": abs(tip - ref) / ref},
+                {"tip": _beam.tip_series(records)})
+
+    return metrics
+
+
+def _dynamic_metrics(period_ref):
+    def metrics(scene, records, final, frames):
+        T = _beam.period(records["t"], records["tip"][:, 1])
+        return ({"period_s": T, "period_ref_s": period_ref,
+                 "period_rel_error": abs(T - period_ref) / period_ref,
+                 "energy_drift_rel": _beam.energy_drift(records["energy"])},
+                {"tip": _beam.tip_series(records)})
+
+    return metrics
