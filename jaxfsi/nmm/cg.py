@@ -1,10 +1,10 @@
-"""Jacobi-preconditioned conjugate gradients, matrix-free, differentiated implicitly.
+"""Block-Jacobi-preconditioned conjugate gradients, matrix-free, differentiated implicitly.
 
 :func:`solve` wraps the iteration in ``lax.custom_linear_solve`` (symmetric), so reverse
 mode solves the transposed (same) system instead of unrolling the iterations: no
 gradient ever passes through the ``while_loop``. The stopping test is
 ||r|| <= max(rtol ||b||, atol); a zero right-hand side returns zero at once (no 0/0 in
-float32 when a cotangent vanishes).
+float32 when a cotangent vanishes) and a tiny one is rescaled first.
 """
 
 from typing import NamedTuple
@@ -26,13 +26,22 @@ def _dot(a, b):
     return sum(jnp.vdot(x, y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
 
 
-def pcg(matvec, b, inv_diag, *, rtol, atol, max_iter):
+def pcg(matvec, b, precondition, *, rtol, atol, max_iter):
     """Preconditioned CG from x = 0 for A x = b (A symmetric positive (semi-)definite on
-    the range of b). Returns ``(x, SolveInfo)``."""
+    the range of b); ``precondition(r)`` applies an SPD approximation of A^-1. Returns
+    ``(x, SolveInfo)``.
+
+    The system is solved for b / max|b| and the answer scaled back, so a tiny right-hand
+    side (a vanishing cotangent in float32) neither underflows the dot products nor
+    stops at zero iterations with a wrong answer.
+    """
+    scale = jnp.max(jnp.abs(b))
+    scale = jnp.where(scale > 0, scale, 1.0)
+    b = b / scale
     b_norm = jnp.sqrt(_dot(b, b))
-    tol = jnp.maximum(rtol * b_norm, atol)
+    tol = jnp.maximum(rtol * b_norm, atol / scale)
     x0 = jnp.zeros_like(b)
-    z0 = inv_diag * b
+    z0 = precondition(b)
     rz0 = _dot(b, z0)
 
     def cond(c):
@@ -46,7 +55,7 @@ def pcg(matvec, b, inv_diag, *, rtol, atol, max_iter):
         alpha = jnp.where(pAp > 0, rz / jnp.where(pAp > 0, pAp, 1.0), 0.0)
         x = x + alpha * p
         r = r - alpha * Ap
-        z = inv_diag * r
+        z = precondition(r)
         rz_new = _dot(r, z)
         beta = jnp.where(rz > 0, rz_new / jnp.where(rz > 0, rz, 1.0), 0.0)
         return x, r, z + beta * p, rz_new, k + 1
@@ -59,16 +68,21 @@ def pcg(matvec, b, inv_diag, *, rtol, atol, max_iter):
     # Met: the recursive residual passed the test and the true one agrees within 10x
     # (round-off makes them part ways near the tolerance; a divergence would not).
     converged = (jnp.sqrt(_dot(r_rec, r_rec)) <= tol) & (res <= 10 * tol)
-    return x, SolveInfo(k, rel, converged)
+    return x * scale, SolveInfo(k, rel, converged)
 
 
-def solve(matvec, b, inv_diag, *, rtol=1e-10, atol=0.0, max_iter=10000):
+def block_jacobi(blocks):
+    """The preconditioner r -> B^-1 r of the diagonal blocks (n, k, k) (one per patch);
+    held constant for the gradient (a preconditioner changes the path, not the answer)."""
+    inverse = jnp.linalg.inv(jax.lax.stop_gradient(blocks))
+    return lambda r: jnp.einsum("nij,nj->ni", inverse, r)
+
+
+def solve(matvec, b, precondition, *, rtol=1e-10, atol=0.0, max_iter=10000):
     """x = A^-1 b by PCG, differentiable through ``lax.custom_linear_solve``; returns
-    ``(x, SolveInfo)`` of the forward solve. ``inv_diag`` is held constant for the
-    gradient (a preconditioner changes the path, not the answer)."""
-    inv_diag = jax.lax.stop_gradient(inv_diag)
+    ``(x, SolveInfo)`` of the forward solve."""
 
     def run(mv, rhs):
-        return pcg(mv, rhs, inv_diag, rtol=rtol, atol=atol, max_iter=max_iter)
+        return pcg(mv, rhs, precondition, rtol=rtol, atol=atol, max_iter=max_iter)
 
     return jax.lax.custom_linear_solve(matvec, b, run, symmetric=True, has_aux=True)

@@ -39,7 +39,7 @@ class Mesh:
         if not np.issubdtype(tri.dtype, np.integer) or tri.min() < 0 or tri.max() >= len(nodes):
             raise ValueError("mesh triangles must index the nodes")
         a, b, c = nodes[tri[:, 0]], nodes[tri[:, 1]], nodes[tri[:, 2]]
-        area = 0.5 * np.cross(b - a, c - a)
+        area = 0.5 * geometry.cross(b - a, c - a)
         scale = np.max(np.ptp(nodes, axis=0)) ** 2
         small = np.abs(area) <= 1e-12 * scale
         if np.any(small):
@@ -160,7 +160,7 @@ def _winding(rings, x):
     for ring in rings:
         a = ring - x
         b = np.roll(a, -1, axis=0)
-        total += np.sum(np.arctan2(np.cross(a, b), np.sum(a * b, axis=1)))
+        total += np.sum(np.arctan2(geometry.cross(a, b), np.sum(a * b, axis=1)))
     return total / (2 * np.pi)
 
 
@@ -227,7 +227,7 @@ def _inside_triangle(tri_xy, x, tol):
     size = np.sqrt(_area(tri_xy))
     for u, v in ((a, b), (b, c), (c, a)):
         e = v - u
-        if np.cross(e, x - u) / np.linalg.norm(e) <= tol * size:
+        if geometry.cross(e, x - u) / np.linalg.norm(e) <= tol * size:
             return False
     return True
 

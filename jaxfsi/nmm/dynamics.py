@@ -82,9 +82,12 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     for _ in range(options.newton_iterations):
         consistent = mass_coef if lumped is None else 0.0
         A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
-        diag = elastic.element_diagonal(A, elements, n_patches, k)
+        blocks = elastic.patch_blocks(A, elements, n_patches, k)
         if lumped is not None:
-            diag = diag + mass_coef * lumped
+            blocks = blocks + mass_coef * jax.vmap(jnp.diag)(lumped)
+        # Constrained DOFs: identity rows and columns in the operator and the blocks.
+        pair = free[:, :, None] * free[:, None, :]
+        blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
 
         def matvec(w, A=A):
             w = free * w
@@ -93,8 +96,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
                 out = out + mass_coef * lumped * w
             return free * out + (1 - free) * w
 
-        inv_diag = jnp.where(free > 0, 1.0 / jnp.where(diag > 0, diag, 1.0), 1.0)
-        du, solve_info = cg.solve(matvec, -free * residual(u), inv_diag, rtol=options.rtol,
+        du, solve_info = cg.solve(matvec, -free * residual(u), cg.block_jacobi(blocks), rtol=options.rtol,
                                   atol=options.atol, max_iter=options.max_iter)
         u = u + free * du
         info = _merge(solve_info, info)

@@ -249,10 +249,13 @@ def apply_elements(A, element_patches, v):
     return jnp.zeros_like(v).at[element_patches].add(out.reshape(ne, 3, -1))
 
 
-def element_diagonal(A, element_patches, n_patches, k):
-    """The diagonal (n_patches, k) of the operator of :func:`apply_elements`."""
-    d = jnp.diagonal(A, axis1=1, axis2=2).reshape(-1, 3, k)
-    return jnp.zeros((n_patches, k), A.dtype).at[element_patches].add(d)
+def patch_blocks(A, element_patches, n_patches, k):
+    """The diagonal blocks (n_patches, k, k) of the operator of :func:`apply_elements`:
+    each patch's own k x k coupling (Jacobi by patch)."""
+    ne = A.shape[0]
+    blocks = A.reshape(ne, 3, k, 3, k)[:, jnp.arange(3), :, jnp.arange(3), :]  # (3, ne, k, k)
+    blocks = jnp.swapaxes(blocks, 0, 1)
+    return jnp.zeros((n_patches, k, k), A.dtype).at[element_patches].add(blocks)
 
 
 def stress(model, material, P: Points, u):

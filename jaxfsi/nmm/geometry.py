@@ -26,6 +26,11 @@ RULES = {
 }
 
 
+def cross(a, b):
+    """z-component of the cross product of 2D vectors (..., 2)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
 def signed_area(poly):
     """Signed area [m^2] (positive counter-clockwise)."""
     x, y = poly[:, 0], poly[:, 1]
@@ -92,10 +97,10 @@ def fan_quadrature(poly, degree):
 
 def segments_cross(p, q, a, b):
     """Whether the open segments pq and ab cross at one interior point of both."""
-    d1 = np.cross(q - p, a - p)
-    d2 = np.cross(q - p, b - p)
-    d3 = np.cross(b - a, p - a)
-    d4 = np.cross(b - a, q - a)
+    d1 = cross(q - p, a - p)
+    d2 = cross(q - p, b - p)
+    d3 = cross(b - a, p - a)
+    d4 = cross(b - a, q - a)
     return (d1 * d2 < 0) & (d3 * d4 < 0)
 
 
@@ -118,9 +123,9 @@ def segment_polygon_crossings(p, q, poly):
     closed ``poly``, sorted."""
     a, b = poly, np.roll(poly, -1, axis=0)
     r, s = q - p, b - a
-    denom = np.cross(r, s)
+    denom = cross(r, s)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.cross(a - p, s) / denom
-        u = np.cross(a - p, r) / denom
+        t = cross(a - p, s) / denom
+        u = cross(a - p, r) / denom
     hit = (np.abs(denom) > 1e-300) & (t > 0) & (t < 1) & (u >= 0) & (u < 1)
     return np.sort(t[hit])

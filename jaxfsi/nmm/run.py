@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import cg, dynamics, elastic
+from . import cg, dynamics, elastic, geometry
 from .cover import Cover
 
 
@@ -80,10 +80,10 @@ def edge_load(cover: Cover, a, b, traction):
     nodes, tri = cover.mesh.nodes, cover.mesh.triangles
     p, q = nodes[tri], nodes[np.roll(tri, -1, axis=1)]
     r, s = b - a, q - p
-    den = np.cross(r, s)
+    den = geometry.cross(r, s)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.cross(p - a, s) / den
-        v = np.cross(p - a, r) / den
+        t = geometry.cross(p - a, s) / den
+        v = geometry.cross(p - a, r) / den
     hit = (np.abs(den) > 0) & (t > 0) & (t < 1) & (v >= 0) & (v <= 1)
     cuts = np.unique(np.concatenate([[0.0, 1.0], t[hit]]))
     g = 0.5 / math.sqrt(3.0)
@@ -127,7 +127,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         raise ValueError(f"fixed must have shape {(cover.n_patches, k)}, got {fixed.shape}")
     if scheme is None or scheme.velocity_factor == 0:
         held = rigid_modes(cover, model)[:, fixed]
-        if np.linalg.matrix_rank(held.T, tol=1e-9 * max(np.abs(held).max(), 1.0)) < 3:
+        if held.shape[1] < 3 or np.linalg.matrix_rank(held.T, tol=1e-9 * max(np.abs(held).max(), 1.0)) < 3:
             raise ValueError("the constraints leave the body free to move (a rigid-body mode is "
                              "unconstrained): fix more DOFs for a static solve")
     options = options or dynamics.SolverOptions()
@@ -219,9 +219,10 @@ def initial_state(scene: SolidScene, params) -> State:
 
         M = elastic.element_matrices(S.model, params, scene.quadrature, scene.u0,
                                      scene.elements.shape[0], stiffness_coef=0.0, mass_coef=1.0)
-        diag = elastic.element_diagonal(M, scene.elements, S.n_patches, S.model.dofs_per_patch)
-        inv = jnp.where(scene.free > 0, 1.0 / jnp.where(diag > 0, diag, 1.0), 1.0)
-        a0, _ = cg.solve(matvec, rhs, inv, rtol=S.options.rtol, atol=S.options.atol,
+        free = scene.free
+        blocks = elastic.patch_blocks(M, scene.elements, S.n_patches, S.model.dofs_per_patch)
+        blocks = free[:, :, None] * free[:, None, :] * blocks + jax.vmap(jnp.diag)(1 - free)
+        a0, _ = cg.solve(matvec, rhs, cg.block_jacobi(blocks), rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
     return State(dynamics.SolidState(scene.u0, scene.v0, a0), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
 

@@ -1,0 +1,338 @@
+"""Solid solve: the NMM solver's static solve and Newmark step against scipy's direct solver.
+
+A clamped cantilever under a parabolic tip shear (``jaxfsi.scenes.cantilever``) at about
+1e3, 1e4 and 1e5 DOFs, constant covers (order 0, 2 DOF a patch) for the ladder and one
+row a size with first-order covers (order 1, 6 DOF a patch). On each mesh, side by side:
+
+* ``static_s``: one compiled static solve (the matrix-free PCG, rtol 1e-10), best of
+  a few repeats;
+* ``step_s``: one average-acceleration Newmark step (the beam released from its static
+  deflection, dt = first-mode period / 100), best compiled chunk of 10 steps / 10, after a
+  warm-up chunk;
+* ``scipy_spsolve_s``: ``scipy.sparse.linalg.spsolve`` (SuperLU) of the same static system
+  K_ff u_f = f_f, the stiffness assembled from ``elastic.element_matrices``; the call
+  only, best of a few repeats (assembly timed apart as ``scipy_assembly_s``);
+
+and the relative difference of the CG and spsolve static solutions. float64 throughout
+(scipy is a benchmark-only dependency). Writes ``benchmarks/results/solid_solve.{json,md}``.
+
+    python benchmarks/solid_solve.py           # full: 1e3, 1e4, 1e5 DOFs, orders 0 and 1
+    python benchmarks/solid_solve.py --quick   # under a minute: the 1e3-DOF rows only
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+# (label, cover order, beam length [m], height [m], cells across the height): the mesh
+# size is height / cells, so the mesh lines follow the top, bottom and free end. The
+# 1e5-DOF beams are taller (aspect 4 instead of 10) so that the CG still converges.
+CASES = [
+    ("1e3", 0, 1.0, 0.1, 7),
+    ("1e4", 0, 1.0, 0.1, 22),
+    ("1e5", 0, 2.0, 0.5, 112),
+    ("1e3", 1, 1.0, 0.1, 4),
+    ("1e4", 1, 1.0, 0.1, 12),
+    ("1e5", 1, 2.0, 0.5, 64),
+]
+CHUNK = 10          # Newmark steps a compiled chunk
+REL_DIFF_OK = 1e-6  # CG against spsolve: above this the row is wrong
+
+
+def log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def best_of(fn, repeats):
+    """(best wall time [s], last result) of ``fn()`` over ``repeats`` calls."""
+    best, out = None, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        elapsed = time.perf_counter() - t0
+        best = elapsed if best is None else min(best, elapsed)
+    return best, out
+
+
+def assemble(scene, jax, jnp, np, sp, elastic, nmm_run):
+    """K_ff (CSC) and f_f of the static system on the free DOFs, the free mask, and the
+    time [s] of the element matrices (compiled) plus the sparse assembly."""
+    model = scene.structure.model
+    k, n = model.dofs_per_patch, scene.n_patches
+    n_el = scene.elements.shape[0]
+    fn = jax.jit(lambda params, Q, u: elastic.element_matrices(model, params, Q, u, n_el))
+    zero = jnp.zeros_like(scene.u0)
+    jax.block_until_ready(fn(scene.params, scene.quadrature, zero))  # compile
+    t0 = time.perf_counter()
+    A = np.asarray(fn(scene.params, scene.quadrature, zero))  # (ne, 3k, 3k)
+    el = np.asarray(scene.elements)
+    dof = (el[:, :, None] * k + np.arange(k)).reshape(n_el, 3 * k)  # slot j*k + c
+    rows = np.repeat(dof, 3 * k, axis=1).ravel()
+    cols = np.tile(dof, (1, 3 * k)).ravel()
+    K = sp.coo_matrix((A.ravel(), (rows, cols)), shape=(n * k, n * k)).tocsc()
+    free = np.asarray(scene.free).ravel() > 0
+    K_ff = K[free][:, free].tocsc()
+    K_ff.sort_indices()
+    assembly_s = time.perf_counter() - t0
+    f = np.asarray(nmm_run.external_force(scene, scene.params)).ravel()
+    return K_ff, f[free], free, assembly_s
+
+
+def measure_case(label, order, length, height, cells, repeats):
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from jaxfsi.nmm import elastic
+    from jaxfsi.nmm import run as nmm_run
+    from jaxfsi.scenes.cantilever import cantilever, timoshenko_tip_deflection
+
+    h = height / cells
+    tag = f"{label} DOFs, order {order}"
+    log(f"[{tag}] building the cover (h = {h:.4g} m)")
+    t0 = time.perf_counter()
+    scene = cantilever(length=length, height=height, mesh_size=h, order=order)
+    setup_s = time.perf_counter() - t0
+    S = scene.structure
+    k = S.model.dofs_per_patch
+    n_dof = S.n_patches * k
+    log(f"[{tag}] {S.n_patches} patches, {n_dof} DOFs, {scene.cover.n_elements} elements, "
+        f"setup {setup_s:.1f} s; static solve")
+
+    # Static: compile once, best of `repeats` solves.
+    t0 = time.perf_counter()
+    static = jax.jit(nmm_run.static).lower(scene, scene.params).compile()
+    static_compile_s = time.perf_counter() - t0
+    static_s, (state, rec) = best_of(lambda: jax.block_until_ready(static(scene, scene.params)),
+                                     repeats)
+    u_cg = np.asarray(state.solid.u).ravel()
+    tip = -float(rec.probes[0, 1])
+    tip_ref = timoshenko_tip_deflection(length, height, 2.0e11, 0.3, 1.0e3)
+    log(f"[{tag}] static {static_s:.3g} s, {int(rec.info.cg_iterations)} CG iterations; scipy")
+
+    # scipy: the same system, assembled from the element matrices, the same clamp.
+    K_ff, f_f, free, assembly_s = assemble(scene, jax, jnp, np, sp, elastic, nmm_run)
+    spsolve_s = rel_diff = sp_residual = None
+    spsolve_note = ""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", spla.MatrixRankWarning)
+        try:
+            spsolve_s, u_f = best_of(lambda: spla.spsolve(K_ff, f_f), repeats)
+        except (spla.MatrixRankWarning, RuntimeError) as e:
+            spsolve_note = f"spsolve: {e} (K_ff singular)"
+    if spsolve_s is not None:
+        sp_residual = float(np.linalg.norm(K_ff @ u_f - f_f) / np.linalg.norm(f_f))
+        if not np.all(np.isfinite(u_f)) or not sp_residual < 1e-8:
+            spsolve_note = (f"spsolve returned a non-solution (relative residual {sp_residual:.3g}): "
+                            "K_ff numerically singular")
+            spsolve_s = None
+        else:
+            rel_diff = float(np.linalg.norm(u_cg[free] - u_f) / np.linalg.norm(u_f))
+    log(f"[{tag}] spsolve {spsolve_s} s, rel diff {rel_diff}; dynamic scene")
+
+    # Dynamic: released from the static deflection (the scene does its own static solve).
+    t0 = time.perf_counter()
+    dyn = cantilever(length=length, height=height, mesh_size=h, order=order, dynamic=True,
+                     steps_per_period=100)
+    state0 = jax.block_until_ready(nmm_run.initial_state(dyn, dyn.params))
+    dynamic_setup_s = time.perf_counter() - t0
+
+    def chunk(scene, params, state):
+        dt = jnp.asarray(scene.dt, scene.u0.dtype)
+        return jax.lax.scan(lambda s, _: nmm_run.step(scene, params, s, dt), state, None,
+                            length=CHUNK)
+
+    t0 = time.perf_counter()
+    run_chunk = jax.jit(chunk).lower(dyn, dyn.params, state0).compile()
+    step_compile_s = time.perf_counter() - t0
+    state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state0))  # warm-up
+    times, iters, converged = [], [int(np.max(records.info.cg_iterations))], \
+        [bool(np.all(records.info.converged))]
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state))
+        times.append(time.perf_counter() - t0)
+        iters.append(int(np.max(records.info.cg_iterations)))
+        converged.append(bool(np.all(records.info.converged)))
+    finite = bool(np.all(np.isfinite(np.asarray(state.solid.u))))
+    step_s = min(times) / CHUNK
+    log(f"[{tag}] step {step_s:.3g} s, max {max(iters)} CG iterations")
+
+    return {
+        "case": f"{label} DOFs, order {order}",
+        "size": label,
+        "order": order,
+        "length_m": length,
+        "height_m": height,
+        "mesh_size_m": h,
+        "n_dof": n_dof,
+        "n_free_dof": int(free.sum()),
+        "n_patches": S.n_patches,
+        "n_elements": scene.cover.n_elements,
+        "precision": "float64" if scene.u0.dtype == jnp.float64 else "float32",
+        "setup_s": setup_s,
+        "static_compile_s": static_compile_s,
+        "static_s": static_s,
+        "cg_iterations_static": int(rec.info.cg_iterations),
+        "cg_residual_static": float(rec.info.cg_residual),
+        "cg_converged_static": bool(rec.info.converged),
+        "dynamic_setup_s": dynamic_setup_s,
+        "dt_s": dyn.dt,
+        "step_compile_s": step_compile_s,
+        "step_s": step_s,
+        "step_s_mean": sum(times) / len(times) / CHUNK,
+        "steps_timed": CHUNK * repeats,
+        "cg_iterations_step_max": max(iters),
+        "cg_iterations_step_max_timed": max(iters[1:]),
+        "cg_iterations_step_first_chunk": iters[0],
+        "cg_converged_steps": all(converged),
+        "dynamic_finite": finite,
+        "scipy_assembly_s": assembly_s,
+        "scipy_nnz": int(K_ff.nnz),
+        "scipy_spsolve_s": spsolve_s,
+        "scipy_relative_residual": sp_residual,
+        "scipy_note": spsolve_note,
+        "rel_diff_vs_spsolve": rel_diff,
+        "rel_diff_ok": None if rel_diff is None else rel_diff < REL_DIFF_OK,
+        "spsolve_over_step": None if spsolve_s is None else spsolve_s / step_s,
+        "spsolve_over_static": None if spsolve_s is None else spsolve_s / static_s,
+        "tip_deflection_m": tip,
+        "tip_deflection_timoshenko_m": tip_ref,
+    }
+
+
+def fmt(x, spec=".3g"):
+    return "n/a" if x is None else format(x, spec)
+
+
+def write_markdown(result, rows):
+    lines = [
+        "# Solid solve: NMM static solve and Newmark step against scipy spsolve (cantilever)",
+        "",
+        f"{result['date']}, {result['machine']}, jax {result['jax_version']}, scipy "
+        f"{result['scipy_version']}, {result['precision']}" + (" (--quick)" if result["quick"] else ""),
+        "",
+        f"jaxfsi at {result['git_commit']}"
+        + (f" with {', '.join(result['jaxfsi_modified'])} modified" if result["jaxfsi_modified"] else "")
+        + f"; solver: {result['cg']}",
+        "",
+        "| case | DOFs | patches | elements | static [s] | CG it. static | step [s] | "
+        "CG it. step (max) | spsolve [s] | assembly [s] | spsolve / step | rel. diff CG vs spsolve | "
+        "setup [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {r['n_dof']} | {r['n_patches']} | {r['n_elements']} | "
+            f"{fmt(r['static_s'])} | {r['cg_iterations_static']} | {fmt(r['step_s'])} | "
+            f"{r['cg_iterations_step_max']} | {fmt(r['scipy_spsolve_s'])} | "
+            f"{fmt(r['scipy_assembly_s'])} | {fmt(r['spsolve_over_step'], '.2f')} | "
+            f"{fmt(r['rel_diff_vs_spsolve'], '.1e')} | {r['setup_s']:.1f} |"
+        )
+    lines.append("")
+    for order in sorted({r["order"] for r in rows}):
+        sub = [r for r in rows if r["order"] == order]
+        ratios = [r["spsolve_over_step"] for r in sub]
+        sizes = ", ".join(f"{r['size']}: {fmt(r['spsolve_over_step'], '.2f')}" for r in sub)
+        if any(x is None for x in ratios):
+            verdict = "not decided (spsolve skipped on some sizes)"
+        elif all(x > 1 for x in ratios):
+            verdict = "MET (the step is faster at every size)"
+        else:
+            slow = ", ".join(r["size"] for r in sub if r["spsolve_over_step"] <= 1)
+            verdict = f"NOT MET (the step is slower than spsolve at {slow} DOFs)"
+        lines.append(f"Target, order {order} (Newmark step faster than scipy spsolve at every "
+                     f"size, spsolve / step > 1): {verdict}; ratios {sizes}.")
+        lines.append("")
+    bad = [r["case"] for r in rows if r["rel_diff_ok"] is False]
+    bad += [r["case"] for r in rows if not (r["cg_converged_static"] and r["cg_converged_steps"]
+                                            and r["dynamic_finite"])]
+    if bad:
+        lines += [f"Rows to distrust (CG vs spsolve above {REL_DIFF_OK:g}, a CG solve that "
+                  f"missed its tolerance, or a non-finite step): {', '.join(sorted(set(bad)))}.", ""]
+    for r in rows:
+        if r["scipy_note"]:
+            lines += [f"{r['case']}: {r['scipy_note']}.", ""]
+    lines += [
+        "static: one compiled static solve (the solver's matrix-free PCG, element by element, "
+        "rtol 1e-10 on the relative residual), best of the repeats. step: one average-acceleration "
+        f"Newmark step (dt = Euler-Bernoulli first-mode period / 100, the beam released from "
+        f"its static deflection), best compiled chunk of {CHUNK} steps / {CHUNK}, after a warm-up "
+        "chunk; CG it. step is the most iterations of any step run. spsolve: "
+        "`scipy.sparse.linalg.spsolve` (SuperLU, COLAMD ordering) of K_ff u_f = f_f on the "
+        "free DOFs, the call only, best of the repeats; assembly: the element matrices "
+        "(`elastic.element_matrices`, compiled) and the CSC matrix of the free DOFs. setup: the "
+        "host-side scene build (cover, quadrature, loads). Order 0: constant covers, 2 DOF a "
+        "patch; order 1: linear covers, 6 DOF a patch. 1e3 and 1e4 DOFs: beam 1 m x 0.1 m; "
+        "1e5 DOFs: 2 m x 0.5 m.",
+    ]
+    (RESULTS / "solid_solve.md").write_text("\n".join(lines) + "\n")
+    return lines
+
+
+def provenance():
+    """The commit and the jaxfsi files modified in the work tree (the solver is being worked
+    on: a row belongs to the code that produced it)."""
+    root = Path(__file__).resolve().parent.parent
+
+    def git(*a):
+        try:
+            return subprocess.run(["git", *a], cwd=root, capture_output=True, text=True,
+                                  check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return None
+
+    status = git("status", "--porcelain", "--", "jaxfsi")
+    return git("rev-parse", "--short", "HEAD"), sorted(l[3:] for l in (status or "").splitlines())
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="the 1e3-DOF rows only, under a minute")
+    args = parser.parse_args()
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import scipy
+
+    from jaxfsi.nmm import cg
+
+    commit, modified = provenance()
+    repeats = 2 if args.quick else 3
+    cases = [c for c in CASES if not args.quick or c[0] == "1e3"]
+    rows = [measure_case(*c, repeats=repeats) for c in cases]
+    result = {
+        "benchmark": "solid_solve",
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
+                   f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
+        "jax_version": jax.__version__,
+        "scipy_version": scipy.__version__,
+        "quick": args.quick,
+        "precision": "float64",
+        "git_commit": commit,
+        "jaxfsi_modified": modified,
+        "cg": cg.__doc__.strip().splitlines()[0],
+        "repeats": repeats,
+        "chunk_steps": CHUNK,
+        "rows": rows,
+    }
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "solid_solve.json").write_text(json.dumps(result, indent=2))
+    print("\n".join(write_markdown(result, rows)))
+
+
+if __name__ == "__main__":
+    main()

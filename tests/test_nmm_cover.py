@@ -1,0 +1,89 @@
+"""NMM covers and simplex integration: exact moments, cutting by body, holes and cracks,
+bad geometry refused."""
+
+import numpy as np
+import pytest
+
+from jaxfsi.nmm import cover, geometry
+from jaxfsi.scene import rectangle
+
+L_SHAPE = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
+
+
+@pytest.mark.parametrize("degree", [2, 4])
+def test_fan_quadrature_reproduces_exact_moments_of_a_concave_polygon(degree):
+    x, w = geometry.fan_quadrature(L_SHAPE[[3, 4, 5, 0, 1, 2]], degree)  # fan from the reflex vertex
+    basis = np.stack([np.ones(len(x)), x[:, 0], x[:, 1], x[:, 0] ** 2, x[:, 0] * x[:, 1], x[:, 1] ** 2])
+    np.testing.assert_allclose(basis @ w, geometry.moments(L_SHAPE), rtol=1e-13, atol=1e-13)
+    # The L-shape: area 3, centroid (5/6, 5/6) by hand.
+    np.testing.assert_allclose(geometry.moments(L_SHAPE)[:3], [3.0, 2.5, 2.5], rtol=1e-14)
+    if degree == 4:  # quartic monomials too
+        fine = []
+        for tri in ([0, 1, 2, 3], [0, 3, 4, 5]):
+            xs, ws = geometry.fan_quadrature(L_SHAPE[tri], 4)
+            fine.append(np.sum(ws * xs[:, 0] ** 2 * xs[:, 1] ** 2))
+        assert np.sum(w * x[:, 0] ** 2 * x[:, 1] ** 2) == pytest.approx(sum(fine), rel=1e-13)
+
+
+def test_non_conforming_cover_integrates_the_body_exactly():
+    body = np.array([[0.03, 0.02], [0.97, 0.11], [0.81, 0.63], [0.44, 0.35], [0.12, 0.71]])
+    hole = np.array([[0.3, 0.2], [0.4, 0.2], [0.4, 0.27], [0.3, 0.27]])
+    mesh = cover.structured_mesh((0, 0), (1, 1), 0.09, origin=(-0.013, 0.021))
+    c = cover.build_cover(mesh, body, holes=[hole])
+    x, w, _ = c.quadrature(2)
+    exact = geometry.moments(body[::-1] if geometry.signed_area(body) < 0 else body) - geometry.moments(hole)
+    basis = np.stack([np.ones(len(x)), x[:, 0], x[:, 1], x[:, 0] ** 2, x[:, 0] * x[:, 1], x[:, 1] ** 2])
+    np.testing.assert_allclose(basis @ w, exact, rtol=1e-12, atol=1e-15)
+    # Every physical patch's node is a mesh node whose star meets the body.
+    assert len(np.unique(c.patch_node)) == c.n_patches
+
+
+def _components(c):
+    """Connected groups of manifold elements through shared physical patches."""
+    parent = list(range(c.n_patches))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for e in c.element_patches:
+        for p in e[1:]:
+            parent[find(p)] = find(e[0])
+    return len({find(p) for p in range(c.n_patches)})
+
+
+def test_a_crack_across_the_body_cuts_it_in_two_and_a_tip_patch_stays_whole():
+    mesh = cover.structured_mesh((0, 0), (1, 1), 0.1)
+    square = rectangle(0, 0, 1, 1)
+    whole = cover.build_cover(mesh, square)
+    assert whole.n_patches == len(mesh.nodes) and _components(whole) == 1
+    through = cover.build_cover(mesh, square, cracks=[np.array([[-0.1, 0.55], [1.1, 0.55]])])
+    assert _components(through) == 2
+    # Nodes of the rows y = 0.5 and 0.6 each get a second patch (their stars are cut).
+    assert through.n_patches == len(mesh.nodes) + 22
+    np.testing.assert_allclose(through.element_area().sum(), 1.0, rtol=1e-14)
+    edge = cover.build_cover(mesh, square, cracks=[np.array([[-0.1, 0.55], [0.43, 0.55]])])
+    assert _components(edge) == 1
+    # The tip at x = 0.43 is inside the triangle (0.4, 0.5), (0.5, 0.6), (0.4, 0.6): its nodes
+    # keep one patch each (so do the nodes beyond); the cut nodes behind the tip get two.
+    count = np.bincount(edge.patch_node, minlength=len(mesh.nodes))
+    node_x, node_y = mesh.nodes[:, 0], mesh.nodes[:, 1]
+    row = np.isclose(node_y, 0.5) | np.isclose(node_y, 0.6)
+    assert np.all(count[row & (node_x < 0.35)] == 2)
+    assert np.all(count[row & (node_x > 0.35)] == 1)
+
+
+def test_bad_geometry_is_refused_before_any_compute():
+    nodes = np.array([[0, 0], [1, 0], [0, 1], [2, 0]], float)
+    with pytest.raises(ValueError, match="degenerate"):
+        cover.Mesh(nodes, np.array([[0, 1, 3]]))
+    with pytest.raises(ValueError, match="inverted"):
+        cover.Mesh(nodes, np.array([[0, 2, 1]]))
+    mesh = cover.structured_mesh((0, 0), (1, 1), 0.25)
+    with pytest.raises(ValueError, match="self-intersecting"):
+        cover.build_cover(mesh, np.array([[0.1, 0.1], [0.9, 0.9], [0.9, 0.1], [0.1, 0.9]]))
+    with pytest.raises(ValueError, match="does not cover"):
+        cover.build_cover(mesh, rectangle(0.5, 0.5, 1.5, 0.9))
+    with pytest.raises(ValueError, match="mesh_size"):
+        cover.structured_mesh((0, 0), (1, 1), -0.1)

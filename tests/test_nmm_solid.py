@@ -1,0 +1,198 @@
+"""NMM elasticity against exact references: patch test, stiffness structure, CG against a
+dense solve, implicit gradients against finite differences, the cantilever against
+Timoshenko and Euler-Bernoulli, the oscillating plate against linear theory."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxfsi.nmm import cg, cover, dynamics, elastic
+from jaxfsi.nmm import run as nmm_run
+from jaxfsi.scene import rectangle
+from jaxfsi.scenes.cantilever import cantilever
+from jaxfsi.scenes.oscillating_plate import oscillating_plate
+
+E, NU = 7.0e10, 0.3
+
+
+def _uniaxial_scene(order, conforming):
+    """A 1 x 0.5 m plate on rollers at x = 0, pulled by sigma_xx = s at x = 1."""
+    size = 0.125 if conforming else 1 / 8.5
+    origin = (0.0, 0.0) if conforming else (0.0, -0.37 * size)
+    mesh = cover.structured_mesh((0, 0), (1, 0.5), size, origin=origin)
+    c = cover.build_cover(mesh, rectangle(0, 0, 1, 0.5))
+    model = elastic.SolidModel(order=order, plane="stress")
+    x_node = mesh.nodes[c.patch_node]
+    fixed = np.zeros((c.n_patches, model.dofs_per_patch), bool)
+    on_axis = np.abs(x_node[:, 0]) < 1e-12
+    fixed[on_axis, 0] = True
+    if order == 1:
+        fixed[on_axis, 2:4] = True  # the x-row of A: u_x = 0 along x = 0
+    pin = int(np.nonzero(on_axis)[0][0])
+    fixed[pin, 1] = True
+    s = 1.0e6
+    load = nmm_run.edge_load(c, (1, 0), (1, 0.5), lambda t: np.stack([0 * t + s, 0 * t], 1))
+    probes = [(f"p{k}", p) for k, p in enumerate(np.random.default_rng(1).uniform((0, 0), (1, 0.5), (20, 2)))]
+    scene = nmm_run.make_solid_scene("uniaxial", cover=c, model=model, material=elastic.Material(
+        E=E, nu=NU, rho=1.0), fixed=fixed, loads=[load], probes=probes,
+        options=dynamics.SolverOptions(rtol=1e-13))
+    exact = np.stack([s / E * (scene.probes.w.shape[0] * [1])[0] * np.array([p for _, p in probes])[:, 0],
+                      -NU * s / E * (np.array([p for _, p in probes])[:, 1] - x_node[pin, 1])], 1)
+    return scene, exact
+
+
+@pytest.mark.parametrize("order", [0, 1])
+@pytest.mark.parametrize("conforming", [True, False])
+def test_patch_test_reproduces_a_linear_field_to_round_off(order, conforming):
+    scene, exact = _uniaxial_scene(order, conforming)
+    state, record = jax.jit(nmm_run.static)(scene, scene.params)
+    assert bool(record.info.converged)
+    err = np.max(np.abs(np.asarray(record.probes) - exact)) / np.max(np.abs(exact))
+    assert err < 1e-10
+
+
+def _stiffness(scene):
+    n, k = scene.u0.shape
+    model = scene.structure.model
+
+    def f(v):
+        return elastic.internal_force(model, scene.params, scene.quadrature, v.reshape(n, k)).reshape(-1)
+
+    return np.asarray(jax.jacfwd(f)(jnp.zeros(n * k)))
+
+
+@pytest.mark.parametrize("conforming", [True, False])
+def test_stiffness_symmetric_semidefinite_with_exactly_the_rigid_modes(conforming):
+    scene, _ = _uniaxial_scene(0, conforming)
+    K = _stiffness(scene)
+    scale = np.abs(K).max()
+    assert np.abs(K - K.T).max() <= 1e-13 * scale
+    ev = np.linalg.eigvalsh(K) / np.linalg.eigvalsh(K)[-1]
+    assert ev[0] > -1e-13
+    assert np.sum(ev < 1e-10) == 3 and ev[3] > 1e-6
+    # The rigid modes are in the null space.
+    modes = nmm_run.rigid_modes(scene.cover, scene.structure.model).reshape(3, -1)
+    assert np.abs(K @ modes.T).max() <= 1e-12 * scale
+
+
+def test_first_order_covers_null_space_is_rigid_modes_plus_the_linear_dependence():
+    scene, _ = _uniaxial_scene(1, True)
+    K = _stiffness(scene)
+    n, k = scene.u0.shape
+    model = scene.structure.model
+
+    def m(v):
+        return elastic.mass_times(model, scene.params, scene.quadrature, v.reshape(n, k)).reshape(-1)
+
+    M = np.asarray(jax.jacfwd(m)(jnp.zeros(n * k)))
+    null_k = np.sum(np.linalg.eigvalsh(K) < 1e-10 * np.linalg.eigvalsh(K)[-1])
+    null_m = np.sum(np.linalg.eigvalsh(M) < 1e-10 * np.linalg.eigvalsh(M)[-1])
+    # Modes with zero displacement (the PU's linear dependence, e.g. A_i = B for all i)
+    # have zero mass and zero strain; besides them only the three rigid modes.
+    assert null_m >= 4 and null_k == null_m + 3
+
+
+def test_cg_agrees_with_a_dense_solve():
+    scene = cantilever(mesh_size=0.05, order=0, rtol=1e-12)
+    state, record = jax.jit(nmm_run.static)(scene, scene.params)
+    K = _stiffness(scene)
+    f = np.asarray(nmm_run.external_force(scene, scene.params)).reshape(-1)
+    free = np.asarray(scene.free).reshape(-1) > 0
+    u = np.zeros_like(f)
+    u[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
+    got = np.asarray(state.solid.u).reshape(-1)
+    assert np.linalg.norm(got - u) <= 1e-8 * np.linalg.norm(u)
+    assert float(record.info.cg_residual) <= 1e-11
+
+
+def test_cg_zero_and_tiny_right_hand_sides():
+    def matvec(v):
+        return 2.0 * v
+
+    for dtype in (jnp.float32, jnp.float64):
+        for scale in (0.0, 1e-30):
+            b = jnp.full((5, 2), scale, dtype)
+            x, info = cg.solve(matvec, b, lambda r: r, rtol=1e-6)
+            assert np.all(np.isfinite(np.asarray(x)))
+            np.testing.assert_allclose(np.asarray(x), np.asarray(b) / 2, rtol=1e-5)
+            assert bool(info.converged)
+
+
+def _tip(scene, params):
+    _, record = nmm_run.static(scene, params)
+    return record.probes[0, 1]
+
+
+def test_gradient_of_a_static_solve_is_implicit_and_matches_finite_differences():
+    scene = cantilever(mesh_size=0.05, order=0, rtol=1e-13)
+    p = scene.params
+
+    def tip_of(E_value, nu_value):
+        q = eqx.tree_at(lambda m: (m.E, m.nu), p, (jnp.atleast_1d(E_value), jnp.atleast_1d(nu_value)))
+        return _tip(scene, q)
+
+    E0, nu0 = float(p.E[0]), float(p.nu[0])
+    dE, dnu = jax.jit(jax.grad(tip_of, argnums=(0, 1)))(E0, nu0)
+    tip = float(tip_of(E0, nu0))
+    assert float(dE) == pytest.approx(-tip / E0, rel=1e-9)  # u scales exactly as 1/E
+    h = 1e-4
+    fd = (float(tip_of(E0, nu0 + h)) - float(tip_of(E0, nu0 - h))) / (2 * h)
+    assert float(dnu) == pytest.approx(fd, rel=1e-6)
+
+
+def test_cantilever_static_against_timoshenko_with_its_convergence_order():
+    tips, errors = [], []
+    for h in (0.05, 0.025, 0.0125):  # H/2, H/4, H/8, linear covers
+        m = nmm_run.simulate(cantilever(mesh_size=h)).summary["metrics"]
+        tips.append(m["tip_deflection_m"])
+        errors.append(m["tip_deflection_rel_error"])
+    # Observed order from successive differences (the 2D clamped beam converges to a value
+    # 0.2 % below beam theory, so the error against Timoshenko levels off there).
+    order = np.log2((tips[1] - tips[0]) / (tips[2] - tips[1]))
+    assert errors[-1] < 0.01 and order >= 1.0
+    nonconforming = nmm_run.simulate(cantilever(mesh_size=0.025, conforming=False)).summary
+    assert nonconforming["metrics"]["tip_deflection_rel_error"] < 0.02
+
+
+def test_cantilever_period_and_newmark_energy_over_ten_periods():
+    summary = nmm_run.simulate(cantilever(mesh_size=0.05, dynamic=True, steps_per_period=40)).summary
+    m = summary["metrics"]
+    assert m["period_rel_error"] < 0.03
+    assert m["energy_drift_rel"] < 1e-3
+    assert summary["cg_converged"]
+
+
+def test_oscillating_plate_period_of_gray_monaghan_swift():
+    m = nmm_run.simulate(oscillating_plate(periods=3, steps_per_period=40)).summary["metrics"]
+    assert m["period_ref_s"] == pytest.approx(0.254, abs=1e-3)
+    assert m["period_rel_error"] < 0.03
+
+
+@pytest.mark.parametrize("young", [1e3, 2e11])
+def test_soft_and_stiff_solids_converge_and_scale_as_one_over_e(young):
+    m = nmm_run.simulate(cantilever(E=young, load=young * 1e-8, mesh_size=0.05)).summary
+    assert m["cg_converged"] and m["finite"]
+    assert m["metrics"]["tip_deflection_rel_error"] < 0.02
+
+
+def test_nearly_incompressible_plane_strain_reports_its_locking():
+    errors = {}
+    for order in (0, 1):
+        s = nmm_run.simulate(cantilever(nu=0.499, plane="strain", mesh_size=0.025, order=order)).summary
+        assert np.isfinite(s["metrics"]["tip_deflection_m"])
+        errors[order] = s["metrics"]["tip_deflection_rel_error"]
+    # Constant covers (CST) lock: far stiffer than the beam; linear covers much less so.
+    assert errors[0] > 0.5 and errors[1] < errors[0]
+
+
+def test_bad_material_and_free_bodies_are_refused():
+    with pytest.raises(ValueError, match="Poisson"):
+        elastic.Material(E=1e9, nu=0.5, rho=1000)
+    with pytest.raises(ValueError, match="Young"):
+        elastic.Material(E=0.0, nu=0.3, rho=1000)
+    scene = cantilever(mesh_size=0.05)
+    with pytest.raises(ValueError, match="free to move"):
+        nmm_run.make_solid_scene("free", cover=scene.cover, model=scene.structure.model,
+                                 material=scene.params, fixed=np.zeros(scene.u0.shape, bool))
