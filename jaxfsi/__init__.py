@@ -3,6 +3,8 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from . import scenes as scenes
+from .nmm.elastic import Material as Material
+from .nmm.run import SolidScene as SolidScene
 from .observers import KineticEnergy as KineticEnergy
 from .observers import PressureProbe as PressureProbe
 from .observers import SurgeFront as SurgeFront

@@ -51,6 +51,15 @@ def _write_figures(scene, result, out):
     from . import plot
 
     series = result.summary["series"]
+    if scene.n_fluid == 0:
+        plot.deformed_body(scene, result.frames, out / "deformed.png", n=1 if len(result.frames) == 1 else 3)
+        written = ["deformed.png"]
+        if "tip" in series and len(series["tip"]["t"]) > 1:
+            s = series["tip"]
+            plot.time_series(s["t"], [s["ux"], s["uy"]], ["tip u_x", "tip u_y"], "displacement [m]",
+                             out / "tip_displacement.png")
+            written.append("tip_displacement.png")
+        return written
     time_scale = None
     if scene.get("H") is not None:
         time_scale = math.sqrt(scene.get("g") / scene.get("H"))
@@ -103,7 +112,9 @@ def main(argv=None):
     if args.dx is not None:
         if not args.dx > 0:
             raise SystemExit(f"--dx must be positive, got {args.dx}")
-        kwargs["dx"] = args.dx
+        # A solid scene's spacing is its cover's mesh size.
+        key = "dx" if "dx" in inspect.signature(function).parameters else "mesh_size"
+        kwargs[key] = args.dx
     if args.t_end is not None and not args.t_end > 0:
         raise SystemExit(f"--t-end must be positive, got {args.t_end}")
     try:
@@ -113,8 +124,13 @@ def main(argv=None):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"{args.scene}: {scene.n_fluid} fluid and {scene.n_wall} wall particles, "
-          f"dt = {scene.dt:.3g} s", file=sys.stderr)
+    if scene.n_fluid:
+        print(f"{args.scene}: {scene.n_fluid} fluid and {scene.n_wall} wall particles, "
+              f"dt = {scene.dt:.3g} s", file=sys.stderr)
+    else:
+        step = f"dt = {scene.dt:.3g} s" if scene.dt else "static"
+        print(f"{args.scene}: {scene.n_patches} physical patches, {scene.cover.n_elements} manifold "
+              f"elements, {step}", file=sys.stderr)
     try:
         result = simulate(scene, t_end=args.t_end, progress=not args.no_progress and None)
     except (SimulationError, CapacityError) as err:
@@ -125,8 +141,9 @@ def main(argv=None):
     (out / "summary.json").write_text(json.dumps(result.summary, indent=2))
     figures = _write_figures(scene, result, out)
     s = result.summary
-    print(f"{s['n_steps']} steps in {s['run_s']:.1f} s (+{s['compile_s']:.1f} s compile), "
-          f"{s['particle_steps_per_s']:.3g} particle-steps/s", file=sys.stderr)
+    rate = f", {s['particle_steps_per_s']:.3g} particle-steps/s" if s["n_fluid"] else ""
+    print(f"{s['n_steps']} steps in {s['run_s']:.1f} s (+{s['compile_s']:.1f} s compile){rate}",
+          file=sys.stderr)
     for key, value in s["metrics"].items():
         print(f"  {key} = {value}")
     print(f"wrote {out / 'summary.json'} and {', '.join(figures)}", file=sys.stderr)

@@ -60,3 +60,42 @@ def time_series(t, ys, labels, ylabel, path, reference_value=None):
     ax.legend()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def deformed_body(scene, frames, path, n=1):
+    """The solid's manifold elements, displaced (magnified to 10 % of the body's size)
+    and coloured by sigma_xx, at the last of the ``frames`` (``n`` panels ending there)."""
+    from matplotlib.collections import PolyCollection
+
+    from .nmm import elastic
+
+    S, cover = scene.structure, scene.cover
+    rings = [r[0] for r in cover.element_rings]
+    counts = [len(r) for r in rings]
+    vertices = np.concatenate(rings)
+    owner = np.repeat(np.arange(cover.n_elements), counts)
+    at_vertices = elastic.points(cover, vertices, owner)
+    size = float(np.max(np.ptp(vertices, axis=0)))
+    picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:] if n > 1 else [len(frames) - 1]
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n + 0.6), constrained_layout=True, squeeze=False)
+    q = scene.quadrature
+    weight, element = np.asarray(q.weight), np.asarray(q.element)
+    area = np.bincount(element, weight, cover.n_elements)
+    peak = max(float(np.max(np.abs(u))) for _, u in frames) or 1.0
+    magnify = 0.1 * size / peak
+    for ax, k in zip(axes[:, 0], picks):
+        t, u = frames[k]
+        sxx = np.asarray(elastic.stress(S.model, scene.params, q, u)[:, 0, 0])
+        sxx = np.bincount(element, weight * sxx, cover.n_elements) / area
+        moved = vertices + magnify * np.asarray(elastic.displacement(S.model, at_vertices, u))
+        polys = np.split(moved, np.cumsum(counts)[:-1])
+        pc = PolyCollection(polys, array=sxx, cmap="coolwarm", edgecolors="0.3", linewidths=0.1)
+        ax.add_collection(pc)
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:.4g} s, displacement x {magnify:.3g}")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        fig.colorbar(pc, ax=ax, label=r"$\sigma_{xx}$ [Pa]", shrink=0.8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -18,6 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .nmm import run as nmm_run
+from .nmm.run import SolidScene
 from .params import Params
 from .scene import Scene, Structure
 from .sph import eos, fluid, neighbors
@@ -272,8 +274,11 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     Compiles one chunk of ``scene.save_every`` steps once and calls it until done
     (rounding the step count up to whole chunks), checking after every chunk for blow-up
     (:class:`SimulationError`) and capacity overflow (``neighbors.CapacityError``).
-    Exclusions above 1 % of the fluid give a warning.
+    Exclusions above 1 % of the fluid give a warning. A :class:`SolidScene` runs through
+    :func:`jaxfsi.nmm.run.simulate`.
     """
+    if isinstance(scene, SolidScene):
+        return nmm_run.simulate(scene, t_end=t_end, n_steps=n_steps, params=params, progress=progress)
     S = scene.structure
     params = scene.params if params is None else params
     if n_steps is None:

@@ -38,8 +38,8 @@ def _uniaxial_scene(order, conforming):
     scene = nmm_run.make_solid_scene("uniaxial", cover=c, model=model, material=elastic.Material(
         E=E, nu=NU, rho=1.0), fixed=fixed, loads=[load], probes=probes,
         options=dynamics.SolverOptions(rtol=1e-13))
-    exact = np.stack([s / E * (scene.probes.w.shape[0] * [1])[0] * np.array([p for _, p in probes])[:, 0],
-                      -NU * s / E * (np.array([p for _, p in probes])[:, 1] - x_node[pin, 1])], 1)
+    x = np.array([p for _, p in probes])
+    exact = np.stack([s / E * x[:, 0], -NU * s / E * (x[:, 1] - x_node[pin, 1])], 1)
     return scene, exact
 
 
@@ -157,7 +157,7 @@ def test_cantilever_static_against_timoshenko_with_its_convergence_order():
 
 
 def test_cantilever_period_and_newmark_energy_over_ten_periods():
-    summary = nmm_run.simulate(cantilever(mesh_size=0.05, dynamic=True, steps_per_period=40)).summary
+    summary = nmm_run.simulate(cantilever(mesh_size=0.05, dynamic=True, steps_per_period=25)).summary
     m = summary["metrics"]
     assert m["period_rel_error"] < 0.03
     assert m["energy_drift_rel"] < 1e-3
@@ -196,3 +196,22 @@ def test_bad_material_and_free_bodies_are_refused():
     with pytest.raises(ValueError, match="free to move"):
         nmm_run.make_solid_scene("free", cover=scene.cover, model=scene.structure.model,
                                  material=scene.params, fixed=np.zeros(scene.u0.shape, bool))
+
+
+def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):
+    import json
+
+    from jaxfsi import cli
+
+    args = ["run", "cantilever", "--x64", "--dx", "0.05", "--out", str(tmp_path), "--no-progress"]
+    assert cli.main(args) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("scene", "precision", "n_fluid", "n_virtual", "n_patches", "n_elements", "n_steps", "dt_s",
+                "t_end_s", "compile_s", "run_s", "particle_steps_per_s", "finite", "metrics", "series"):
+        assert key in summary
+    for key in ("tip_deflection_m", "tip_deflection_ref_m", "tip_deflection_rel_error", "cg_iterations_max",
+                "cg_residual_max"):
+        assert key in summary["metrics"]
+    assert set(summary["series"]["tip"]) == {"t", "ux", "uy"}
+    assert summary["n_patches"] > 0 and summary["metrics"]["tip_deflection_rel_error"] < 0.01
+    assert (tmp_path / "deformed.png").stat().st_size > 0

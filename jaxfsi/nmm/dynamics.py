@@ -40,12 +40,20 @@ SHI_DDA = Newmark(0.5, 1.0)
 
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
-    """Newton iterations per step (static) and the CG tolerances."""
+    """Newton iterations per step (static) and the CG tolerances; ``rtol`` None means
+    1e-10 in float64 and 1e-5 in float32 (where 1e-10 is below round-off)."""
 
     newton_iterations: int = 1
-    rtol: float = 1e-10
+    rtol: float | None = None
     atol: float = 0.0
     max_iter: int = 20000
+
+    def __post_init__(self):
+        if self.rtol is None:
+            default = 1e-10 if jnp.result_type(float) == jnp.float64 else 1e-5
+            object.__setattr__(self, "rtol", default)
+        if not (self.rtol > 0 and self.atol >= 0 and self.max_iter > 0 and self.newton_iterations > 0):
+            raise ValueError(f"invalid solver options {self}")
 
 
 class SolidState(NamedTuple):

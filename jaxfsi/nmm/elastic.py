@@ -82,6 +82,12 @@ class SolidModel:
             raise ValueError(f"mass must be 'consistent' or 'lumped', got {self.mass!r}")
         if self.mass == "lumped" and self.order != 0:
             raise ValueError("a lumped mass needs constant cover functions (order 0)")
+        if self.order == 1 and jnp.result_type(float) != jnp.float64:
+            # Linear covers on a linear partition of unity are linearly dependent (M and K
+            # share a 6-dimensional null space besides K's rigid modes, and near-null modes
+            # that grow with refinement): CG stagnates and Newmark diverges in float32.
+            raise ValueError("first-order cover functions (order=1) need float64: enable "
+                             "jax_enable_x64 (jaxfsi run --x64) or use order=0")
 
     @property
     def dofs_per_patch(self) -> int:

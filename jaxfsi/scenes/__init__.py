@@ -1,10 +1,15 @@
-"""Built-in scenes: each is a function returning a :class:`jaxfsi.Scene`."""
+"""Built-in scenes: each is a function returning a :class:`jaxfsi.Scene` (fluid) or a
+:class:`jaxfsi.SolidScene` (solid only)."""
 
+from .cantilever import cantilever as cantilever
 from .dam_break import dam_break as dam_break
 from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
+from .oscillating_plate import oscillating_plate as oscillating_plate
 
 #: CLI name -> scene function.
 REGISTRY = {
     "hydrostatic-tank": hydrostatic_tank,
     "dam-break": dam_break,
+    "cantilever": cantilever,
+    "oscillating-plate": oscillating_plate,
 }

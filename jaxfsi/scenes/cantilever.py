@@ -33,7 +33,7 @@ def euler_bernoulli_period(length, height, E, rho, nu=0.0, plane="stress"):
 
 def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3, mesh_size=None,
                conforming=True, dynamic=False, *, order=1, plane="stress", periods=10,
-               steps_per_period=100, rtol=1e-10):
+               steps_per_period=100, rtol=None):
     """Steel-like cantilever ``length`` x ``height`` [m] clamped at x = 0, a parabolic shear
     traction of resultant ``load`` [N/m] (downward) at the free end.
 

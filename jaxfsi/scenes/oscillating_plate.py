@@ -28,7 +28,7 @@ def plate_period(length, height, E, nu, rho):
 
 
 def oscillating_plate(length=0.2, height=0.02, E=2.0e6, nu=0.3975, rho=1000.0, vf=0.01,
-                      mesh_size=None, *, order=1, periods=10, steps_per_period=50, rtol=1e-10):
+                      mesh_size=None, *, order=1, periods=10, steps_per_period=50, rtol=None):
     """Plate ``length`` x ``height`` [m] clamped at x = 0 (plane strain), started with the
     velocity v_y(x) = vf c0 phi(x) / phi(L) of its first mode, c0 = sqrt(K / rho) the bulk
     sound speed (Gray et al. 2001), and run ``periods`` periods with average-acceleration
