@@ -27,6 +27,29 @@ def martin_moyce_front():
     return load("dam_break_martin_moyce_front.csv")
 
 
+def turek_hron_csm3():
+    """Turek & Hron (2006) CSM3: t_s, ux_m, uy_m of the beam's free-end midpoint."""
+    return load("turek_hron_csm3_tip.csv")
+
+
+def oscillation(t, y, window):
+    """Mean, amplitude ((max - min) / 2) and frequency [Hz] of ``y`` over the time
+    ``window`` = (t0, t1); the frequency from the spacing of the upward and downward
+    crossings of the mean (linear interpolation)."""
+    keep = (t >= window[0]) & (t <= window[1])
+    t, y = np.asarray(t)[keep], np.asarray(y)[keep]
+    lo, hi = float(np.min(y)), float(np.max(y))
+    mean = 0.5 * (lo + hi)
+    s = y - mean
+    k = np.nonzero(np.sign(s[1:]) != np.sign(s[:-1]))[0]
+    k = k[s[k] != 0]
+    freq = float("nan")
+    if len(k) >= 3:
+        tc = t[k] - s[k] * (t[k + 1] - t[k]) / (s[k + 1] - s[k])
+        freq = float((len(tc) - 1) / (2 * (tc[-1] - tc[0])))
+    return mean, 0.5 * (hi - lo), freq
+
+
 def first_above(t, y, level):
     """First t (in time order) where y exceeds ``level``, or None."""
     above = np.nonzero(np.asarray(y) > level)[0]

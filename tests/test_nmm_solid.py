@@ -215,3 +215,62 @@ def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):
     assert set(summary["series"]["tip"]) == {"t", "ux", "uy"}
     assert summary["n_patches"] > 0 and summary["metrics"]["tip_deflection_rel_error"] < 0.01
     assert (tmp_path / "deformed.png").stat().st_size > 0
+
+
+def _point_loaded(base, **kw):
+    """The cantilever's cover and clamp with a point load at the tip."""
+    return nmm_run.make_solid_scene(
+        "point-loaded", cover=base.cover, model=base.structure.model, material=base.params,
+        fixed=~np.asarray(base.free, bool), loads=[(np.asarray([[1.0, 0.05]]), np.asarray([[0.0, -1e3]]))],
+        probes=[("tip", (1.0, 0.05))], **kw)
+
+
+def test_spare_capacity_is_masked_and_changes_nothing():
+    base = cantilever(mesh_size=0.05, order=0)
+    spare = _point_loaded(base, spare_patches=7, spare_elements=5)
+    plain = _point_loaded(base)
+    s_state, s_rec = jax.jit(nmm_run.static)(spare, spare.params)
+    p_state, p_rec = jax.jit(nmm_run.static)(plain, plain.params)
+    assert s_state.solid.u.shape[0] == p_state.solid.u.shape[0] + 7
+    np.testing.assert_allclose(np.asarray(s_rec.probes), np.asarray(p_rec.probes), rtol=1e-9)
+    assert np.all(np.asarray(s_state.solid.u)[-7:] == 0)
+
+
+def test_shi_static_mode_marches_to_the_static_solution():
+    base = cantilever(mesh_size=0.05, order=0)
+    static = _point_loaded(base)
+    _, reference = jax.jit(nmm_run.static)(static, static.params)
+    scheme = dynamics.Newmark(0.5, 1.0, velocity_factor=0.0)  # Shi's DDA, velocities reset
+    dda = _point_loaded(base, scheme=scheme, dt=0.1, t_end=2.0)
+    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 20, chunk=5))(dda, dda.params)
+    tips = np.asarray(records.probes[:, 0, 1])
+    assert np.all(np.diff(np.abs(tips)) >= -1e-18)  # monotone approach, no overshoot
+    assert tips[-1] == pytest.approx(float(reference.probes[0, 1]), rel=1e-6)
+
+
+def test_stress_recovery_at_a_point_against_beam_theory():
+    scene = cantilever(mesh_size=0.0125)
+    state, _ = jax.jit(nmm_run.static)(scene, scene.params)
+    x, y = 0.5, 0.075  # mid-span, a quarter height above the neutral axis
+    sigma = elastic.stress(scene.structure.model, scene.params, elastic.probe(scene.cover, [[x, y]]),
+                           state.solid.u)
+    load, height = 1.0e3, 0.1
+    beam = load * (1.0 - x) * (y - height / 2) / (height ** 3 / 12)  # M y / I, tension on top
+    assert float(sigma[0, 0, 0]) == pytest.approx(beam, rel=0.02)
+
+
+def test_csm3_first_swing_follows_the_turek_hron_reference():
+    from jaxfsi import reference
+    from jaxfsi.scenes.csm3_beam import csm3_beam
+
+    scene = csm3_beam(t_end=0.7)
+    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 140, chunk=20))(scene, scene.params)
+    t, uy = np.asarray(records.t), np.asarray(records.probes[:, 0, 1])
+    ref = reference.turek_hron_csm3()
+    window = ref["t_s"] <= 0.7
+    r_t, r_uy = ref["t_s"][window], ref["uy_m"][window]
+    # The first (deepest) swing: its depth and its time within 5 %; large rotation and
+    # all (the tip drops 0.13 m on a 0.35 m beam).
+    assert uy.min() == pytest.approx(r_uy.min(), rel=0.05)
+    assert t[np.argmin(uy)] == pytest.approx(r_t[np.argmin(r_uy)], rel=0.05)
+    assert float(np.max(records.info.newton_residual)) < 1e-6

@@ -111,7 +111,8 @@ def rigid_modes(cover: Cover, model: elastic.SolidModel):
 
 def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: elastic.Material,
                      fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
-                     u0=None, v0=None, save_every=None, metrics=None, info=None) -> SolidScene:
+                     u0=None, v0=None, save_every=None, metrics=None, info=None, spare_patches=0,
+                     spare_elements=0) -> SolidScene:
     """Assemble a solid scene.
 
     Args:
@@ -120,7 +121,14 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
       probes: pairs (name, point (2,) [m]) recorded every step.
       scheme: a :class:`dynamics.Newmark` for a dynamic run, None for one static solve.
       dt, t_end: the step and end time [s] of a dynamic run.
+      spare_patches, spare_elements: unused capacity for patches and manifold elements that
+        a crack will split off (masked: their DOFs fixed at zero, their quadrature
+        weights zero), so that growing a crack never changes an array's shape.
     """
+    if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
+            and spare_patches >= 0 and spare_elements >= 0):
+        raise ValueError(f"spare capacities must be non-negative integers, got {spare_patches}, "
+                         f"{spare_elements}")
     k = model.dofs_per_patch
     fixed = np.asarray(fixed, bool)
     if fixed.shape != (cover.n_patches, k):
@@ -144,21 +152,51 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     load_x, load_f = stack(p for p, _ in loads), stack(f for _, f in loads)
     names = tuple(n for n, _ in probes)
     probe_x = np.array([p for _, p in probes], np.float64).reshape(-1, 2)
-    zeros = np.zeros((cover.n_patches, k))
     n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
-    structure = SolidStructure(model, scheme, options, cover.n_patches, names)
+    structure = SolidStructure(model, scheme, options, cover.n_patches + spare_patches, names)
+
+    def padded(values):
+        values = np.zeros((cover.n_patches, k)) if values is None else np.asarray(values, np.float64)
+        return jnp.asarray(np.concatenate([values, np.zeros((spare_patches, k))]), dtype)
+
+    free = np.concatenate([~fixed, np.zeros((spare_patches, k), bool)])
     return SolidScene(
         name=name, structure=structure, cover=cover,
-        quadrature=elastic.quadrature_points(cover, model),
-        elements=jnp.asarray(cover.element_patches, jnp.int32),
-        free=jnp.asarray(~fixed, dtype), load_points=elastic.probe(cover, load_x),
+        quadrature=_spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
+                                 spare_elements, 4 * len(geometry.RULES[model.degree][1])),
+        elements=jnp.asarray(np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), int)]),
+                             jnp.int32),
+        free=jnp.asarray(free, dtype), load_points=elastic.probe(cover, load_x),
         load_forces=jnp.asarray(load_f, dtype), probes=elastic.probe(cover, probe_x),
-        u0=jnp.asarray(zeros if u0 is None else u0, dtype),
-        v0=jnp.asarray(zeros if v0 is None else v0, dtype),
+        u0=padded(u0), v0=padded(v0),
         params=material, dt=dt, t_end=t_end,
         save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
         info=tuple((info or {}).items()),
     )
+
+
+def _spare_points(P: elastic.Points, n_elements, spare, per_element):
+    """``P`` followed by ``per_element`` zero-weight points for each spare element."""
+    n = spare * per_element
+    if n == 0:
+        return P
+    element = n_elements + np.repeat(np.arange(spare), per_element)
+    pad = elastic.Points(
+        jnp.zeros((n, 3), P.patches.dtype), jnp.zeros((n, 3), P.w.dtype), jnp.zeros((n, 3, 2), P.w.dtype),
+        jnp.zeros((n, 3, 2), P.w.dtype), jnp.zeros((n,), P.w.dtype), jnp.zeros((n,), P.material.dtype),
+        jnp.asarray(element, P.element.dtype))
+    return jax.tree.map(lambda a, b: jnp.concatenate([a, b]), P, pad)
+
+
+def patches_on(cover: Cover, a, b, tol=1e-9):
+    """Mask (n_patches,) of the physical patches whose node lies on the segment a-b [m]:
+    on a mesh line, the only patches with weight there (to clamp or roll an edge)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    x = cover.mesh.nodes[cover.patch_node]
+    d = b - a
+    t = np.clip((x - a) @ d / (d @ d), 0.0, 1.0)
+    scale = np.max(np.ptp(cover.mesh.nodes, axis=0))
+    return np.linalg.norm(a + t[:, None] * d - x, axis=1) <= tol * scale
 
 
 class Record(NamedTuple):
@@ -341,15 +379,17 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         warnings.warn(f"a CG solve missed its tolerance at step {k + 1} (relative residual "
                       f"{float(info.cg_residual[k]):.3g} after {int(info.cg_iterations[k])} iterations)",
                       stacklevel=2)
-    records = {"t": np.asarray(rec.t), "energy": np.asarray(rec.energy)}
+    records = {"t": np.asarray(rec.t), "energy": np.asarray(rec.energy),
+               "newton_residual": np.asarray(info.newton_residual)}
     for j, name in enumerate(S.probe_names):
         records[name] = np.asarray(rec.probes[:, j])
     summary = {
         "scene": scene.name,
         "precision": "float64" if scene.u0.dtype == jnp.float64 else "float32",
         "n_fluid": 0, "n_virtual": 0,
-        "n_patches": S.n_patches, "n_elements": scene.cover.n_elements,
-        "n_dof": S.n_patches * S.model.dofs_per_patch,
+        "n_patches": scene.cover.n_patches, "n_elements": scene.cover.n_elements,
+        "n_dof": scene.cover.n_patches * S.model.dofs_per_patch,
+        "capacity": {"patches": S.n_patches, "elements": int(scene.elements.shape[0])},
         "cover_order": S.model.order,
         "n_steps": n_steps, "dt_s": scene.dt, "t_end_s": float(state.t),
         "compile_s": compile_s, "run_s": run_s, "particle_steps_per_s": 0.0,

@@ -2,6 +2,7 @@
 :class:`jaxfsi.SolidScene` (solid only)."""
 
 from .cantilever import cantilever as cantilever
+from .csm3_beam import csm3_beam as csm3_beam
 from .dam_break import dam_break as dam_break
 from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
 from .oscillating_plate import oscillating_plate as oscillating_plate
@@ -12,4 +13,5 @@ REGISTRY = {
     "dam-break": dam_break,
     "cantilever": cantilever,
     "oscillating-plate": oscillating_plate,
+    "csm3-beam": csm3_beam,
 }

@@ -3,13 +3,16 @@ or may not follow its edges, and the period of a recorded oscillation."""
 
 import numpy as np
 
+from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import elastic
+from ..nmm import run as nmm_run
 from ..scene import rectangle
 
 
-def clamped_beam(length, height, mesh_size, conforming, model: elastic.SolidModel):
-    """Cover of the beam [0, length] x [0, height] and the mask of the DOFs clamped at x = 0.
+def clamped_beam(length, height, mesh_size, conforming, model: elastic.SolidModel, corner=(0.0, 0.0)):
+    """Cover of the beam [0, length] x [0, height] (shifted to start at ``corner``) and the
+    mask of the DOFs clamped at its left end x = corner[0].
 
     The clamp needs the mesh line x = 0 (only the patches of nodes on it have weight
     there); a non-conforming cover (``conforming=False``) is shifted by 0.37 of a cell in y
@@ -18,29 +21,23 @@ def clamped_beam(length, height, mesh_size, conforming, model: elastic.SolidMode
     if not (length > 0 and height > 0 and mesh_size > 0):
         raise ValueError(f"length, height and mesh_size must be positive, got {length}, {height}, "
                          f"{mesh_size}")
+    x0, y0 = corner
     if conforming:
-        size, origin = mesh_size, (0.0, 0.0)
+        size, origin = mesh_size, (x0, y0)
     else:
         size = length / (round(length / mesh_size) + 0.5)
-        origin = (0.0, -0.37 * size)
-    mesh = nmm_cover.structured_mesh((0.0, 0.0), (length, height), size, origin=origin)
-    cover = nmm_cover.build_cover(mesh, rectangle(0.0, 0.0, length, height))
-    x_node = mesh.nodes[cover.patch_node]
+        origin = (x0, y0 - 0.37 * size)
+    mesh = nmm_cover.structured_mesh((x0, y0), (x0 + length, y0 + height), size, origin=origin)
+    cover = nmm_cover.build_cover(mesh, rectangle(x0, y0, x0 + length, y0 + height))
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[np.abs(x_node[:, 0]) <= 1e-9 * length] = True
+    fixed[nmm_run.patches_on(cover, (x0, y0 - size), (x0, y0 + height + size))] = True
     return cover, fixed
 
 
 def period(t, signal):
-    """Mean period [s] from the upward and downward zero crossings of ``signal`` minus
-    its mean (linear interpolation); NaN with fewer than three crossings."""
-    s = np.asarray(signal) - np.mean(signal)
-    k = np.nonzero(np.sign(s[1:]) != np.sign(s[:-1]))[0]
-    k = k[s[k] != 0]
-    if len(k) < 3:
-        return float("nan")
-    tc = t[k] - s[k] * (t[k + 1] - t[k]) / (s[k + 1] - s[k])
-    return float(2 * (tc[-1] - tc[0]) / (len(tc) - 1))
+    """Mean period [s] of ``signal`` over the whole record (:func:`reference.oscillation`);
+    NaN with fewer than three crossings of its mean."""
+    return 1.0 / reference.oscillation(t, signal, (t[0], t[-1]))[2]
 
 
 def energy_drift(energy):
