@@ -82,33 +82,58 @@ def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
                         a.converged & b.converged)
 
 
-def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions):
-    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
-    applied element by element (:func:`elastic.element_matrices`)."""
+class System(NamedTuple):
+    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k), and the
+    inverse of its patch blocks (the preconditioner), constrained rows made identity."""
+
+    A: jax.Array
+    inverse_blocks: jax.Array
+
+
+def system(model, material, Q, elements, free, u, mass_coef, lumped=None) -> System:
+    """Build the :class:`System` at u (for linear elasticity it does not depend on u, so a
+    run builds it once)."""
     n_patches, k = u.shape
+    consistent = mass_coef if lumped is None else 0.0
+    A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
+    blocks = elastic.patch_blocks(A, elements, n_patches, k)
+    if lumped is not None:
+        blocks = blocks + mass_coef * jax.vmap(jnp.diag)(lumped)
+    pair = free[:, :, None] * free[:, None, :]
+    blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
+    return System(A, jnp.linalg.inv(jax.lax.stop_gradient(blocks)))
+
+
+def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
+            force_scale, prebuilt: System | None = None):
+    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
+    applied element by element. Each correction is solved to rtol times the larger of its
+    right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
+    not polished to a relative 1e-10 of its own tiny residual."""
     info = None
     for _ in range(options.newton_iterations):
-        consistent = mass_coef if lumped is None else 0.0
-        A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
-        blocks = elastic.patch_blocks(A, elements, n_patches, k)
-        if lumped is not None:
-            blocks = blocks + mass_coef * jax.vmap(jnp.diag)(lumped)
-        # Constrained DOFs: identity rows and columns in the operator and the blocks.
-        pair = free[:, :, None] * free[:, None, :]
-        blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
+        S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
+                                                         mass_coef, lumped)
 
-        def matvec(w, A=A):
+        def matvec(w, A=S.A):
             w = free * w
             out = elastic.apply_elements(A, elements, w)
             if lumped is not None:
                 out = out + mass_coef * lumped * w
             return free * out + (1 - free) * w
 
-        du, solve_info = cg.solve(matvec, -free * residual(u), cg.block_jacobi(blocks), rtol=options.rtol,
-                                  atol=options.atol, max_iter=options.max_iter)
+        def precondition(r, inverse=S.inverse_blocks):
+            return jnp.einsum("nij,nj->ni", inverse, r)
+
+        du, solve_info = cg.solve(matvec, -free * residual(u), precondition, rtol=options.rtol,
+                                  atol=options.atol + options.rtol * force_scale, max_iter=options.max_iter)
         u = u + free * du
         info = _merge(solve_info, info)
     return u, info, jnp.sqrt(jnp.sum((free * residual(u)) ** 2))
+
+
+def _norm(x):
+    return jnp.sqrt(jnp.sum(x * x))
 
 
 def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverOptions):
@@ -116,14 +141,16 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
     def residual(u):
         return elastic.internal_force(model, material, Q, u) - f_ext
 
-    u, info, res = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options)
+    u, info, res = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options,
+                           _norm(free * f_ext))
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
-                 options: SolverOptions, lumped=None):
+                 options: SolverOptions, lumped=None, prebuilt: System | None = None):
     """One implicit step: M a1 + f_int(u1) = f_ext with Newmark's relations. Returns
-    ``(state, StepInfo)``."""
+    ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
+    (linear elasticity, fixed dt)."""
     beta, gamma = scheme.beta, scheme.gamma
     v0 = scheme.velocity_factor * state.v
     a0 = scheme.velocity_factor * state.a
@@ -138,8 +165,11 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
                 + elastic.internal_force(model, material, Q, u1) - f_ext)
 
     guess = pred + beta * dt * dt * a0
+    f_int = elastic.internal_force(model, material, Q, state.u)
+    scale = (_norm(free * f_ext) + _norm(free * f_int)
+             + _norm(free * elastic.mass_times(model, material, Q, a0, lumped)))
     u1, info, res = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
-                            residual, c, lumped, options)
+                            residual, c, lumped, options, scale, prebuilt)
     a1 = free * accel(u1)
     v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
     return SolidState(u1, v1, a1), StepInfo(info.iterations, info.residual, info.converged, res)

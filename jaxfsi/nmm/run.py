@@ -265,14 +265,25 @@ def initial_state(scene: SolidScene, params) -> State:
     return State(dynamics.SolidState(scene.u0, scene.v0, a0), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
 
 
-def step(scene: SolidScene, params, state: State, dt):
-    """One Newmark step of the solid; returns ``(state, record)``."""
+def prebuilt_system(scene: SolidScene, params, dt):
+    """The Newmark system matrix when it is the same every step (linear elasticity), so a
+    run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration)."""
+    S = scene.structure
+    if S.model.kinematics != "linear":
+        return None
+    c = 1.0 / (S.scheme.beta * dt * dt)
+    return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
+                           _lumped(S, scene, params))
+
+
+def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
+    """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
+    :func:`prebuilt_system` for this dt (optional)."""
     S = scene.structure
     f_ext = external_force(scene, params)
     lumped = _lumped(S, scene, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
-                                        scene.free,
-                                        f_ext, state.solid, dt, S.options, lumped)
+                                        scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt)
     new = State(solid, state.step + 1, state.t + dt)
     return new, _record(scene, params, new, f_ext, lumped, info)
 
@@ -297,9 +308,11 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
     if n_steps % chunk:
         raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
 
+    prebuilt = prebuilt_system(scene, params, dt)
+
     @jax.checkpoint
     def run_chunk(state, _):
-        return jax.lax.scan(lambda s, _: step(scene, params, s, dt), state, None, length=chunk)
+        return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt), state, None, length=chunk)
 
     state, records = jax.lax.scan(run_chunk, state, None, length=n_steps // chunk)
     return state, jax.tree.map(lambda r: r.reshape((n_steps,) + r.shape[2:]), records)
@@ -309,7 +322,8 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
 def _compiled(S: SolidStructure, n: int):
     def run(scene, params, state):
         dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        return jax.lax.scan(lambda s, _: step(scene, params, s, dt), state, None, length=n)
+        prebuilt = prebuilt_system(scene, params, dt)
+        return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt), state, None, length=n)
 
     return jax.jit(run)
 
