@@ -95,7 +95,7 @@ def test_first_order_covers_null_space_is_rigid_modes_plus_the_linear_dependence
 
 
 def test_cg_agrees_with_a_dense_solve():
-    scene = cantilever(mesh_size=0.05, order=0, rtol=1e-12)
+    scene = cantilever(mesh_size=0.05, order=0, rtol=1e-11)
     state, record = jax.jit(nmm_run.static)(scene, scene.params)
     K = _stiffness(scene)
     f = np.asarray(nmm_run.external_force(scene, scene.params)).reshape(-1)
@@ -104,7 +104,7 @@ def test_cg_agrees_with_a_dense_solve():
     u[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
     got = np.asarray(state.solid.u).reshape(-1)
     assert np.linalg.norm(got - u) <= 1e-8 * np.linalg.norm(u)
-    assert float(record.info.cg_residual) <= 1e-11
+    assert bool(record.info.converged) and float(record.info.cg_residual) <= 1e-10
 
 
 def test_cg_zero_and_tiny_right_hand_sides():

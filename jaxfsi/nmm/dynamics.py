@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from . import cg, elastic
+from . import coarse as coarse_mod
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,16 +84,18 @@ def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
 
 
 class System(NamedTuple):
-    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k), and the
-    inverse of its patch blocks (the preconditioner), constrained rows made identity."""
+    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k), the inverse
+    of its patch blocks (constrained rows made identity) and, optionally, the coarse space
+    of the two-level preconditioner (:mod:`.coarse`)."""
 
     A: jax.Array
     inverse_blocks: jax.Array
+    coarse: coarse_mod.CoarseSpace | None
 
 
-def system(model, material, Q, elements, free, u, mass_coef, lumped=None) -> System:
+def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None) -> System:
     """Build the :class:`System` at u (for linear elasticity it does not depend on u, so a
-    run builds it once)."""
+    run builds it once); with ``aggregates``, the coarse space too."""
     n_patches, k = u.shape
     consistent = mass_coef if lumped is None else 0.0
     A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
@@ -101,11 +104,15 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None) -> Sys
         blocks = blocks + mass_coef * jax.vmap(jnp.diag)(lumped)
     pair = free[:, :, None] * free[:, None, :]
     blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
-    return System(A, jnp.linalg.inv(jax.lax.stop_gradient(blocks)))
+    coarse = None
+    if aggregates is not None:
+        diagonal = None if lumped is None else mass_coef * lumped
+        coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
+    return System(A, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse)
 
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
-            force_scale, prebuilt: System | None = None):
+            force_scale, prebuilt: System | None = None, aggregates=None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
     applied element by element. Each correction is solved to rtol times the larger of its
     right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
@@ -113,7 +120,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     info = None
     for _ in range(options.newton_iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
-                                                         mass_coef, lumped)
+                                                         mass_coef, lumped, aggregates)
 
         def matvec(w, A=S.A):
             w = free * w
@@ -122,8 +129,11 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
                 out = out + mass_coef * lumped * w
             return free * out + (1 - free) * w
 
-        def precondition(r, inverse=S.inverse_blocks):
-            return jnp.einsum("nij,nj->ni", inverse, r)
+        def precondition(r, S=S):
+            z = jnp.einsum("nij,nj->ni", S.inverse_blocks, r)
+            if S.coarse is not None:
+                z = z + free * coarse_mod.correction(S.coarse, free * r)
+            return z
 
         du, solve_info = cg.solve(matvec, -free * residual(u), precondition, rtol=options.rtol,
                                   atol=options.atol + options.rtol * force_scale, max_iter=options.max_iter)
@@ -136,18 +146,18 @@ def _norm(x):
     return jnp.sqrt(jnp.sum(x * x))
 
 
-def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverOptions):
+def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverOptions, aggregates=None):
     """u with f_int(u) = f_ext on the free DOFs. Returns ``(u, StepInfo)``."""
     def residual(u):
         return elastic.internal_force(model, material, Q, u) - f_ext
 
     u, info, res = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options,
-                           _norm(free * f_ext))
+                           _norm(free * f_ext), aggregates=aggregates)
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
-                 options: SolverOptions, lumped=None, prebuilt: System | None = None):
+                 options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None):
     """One implicit step: M a1 + f_int(u1) = f_ext with Newmark's relations. Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
     (linear elasticity, fixed dt)."""
@@ -169,7 +179,7 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     scale = (_norm(free * f_ext) + _norm(free * f_int)
              + _norm(free * elastic.mass_times(model, material, Q, a0, lumped)))
     u1, info, res = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
-                            residual, c, lumped, options, scale, prebuilt)
+                            residual, c, lumped, options, scale, prebuilt, aggregates)
     a1 = free * accel(u1)
     v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
     return SolidState(u1, v1, a1), StepInfo(info.iterations, info.residual, info.converged, res)

@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import cg, dynamics, elastic, geometry
+from . import cg, coarse, dynamics, elastic, geometry
 from .cover import Cover
 
 
@@ -51,6 +51,7 @@ class SolidScene(eqx.Module):
     load_points: elastic.Points
     load_forces: jax.Array
     probes: elastic.Points
+    aggregates: coarse.Aggregates | None
     u0: jax.Array
     v0: jax.Array
     params: elastic.Material
@@ -112,7 +113,7 @@ def rigid_modes(cover: Cover, model: elastic.SolidModel):
 def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: elastic.Material,
                      fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
                      u0=None, v0=None, save_every=None, metrics=None, info=None, spare_patches=0,
-                     spare_elements=0) -> SolidScene:
+                     spare_elements=0, coarse_groups="auto") -> SolidScene:
     """Assemble a solid scene.
 
     Args:
@@ -124,6 +125,8 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
       spare_patches, spare_elements: unused capacity for patches and manifold elements that
         a crack will split off (masked: their DOFs fixed at zero, their quadrature
         weights zero), so that growing a crack never changes an array's shape.
+      coarse_groups: aggregates of the two-level preconditioner ("auto": one per 8 patches,
+        at most 400; 0: block Jacobi alone).
     """
     if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
             and spare_patches >= 0 and spare_elements >= 0):
@@ -160,6 +163,11 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         return jnp.asarray(np.concatenate([values, np.zeros((spare_patches, k))]), dtype)
 
     free = np.concatenate([~fixed, np.zeros((spare_patches, k), bool)])
+    if coarse_groups == "auto":
+        coarse_groups = min(max(cover.n_patches // 8, 1), 400)
+    if not (isinstance(coarse_groups, int) and coarse_groups >= 0):
+        raise ValueError(f"coarse_groups must be 'auto' or a non-negative integer, got {coarse_groups!r}")
+    agg = coarse.aggregates(cover, k, coarse_groups, spare_patches) if coarse_groups else None
     return SolidScene(
         name=name, structure=structure, cover=cover,
         quadrature=_spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
@@ -168,7 +176,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
                              jnp.int32),
         free=jnp.asarray(free, dtype), load_points=elastic.probe(cover, load_x),
         load_forces=jnp.asarray(load_f, dtype), probes=elastic.probe(cover, probe_x),
-        u0=padded(u0), v0=padded(v0),
+        aggregates=agg, u0=padded(u0), v0=padded(v0),
         params=material, dt=dt, t_end=t_end,
         save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
         info=tuple((info or {}).items()),
@@ -273,7 +281,7 @@ def prebuilt_system(scene: SolidScene, params, dt):
         return None
     c = 1.0 / (S.scheme.beta * dt * dt)
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
-                           _lumped(S, scene, params))
+                           _lumped(S, scene, params), scene.aggregates)
 
 
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
@@ -283,7 +291,8 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
     f_ext = external_force(scene, params)
     lumped = _lumped(S, scene, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
-                                        scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt)
+                                        scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
+                                        scene.aggregates)
     new = State(solid, state.step + 1, state.t + dt)
     return new, _record(scene, params, new, f_ext, lumped, info)
 
@@ -293,7 +302,7 @@ def static(scene: SolidScene, params):
     S = scene.structure
     f_ext = external_force(scene, params)
     u, info = dynamics.static_solve(S.model, params, scene.quadrature, scene.elements, scene.free,
-                                    f_ext, scene.u0, S.options)
+                                    f_ext, scene.u0, S.options, scene.aggregates)
     zero = jnp.zeros_like(u)
     state = State(dynamics.SolidState(u, zero, zero), jnp.int32(1), jnp.zeros((), u.dtype))
     return state, _record(scene, params, state, f_ext, None, info)
