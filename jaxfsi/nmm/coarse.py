@@ -4,7 +4,7 @@ Block Jacobi alone leaves the smooth, low-energy modes (bending of a slender bod
 which then needs hundreds of iterations. The coarse space groups the physical patches into
 aggregates (boxes of the mesh) and gives each aggregate its three rigid modes; the coarse
 matrix A_c = P^T A P is assembled from the element matrices (dense: a few hundred
-aggregates) and pseudo-inverted (eigh) once per system. The preconditioner is additive,
+aggregates) and factorised (Cholesky) once per system. The preconditioner is additive,
 z = B^-1 r + P A_c^-1 P^T r, symmetric positive definite, so PCG stays PCG.
 """
 
@@ -45,8 +45,10 @@ def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: 
         modes[:, 3, 2], modes[:, 4, 2] = -1.0, 1.0  # A = [[0, -1], [1, 0]]
         # and A constant over the aggregate, d = 0: the local form of the linear
         # dependence of linear covers (near-null modes that stall CG otherwise).
+        # One aggregate goes without them: their sum over all aggregates (A = B
+        # everywhere, d = 0) is the global linear dependence, a null mode of A_c.
         for j in range(4):
-            modes[:, 2 + j, 3 + j] = 1.0
+            modes[group > 0, 2 + j, 3 + j] = 1.0
     group = np.concatenate([group, np.zeros(spare_patches, np.int64)])
     modes = np.concatenate([modes, np.zeros((spare_patches, dofs_per_patch, n_modes))])
     dtype = jnp.result_type(float)
@@ -54,14 +56,14 @@ def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: 
 
 
 class CoarseSpace(eqx.Module):
-    """The constrained prolongation (n_patches, k, m), the groups, and the pseudo-inverse
-    of A_c (m n_groups, m n_groups) as eigenvectors and inverted eigenvalues (zero on its
-    null space: with linear covers the global linear dependence makes A_c singular)."""
+    """The constrained prolongation (n_patches, k, m), the groups, and the inverse of
+    A_c + delta I (m n_groups, m n_groups), delta = 1e-10 max diag(A_c), from its Cholesky
+    factor (applied as a dense product: XLA's triangular solves are slow on CPU). The shift
+    only matters on empty rows (aggregates without a free DOF, where P^T r is zero)."""
 
     P: jax.Array
     group: jax.Array
-    vectors: jax.Array
-    inverse_values: jax.Array
+    inverse: jax.Array
 
 
 def coarse_space(agg: Aggregates, A, elements, free, diagonal=None) -> CoarseSpace:
@@ -85,15 +87,16 @@ def coarse_space(agg: Aggregates, A, elements, free, diagonal=None) -> CoarseSpa
         own = jnp.einsum("pkm,pk,pkn->pmn", P, jax.lax.stop_gradient(diagonal), P)
         idx = m * agg.group[:, None] + modes
         Ac = Ac.at[idx[:, :, None], idx[:, None, :]].add(own)
-    values, vectors = jnp.linalg.eigh(0.5 * (Ac + Ac.T))
-    keep = values > 1e-10 * jnp.max(values)
-    return CoarseSpace(P, agg.group, vectors, jnp.where(keep, 1.0 / jnp.where(keep, values, 1.0), 0.0))
+    shift = 1e-10 * jnp.max(jnp.diagonal(Ac))
+    Ac = 0.5 * (Ac + Ac.T) + shift * jnp.eye(nc, dtype=Ac.dtype)
+    factor = jnp.linalg.cholesky(Ac)
+    return CoarseSpace(P, agg.group, jax.scipy.linalg.cho_solve((factor, True), jnp.eye(nc, dtype=Ac.dtype)))
 
 
 def correction(C: CoarseSpace, r):
     """P A_c^-1 P^T r (n_patches, k)."""
     m = C.P.shape[2]
-    n_groups = C.vectors.shape[0] // m
+    n_groups = C.inverse.shape[0] // m
     rc = jax.ops.segment_sum(jnp.einsum("pkm,pk->pm", C.P, r), C.group, n_groups).reshape(-1)
-    y = (C.vectors @ (C.inverse_values * (C.vectors.T @ rc))).reshape(n_groups, m)
+    y = (C.inverse @ rc).reshape(n_groups, m)
     return jnp.einsum("pkm,pm->pk", C.P, y[C.group])
