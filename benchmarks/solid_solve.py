@@ -22,6 +22,7 @@ and the relative difference of the CG and spsolve static solutions. float64 thro
 
 import argparse
 import datetime
+import hashlib
 import json
 import os
 import platform
@@ -46,20 +47,25 @@ CASES = [
 ]
 CHUNK = 10          # Newmark steps a compiled chunk
 REL_DIFF_OK = 1e-6  # CG against spsolve: above this the row is wrong
+MIN_TIMING_S = 2.0  # small cases: repeat a timing until this much time is spent
 
 
 def log(msg):
     print(msg, file=sys.stderr, flush=True)
 
 
-def best_of(fn, repeats):
-    """(best wall time [s], last result) of ``fn()`` over ``repeats`` calls."""
-    best, out = None, None
-    for _ in range(repeats):
+def best_of(fn, repeats, budget_s=MIN_TIMING_S):
+    """(best wall time [s], last result) of ``fn()`` over at least ``repeats`` calls, more
+    (up to 25) while they take under ``budget_s`` in all: on a shared machine a single
+    call can be slowed many times over, and the best of many is the stable figure."""
+    best, out, total, n = None, None, 0.0, 0
+    while n < repeats or (total < budget_s and n < 25):
         t0 = time.perf_counter()
         out = fn()
         elapsed = time.perf_counter() - t0
         best = elapsed if best is None else min(best, elapsed)
+        total += elapsed
+        n += 1
     return best, out
 
 
@@ -106,8 +112,11 @@ def measure_case(label, order, length, height, cells, repeats):
     setup_s = time.perf_counter() - t0
     S = scene.structure
     k = S.model.dofs_per_patch
-    n_dof = S.n_patches * k
-    log(f"[{tag}] {S.n_patches} patches, {n_dof} DOFs, {scene.cover.n_elements} elements, "
+    n_patches = scene.cover.n_patches  # S.n_patches counts spare capacity too
+    n_dof = n_patches * k
+    agg = getattr(scene, "aggregates", None)
+    precond = "block Jacobi" if agg is None else f"block Jacobi + coarse ({agg.n_groups} aggregates)"
+    log(f"[{tag}] {n_patches} patches, {n_dof} DOFs, {scene.cover.n_elements} elements, "
         f"setup {setup_s:.1f} s; static solve")
 
     # Static: compile once, best of `repeats` solves.
@@ -149,9 +158,16 @@ def measure_case(label, order, length, height, cells, repeats):
     dynamic_setup_s = time.perf_counter() - t0
 
     def chunk(scene, params, state):
+        # As nmm_run.simulate runs a chunk: the (linear) Newmark system built once a chunk.
         dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        return jax.lax.scan(lambda s, _: nmm_run.step(scene, params, s, dt), state, None,
+        prebuilt = nmm_run.prebuilt_system(scene, params, dt)
+        return jax.lax.scan(lambda s, _: nmm_run.step(scene, params, s, dt, prebuilt), state, None,
                             length=CHUNK)
+
+    build = jax.jit(lambda scene, params: nmm_run.prebuilt_system(
+        scene, params, jnp.asarray(scene.dt, scene.u0.dtype)))
+    jax.block_until_ready(build(dyn, dyn.params))  # compile
+    system_s, _ = best_of(lambda: jax.block_until_ready(build(dyn, dyn.params)), repeats)
 
     t0 = time.perf_counter()
     run_chunk = jax.jit(chunk).lower(dyn, dyn.params, state0).compile()
@@ -159,7 +175,7 @@ def measure_case(label, order, length, height, cells, repeats):
     state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state0))  # warm-up
     times, iters, converged = [], [int(np.max(records.info.cg_iterations))], \
         [bool(np.all(records.info.converged))]
-    for _ in range(repeats):
+    while len(times) < repeats or (sum(times) < MIN_TIMING_S and len(times) < 25):
         t0 = time.perf_counter()
         state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state))
         times.append(time.perf_counter() - t0)
@@ -178,9 +194,11 @@ def measure_case(label, order, length, height, cells, repeats):
         "mesh_size_m": h,
         "n_dof": n_dof,
         "n_free_dof": int(free.sum()),
-        "n_patches": S.n_patches,
+        "n_patches": n_patches,
         "n_elements": scene.cover.n_elements,
         "precision": "float64" if scene.u0.dtype == jnp.float64 else "float32",
+        "preconditioner": precond,
+        "cg_rtol": S.options.rtol,
         "setup_s": setup_s,
         "static_compile_s": static_compile_s,
         "static_s": static_s,
@@ -190,9 +208,10 @@ def measure_case(label, order, length, height, cells, repeats):
         "dynamic_setup_s": dynamic_setup_s,
         "dt_s": dyn.dt,
         "step_compile_s": step_compile_s,
+        "system_build_s": system_s,
         "step_s": step_s,
         "step_s_mean": sum(times) / len(times) / CHUNK,
-        "steps_timed": CHUNK * repeats,
+        "steps_timed": CHUNK * len(times),
         "cg_iterations_step_max": max(iters),
         "cg_iterations_step_max_timed": max(iters[1:]),
         "cg_iterations_step_first_chunk": iters[0],
@@ -221,11 +240,15 @@ def write_markdown(result, rows):
         "# Solid solve: NMM static solve and Newmark step against scipy spsolve (cantilever)",
         "",
         f"{result['date']}, {result['machine']}, jax {result['jax_version']}, scipy "
-        f"{result['scipy_version']}, {result['precision']}" + (" (--quick)" if result["quick"] else ""),
+        f"{result['scipy_version']}, {result['precision']}" + (" (--quick)" if result["quick"] else "")
+        + ("" if result["complete"] else " (INCOMPLETE: the run stopped before its last case)"),
         "",
         f"jaxfsi at {result['git_commit']}"
-        + (f" with {', '.join(result['jaxfsi_modified'])} modified" if result["jaxfsi_modified"] else "")
-        + f"; solver: {result['cg']}",
+        + (f" with {', '.join(result['jaxfsi_modified'])} modified (diff sha1 "
+           f"{result['jaxfsi_diff_sha1']})" if result["jaxfsi_modified"] else "")
+        + f"; solver: {result['cg']} Preconditioner: "
+        + ", ".join(sorted({r['preconditioner'] for r in rows}))
+        + f"; CG rtol {', '.join(sorted({format(r['cg_rtol'], 'g') for r in rows}))}.",
         "",
         "| case | DOFs | patches | elements | static [s] | CG it. static | step [s] | "
         "CG it. step (max) | spsolve [s] | assembly [s] | spsolve / step | rel. diff CG vs spsolve | "
@@ -255,21 +278,34 @@ def write_markdown(result, rows):
         lines.append(f"Target, order {order} (Newmark step faster than scipy spsolve at every "
                      f"size, spsolve / step > 1): {verdict}; ratios {sizes}.")
         lines.append("")
-    bad = [r["case"] for r in rows if r["rel_diff_ok"] is False]
-    bad += [r["case"] for r in rows if not (r["cg_converged_static"] and r["cg_converged_steps"]
-                                            and r["dynamic_finite"])]
-    if bad:
-        lines += [f"Rows to distrust (CG vs spsolve above {REL_DIFF_OK:g}, a CG solve that "
-                  f"missed its tolerance, or a non-finite step): {', '.join(sorted(set(bad)))}.", ""]
     for r in rows:
+        notes = []
+        if r["rel_diff_ok"] is False:
+            notes.append(f"WRONG ROW: CG and spsolve differ by {r['rel_diff_vs_spsolve']:.2g} "
+                         f"(more than {REL_DIFF_OK:g})")
+        if not r["cg_converged_static"]:
+            notes.append(f"the static CG reports converged = false (true relative residual "
+                         f"{r['cg_residual_static']:.2g} after {r['cg_iterations_static']} "
+                         f"iterations, against rtol {r['cg_rtol']:g})"
+                         + ("" if r["rel_diff_vs_spsolve"] is None else
+                            f", yet it agrees with spsolve to {r['rel_diff_vs_spsolve']:.1e}"))
+        if not r["cg_converged_steps"]:
+            notes.append("a Newmark step's CG reports converged = false")
+        if not r["dynamic_finite"]:
+            notes.append("the dynamic run went non-finite")
         if r["scipy_note"]:
-            lines += [f"{r['case']}: {r['scipy_note']}.", ""]
+            notes.append(r["scipy_note"])
+        if notes:
+            lines += [f"{r['case']}: " + "; ".join(notes) + ".", ""]
     lines += [
         "static: one compiled static solve (the solver's matrix-free PCG, element by element, "
-        "rtol 1e-10 on the relative residual), best of the repeats. step: one average-acceleration "
+        "rtol 1e-10 on the relative residual), best of the repeats (at least 3, more while they "
+        f"take under {MIN_TIMING_S:g} s in all). step: one average-acceleration "
         f"Newmark step (dt = Euler-Bernoulli first-mode period / 100, the beam released from "
-        f"its static deflection), best compiled chunk of {CHUNK} steps / {CHUNK}, after a warm-up "
-        "chunk; CG it. step is the most iterations of any step run. spsolve: "
+        f"its static deflection), best compiled chunk of {CHUNK} steps / {CHUNK} (the same repeat rule), "
+        f"after a "
+        "warm-up chunk, the Newmark system (element matrices, preconditioner) built once a chunk as "
+        "`simulate` does; CG it. step is the most iterations of any step run. spsolve: "
         "`scipy.sparse.linalg.spsolve` (SuperLU, COLAMD ordering) of K_ff u_f = f_f on the "
         "free DOFs, the call only, best of the repeats; assembly: the element matrices "
         "(`elastic.element_matrices`, compiled) and the CSC matrix of the free DOFs. setup: the "
@@ -289,12 +325,21 @@ def provenance():
     def git(*a):
         try:
             return subprocess.run(["git", *a], cwd=root, capture_output=True, text=True,
-                                  check=True).stdout.strip()
+                                  check=True).stdout
         except (OSError, subprocess.CalledProcessError):
             return None
 
-    status = git("status", "--porcelain", "--", "jaxfsi")
-    return git("rev-parse", "--short", "HEAD"), sorted(l[3:] for l in (status or "").splitlines())
+    head = (git("rev-parse", "--short", "HEAD") or "").strip() or None
+    status = git("status", "--porcelain", "-uall", "--", "jaxfsi") or ""
+    modified = sorted(line[3:] for line in status.splitlines() if line.strip())
+    digest = None
+    if modified:
+        h = hashlib.sha1((git("diff", "HEAD", "--", "jaxfsi") or "").encode())
+        for line in status.splitlines():
+            if line.startswith("??") and (root / line[3:]).is_file():
+                h.update((root / line[3:]).read_bytes())  # untracked files too
+        digest = h.hexdigest()[:12]
+    return head, modified, digest
 
 
 def main():
@@ -307,12 +352,13 @@ def main():
     jax.config.update("jax_enable_x64", True)
     import scipy
 
-    from jaxfsi.nmm import cg
+    # Import the solver before reading the work tree's state (it is being worked on).
+    from jaxfsi.nmm import cg, elastic, run  # noqa: F401
+    from jaxfsi.scenes import cantilever  # noqa: F401
 
-    commit, modified = provenance()
+    commit, modified, digest = provenance()
     repeats = 2 if args.quick else 3
     cases = [c for c in CASES if not args.quick or c[0] == "1e3"]
-    rows = [measure_case(*c, repeats=repeats) for c in cases]
     result = {
         "benchmark": "solid_solve",
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
@@ -324,15 +370,21 @@ def main():
         "precision": "float64",
         "git_commit": commit,
         "jaxfsi_modified": modified,
+        "jaxfsi_diff_sha1": digest,
         "cg": cg.__doc__.strip().splitlines()[0],
         "repeats": repeats,
         "chunk_steps": CHUNK,
-        "rows": rows,
+        "complete": False,
+        "rows": [],
     }
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "solid_solve.json").write_text(json.dumps(result, indent=2))
-    print("\n".join(write_markdown(result, rows)))
-
+    for case in cases:
+        result["rows"].append(measure_case(*case, repeats=repeats))
+        result["complete"] = len(result["rows"]) == len(cases)
+        # Written after every case: a long run that is stopped keeps what it measured.
+        (RESULTS / "solid_solve.json").write_text(json.dumps(result, indent=2))
+        lines = write_markdown(result, result["rows"])
+    print("\n".join(lines))
 
 if __name__ == "__main__":
     main()
