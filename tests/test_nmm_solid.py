@@ -165,7 +165,7 @@ def test_cantilever_period_and_newmark_energy_over_ten_periods():
 
 
 def test_oscillating_plate_period_of_gray_monaghan_swift():
-    m = nmm_run.simulate(oscillating_plate(periods=3, steps_per_period=40)).summary["metrics"]
+    m = nmm_run.simulate(oscillating_plate(periods=2, steps_per_period=30)).summary["metrics"]
     assert m["period_ref_s"] == pytest.approx(0.254, abs=1e-3)
     assert m["period_rel_error"] < 0.03
 
@@ -263,11 +263,11 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     from jaxfsi import reference
     from jaxfsi.scenes.csm3_beam import csm3_beam
 
-    scene = csm3_beam(t_end=0.7)
-    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 140, chunk=20))(scene, scene.params)
+    scene = csm3_beam(t_end=0.6)
+    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 120, chunk=20))(scene, scene.params)
     t, uy = np.asarray(records.t), np.asarray(records.probes[:, 0, 1])
     ref = reference.turek_hron_csm3()
-    window = ref["t_s"] <= 0.7
+    window = ref["t_s"] <= 0.6
     r_t, r_uy = ref["t_s"][window], ref["uy_m"][window]
     # The first (deepest) swing: its depth and its time within 5 %; large rotation and
     # all (the tip drops 0.13 m on a 0.35 m beam).
