@@ -1,4 +1,4 @@
-"""Block-Jacobi-preconditioned conjugate gradients, matrix-free, differentiated implicitly.
+"""Preconditioned conjugate gradients, matrix-free, differentiated implicitly.
 
 :func:`solve` wraps the iteration in ``lax.custom_linear_solve`` (symmetric), so reverse
 mode solves the transposed (same) system instead of unrolling the iterations: no

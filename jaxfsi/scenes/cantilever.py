@@ -3,6 +3,7 @@
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -63,7 +64,10 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
                                       metrics=_static_metrics(ref), info=info)
     if not dynamic:
         return static
-    state, _ = nmm_run.static(static, material)
+    state, record = jax.jit(nmm_run.static)(static, material)
+    if not bool(record.info.converged):
+        raise RuntimeError(f"the static solve for the initial deflection missed its tolerance (relative "
+                           f"residual {float(record.info.cg_residual):.3g}); loosen rtol or refine")
     period_ref = euler_bernoulli_period(length, height, E, rho, nu, plane)
     dt = period_ref / steps_per_period
     return nmm_run.make_solid_scene(
