@@ -8,7 +8,8 @@ row a size with first-order covers (order 1, 6 DOF a patch). On each mesh, side 
   a few repeats;
 * ``step_s``: one average-acceleration Newmark step (the beam released from its static
   deflection, dt = first-mode period / 100), best compiled chunk of 10 steps / 10, after a
-  warm-up chunk;
+  warm-up chunk, the Newmark system built once beforehand as ``simulate`` does (timed
+  apart as ``system_build_s``);
 * ``scipy_spsolve_s``: ``scipy.sparse.linalg.spsolve`` (SuperLU) of the same static system
   K_ff u_f = f_f, the stiffness assembled from ``elastic.element_matrices``; the call
   only, best of a few repeats (assembly timed apart as ``scipy_assembly_s``);
@@ -157,27 +158,26 @@ def measure_case(label, order, length, height, cells, repeats):
     state0 = jax.block_until_ready(nmm_run.initial_state(dyn, dyn.params))
     dynamic_setup_s = time.perf_counter() - t0
 
-    def chunk(scene, params, state):
-        # As nmm_run.simulate runs a chunk: the (linear) Newmark system built once a chunk.
+    def chunk(scene, params, state, prebuilt):
+        # As nmm_run.simulate runs a chunk: the (linear) Newmark system built once a run.
         dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        prebuilt = nmm_run.prebuilt_system(scene, params, dt)
         return jax.lax.scan(lambda s, _: nmm_run.step(scene, params, s, dt, prebuilt), state, None,
                             length=CHUNK)
 
     build = jax.jit(lambda scene, params: nmm_run.prebuilt_system(
         scene, params, jnp.asarray(scene.dt, scene.u0.dtype)))
-    jax.block_until_ready(build(dyn, dyn.params))  # compile
+    prebuilt = jax.block_until_ready(build(dyn, dyn.params))  # compile
     system_s, _ = best_of(lambda: jax.block_until_ready(build(dyn, dyn.params)), repeats)
 
     t0 = time.perf_counter()
-    run_chunk = jax.jit(chunk).lower(dyn, dyn.params, state0).compile()
+    run_chunk = jax.jit(chunk).lower(dyn, dyn.params, state0, prebuilt).compile()
     step_compile_s = time.perf_counter() - t0
-    state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state0))  # warm-up
+    state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state0, prebuilt))  # warm-up
     times, iters, converged = [], [int(np.max(records.info.cg_iterations))], \
         [bool(np.all(records.info.converged))]
     while len(times) < repeats or (sum(times) < MIN_TIMING_S and len(times) < 25):
         t0 = time.perf_counter()
-        state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state))
+        state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state, prebuilt))
         times.append(time.perf_counter() - t0)
         iters.append(int(np.max(records.info.cg_iterations)))
         converged.append(bool(np.all(records.info.converged)))
@@ -251,15 +251,15 @@ def write_markdown(result, rows):
         + f"; CG rtol {', '.join(sorted({format(r['cg_rtol'], 'g') for r in rows}))}.",
         "",
         "| case | DOFs | patches | elements | static [s] | CG it. static | step [s] | "
-        "CG it. step (max) | spsolve [s] | assembly [s] | spsolve / step | rel. diff CG vs spsolve | "
-        "setup [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "CG it. step (max) | system [s] | spsolve [s] | assembly [s] | spsolve / step | "
+        "rel. diff CG vs spsolve | setup [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['case']} | {r['n_dof']} | {r['n_patches']} | {r['n_elements']} | "
             f"{fmt(r['static_s'])} | {r['cg_iterations_static']} | {fmt(r['step_s'])} | "
-            f"{r['cg_iterations_step_max']} | {fmt(r['scipy_spsolve_s'])} | "
+            f"{r['cg_iterations_step_max']} | {fmt(r['system_build_s'])} | {fmt(r['scipy_spsolve_s'])} | "
             f"{fmt(r['scipy_assembly_s'])} | {fmt(r['spsolve_over_step'], '.2f')} | "
             f"{fmt(r['rel_diff_vs_spsolve'], '.1e')} | {r['setup_s']:.1f} |"
         )
@@ -304,8 +304,9 @@ def write_markdown(result, rows):
         f"Newmark step (dt = Euler-Bernoulli first-mode period / 100, the beam released from "
         f"its static deflection), best compiled chunk of {CHUNK} steps / {CHUNK} (the same repeat rule), "
         f"after a "
-        "warm-up chunk, the Newmark system (element matrices, preconditioner) built once a chunk as "
-        "`simulate` does; CG it. step is the most iterations of any step run. spsolve: "
+        "warm-up chunk, the Newmark system (element matrices, preconditioner) built once a run as "
+        "`simulate` does (its time is system [s]); CG it. step is the most iterations of any "
+        "step run. spsolve: "
         "`scipy.sparse.linalg.spsolve` (SuperLU, COLAMD ordering) of K_ff u_f = f_f on the "
         "free DOFs, the call only, best of the repeats; assembly: the element matrices "
         "(`elastic.element_matrices`, compiled) and the CSC matrix of the free DOFs. setup: the "

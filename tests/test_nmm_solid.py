@@ -274,3 +274,90 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     assert uy.min() == pytest.approx(r_uy.min(), rel=0.05)
     assert t[np.argmin(uy)] == pytest.approx(r_t[np.argmin(r_uy)], rel=0.05)
     assert float(np.max(records.info.newton_residual)) < 1e-6
+
+
+def _two_level_condition_number(scene):
+    """kappa of the two-level preconditioned stiffness on the free DOFs (dense, small)."""
+    m = scene.structure.model
+    S = dynamics.system(m, scene.params, scene.quadrature, scene.elements, scene.free, scene.u0, 0.0,
+                        None, scene.aggregates)
+    matvec, precondition = dynamics.operator(S, scene.elements, scene.free)
+    n, k = scene.u0.shape
+    free = np.asarray(scene.free).reshape(-1) > 0
+
+    def dense(fn):
+        columns = jax.vmap(lambda e: fn(e.reshape(n, k)).reshape(-1))(jnp.eye(n * k))
+        return np.asarray(columns)[np.ix_(free, free)]
+
+    A, B = dense(matvec), dense(precondition)
+    w, V = np.linalg.eigh(0.5 * (B + B.T))
+    assert w.min() > 0  # the preconditioner is SPD on the free DOFs
+    L = V * np.sqrt(w)
+    ev = np.linalg.eigvalsh(L.T @ A @ L)
+    return ev[-1] / ev[0]
+
+
+def test_linear_cover_coarse_space_needs_its_linear_gradient_modes():
+    # A_i linear over an aggregate with d_i = 0 gives the field sum_i w_i A_i (x - x_i), the
+    # interpolation error of a quadratic: near-null. The coarse space carries these modes.
+    scene = cantilever(mesh_size=0.05, order=1)
+    full = _two_level_condition_number(scene)
+    agg = scene.aggregates
+    without = eqx.tree_at(lambda s: s.aggregates, scene,
+                          eqx.tree_at(lambda a: a.modes, agg, agg.modes[:, :, :7]))
+    assert full < 100 and _two_level_condition_number(without) > 1e3
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_element_matrix_forces_equal_the_quadrature_forces(order):
+    scene = cantilever(mesh_size=0.05, order=order)
+    m, p, Q, el = scene.structure.model, scene.params, scene.quadrature, scene.elements
+    u, v = jax.random.normal(jax.random.key(0), (2,) + scene.u0.shape) * 1e-4
+    f = nmm_run.external_force(scene, p)
+
+    @jax.jit
+    def both(u, v):
+        S = dynamics.system(m, p, Q, el, scene.free, scene.u0, 1e6, keep_parts=True)
+        f_int, m_times = dynamics.forces(m, p, Q, el, None, S)
+        state = dynamics.SolidState(u, v, jnp.zeros_like(u))
+        return ((f_int(u), m_times(v), dynamics.energy(m, p, Q, state, f, None, el, S)),
+                (elastic.internal_force(m, p, Q, u), elastic.mass_times(m, p, Q, v),
+                 dynamics.energy(m, p, Q, state, f)))
+
+    by_matrices, by_quadrature = both(u, v)
+    for a, b in zip(by_matrices, by_quadrature):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10 * float(jnp.abs(b).max()))
+
+
+def _recycling(scene, size):
+    import dataclasses
+
+    options = dataclasses.replace(scene.structure.options, recycle=size)
+    return dataclasses.replace(scene, structure=dataclasses.replace(scene.structure, options=options))
+
+
+def test_recycled_guesses_change_the_cost_not_the_answer_nor_its_gradient():
+    base = cantilever(mesh_size=0.05, order=0, dynamic=True, steps_per_period=25)
+    E0 = float(base.params.E[0])
+
+    def final_tip(scene):
+        def run(E_value):
+            params = eqx.tree_at(lambda m: m.E, scene.params, jnp.atleast_1d(E_value))
+            _, rec = nmm_run.rollout(scene, params, 50, chunk=10)
+            return rec.probes[-1, 0, 1], rec
+
+        return run
+
+    runs = {size: jax.jit(jax.value_and_grad(final_tip(_recycling(base, size)), has_aux=True))(E0)
+            for size in (0, 8)}
+    (_, plain), g_plain = runs[0]
+    (_, recycled), g_recycled = runs[8]
+    assert bool(np.all(recycled.info.converged)) and bool(np.all(plain.info.converged))
+    np.testing.assert_allclose(np.asarray(recycled.probes), np.asarray(plain.probes), rtol=1e-7,
+                               atol=1e-7 * float(np.abs(plain.probes).max()))
+    assert float(g_recycled) == pytest.approx(float(g_plain), rel=1e-6)
+    assert int(np.sum(recycled.info.cg_iterations)) < 0.9 * int(np.sum(plain.info.cg_iterations))
+    tip = jax.jit(lambda E_value: final_tip(_recycling(base, 8))(E_value)[0])
+    h = 1e-4 * E0
+    fd = (float(tip(E0 + h)) - float(tip(E0 - h))) / (2 * h)
+    assert float(g_recycled) == pytest.approx(fd, rel=1e-4)

@@ -71,13 +71,6 @@ def pcg(matvec, b, precondition, *, rtol, atol, max_iter):
     return x * scale, SolveInfo(k, rel, converged)
 
 
-def block_jacobi(blocks):
-    """The preconditioner r -> B^-1 r of the diagonal blocks (n, k, k) (one per patch);
-    held constant for the gradient (a preconditioner changes the path, not the answer)."""
-    inverse = jnp.linalg.inv(jax.lax.stop_gradient(blocks))
-    return lambda r: jnp.einsum("nij,nj->ni", inverse, r)
-
-
 def solve(matvec, b, precondition, *, rtol=1e-10, atol=0.0, max_iter=10000):
     """x = A^-1 b by PCG, differentiable through ``lax.custom_linear_solve``; returns
     ``(x, SolveInfo)`` of the forward solve."""

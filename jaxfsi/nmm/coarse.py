@@ -26,6 +26,17 @@ class Aggregates(eqx.Module):
     n_groups: int = eqx.field(static=True)
 
 
+def n_modes(dofs_per_patch: int) -> int:
+    """Coarse modes an aggregate: 3 rigid (constant covers); 3 + 4 + 8 (linear covers)."""
+    return 3 if dofs_per_patch == 2 else 15
+
+
+def auto_groups(n_patches: int, dofs_per_patch: int, max_coarse: int = 1200) -> int:
+    """One aggregate per 8 patches, at most ``max_coarse`` coarse DOFs: the dense coarse
+    product costs (m n_groups)^2 an iteration, the fine product ~ n_patches."""
+    return min(max(n_patches // 8, 1), max_coarse // n_modes(dofs_per_patch))
+
+
 def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: int = 0) -> Aggregates:
     """About ``n_target`` aggregates: the patches' nodes binned in square boxes (host)."""
     x = cover.mesh.nodes[cover.patch_node]
@@ -36,8 +47,7 @@ def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: 
     n_groups = int(group.max()) + 1
     centre = np.stack([np.bincount(group, x[:, d]) for d in range(2)], 1) / np.bincount(group)[:, None]
     rel = x - centre[group]
-    n_modes = 3 if dofs_per_patch == 2 else 7
-    modes = np.zeros((cover.n_patches, dofs_per_patch, n_modes))
+    modes = np.zeros((cover.n_patches, dofs_per_patch, n_modes(dofs_per_patch)))
     modes[:, 0, 0] = 1.0
     modes[:, 1, 1] = 1.0
     modes[:, 0, 2], modes[:, 1, 2] = -rel[:, 1], rel[:, 0]
@@ -49,8 +59,14 @@ def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: 
         # everywhere, d = 0) is the global linear dependence, a null mode of A_c.
         for j in range(4):
             modes[group > 0, 2 + j, 3 + j] = 1.0
+        # A linear over the aggregate, d = 0: the field sum_i w_i A_i (x - x_i) is then
+        # the interpolation error of a quadratic, O(h^2), so these modes too are
+        # near-null; without them the two-level condition number is ~1e4, with them ~30.
+        for j in range(4):
+            for axis in range(2):
+                modes[:, 2 + j, 7 + 2 * j + axis] = rel[:, axis]
     group = np.concatenate([group, np.zeros(spare_patches, np.int64)])
-    modes = np.concatenate([modes, np.zeros((spare_patches, dofs_per_patch, n_modes))])
+    modes = np.concatenate([modes, np.zeros((spare_patches, dofs_per_patch, modes.shape[2]))])
     dtype = jnp.result_type(float)
     return Aggregates(jnp.asarray(group, jnp.int32), jnp.asarray(modes, dtype), n_groups)
 

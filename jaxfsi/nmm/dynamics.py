@@ -14,7 +14,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from . import cg, elastic
+from . import cg, elastic, recycle
 from . import coarse as coarse_mod
 
 
@@ -42,33 +42,39 @@ SHI_DDA = Newmark(0.5, 1.0)
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
     """Newton iterations per step (static) and the CG tolerances; ``rtol`` None means
-    1e-10 in float64 and 1e-5 in float32 (where 1e-10 is below round-off)."""
+    1e-10 in float64 and 1e-5 in float32 (where 1e-10 is below round-off); ``recycle``:
+    past corrections a linear dynamic run projects each step's guess on (0: none)."""
 
     newton_iterations: int = 1
     rtol: float | None = None
     atol: float = 0.0
     max_iter: int = 20000
+    recycle: int = 8
 
     def __post_init__(self):
         if self.rtol is None:
             default = 1e-10 if jnp.result_type(float) == jnp.float64 else 1e-5
             object.__setattr__(self, "rtol", default)
-        if not (self.rtol > 0 and self.atol >= 0 and self.max_iter > 0 and self.newton_iterations > 0):
+        if not (self.rtol > 0 and self.atol >= 0 and self.max_iter > 0 and self.newton_iterations > 0
+                and self.recycle >= 0):
             raise ValueError(f"invalid solver options {self}")
 
 
 class SolidState(NamedTuple):
     """Patch DOFs (n_patches, k): displacement u [m], velocity v [m/s], acceleration a
-    [m/s^2]."""
+    [m/s^2]; ``basis``: past step corrections for the next solve's guess (:mod:`.recycle`;
+    None: every solve starts from the predictor)."""
 
     u: jax.Array
     v: jax.Array
     a: jax.Array
+    basis: recycle.Basis | None = None
 
 
 class StepInfo(NamedTuple):
-    """The worst CG solve of a step: iterations, relative residual, all converged; and the
-    Newton residual norm after the last iteration [N/m]."""
+    """The worst CG solve of a step: iterations, residual ||b - A x|| relative to the
+    larger of ||b|| and the forces in play (what the tolerance is relative to), all
+    converged; and the Newton residual norm after the last iteration [N/m]."""
 
     cg_iterations: jax.Array
     cg_residual: jax.Array
@@ -84,65 +90,129 @@ def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
 
 
 class System(NamedTuple):
-    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k), the inverse
-    of its patch blocks (constrained rows made identity) and, optionally, the coarse space
-    of the two-level preconditioner (:mod:`.coarse`)."""
+    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k) plus a
+    diagonal part (a lumped mass times mass_coef, or None), the inverse of its patch
+    blocks (constrained rows made identity) and, optionally, the coarse space of the
+    two-level preconditioner (:mod:`.coarse`). A linear system also keeps its parts, the
+    element stiffness K and consistent mass M (None when lumped), so that a step's forces
+    and energies are element-matrix products instead of quadrature sums."""
 
     A: jax.Array
+    diagonal: jax.Array | None
     inverse_blocks: jax.Array
     coarse: coarse_mod.CoarseSpace | None
+    K: jax.Array | None = None
+    M: jax.Array | None = None
 
 
-def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None) -> System:
-    """Build the :class:`System` at u (for linear elasticity it does not depend on u, so a
-    run builds it once); with ``aggregates``, the coarse space too."""
+def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
+           keep_parts=False, stiffness_coef=1.0) -> System:
+    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef M at u (for linear
+    elasticity it does not depend on u, so a run builds it once, ``keep_parts``); with
+    ``aggregates``, the coarse space too."""
     n_patches, k = u.shape
-    consistent = mass_coef if lumped is None else 0.0
-    A = elastic.element_matrices(model, material, Q, u, elements.shape[0], 1.0, consistent)
+    ne = elements.shape[0]
+    K = M = None
+    if keep_parts:
+        K = elastic.element_matrices(model, material, Q, u, ne, stiffness_coef, 0.0)
+        M = None if lumped is not None else elastic.element_matrices(model, material, Q, u, ne, 0.0, 1.0)
+        A = K if M is None else K + mass_coef * M
+    else:
+        A = elastic.element_matrices(model, material, Q, u, ne, stiffness_coef,
+                                     mass_coef if lumped is None else 0.0)
+    diagonal = None if lumped is None else mass_coef * lumped
     blocks = elastic.patch_blocks(A, elements, n_patches, k)
-    if lumped is not None:
-        blocks = blocks + mass_coef * jax.vmap(jnp.diag)(lumped)
+    if diagonal is not None:
+        blocks = blocks + jax.vmap(jnp.diag)(diagonal)
     pair = free[:, :, None] * free[:, None, :]
     blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
     coarse = None
     if aggregates is not None:
-        diagonal = None if lumped is None else mass_coef * lumped
         coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
-    return System(A, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse)
+    return System(A, diagonal, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse, K, M)
+
+
+def operator(S: System, elements, free):
+    """``(matvec, precondition)`` of the system on the free DOFs, for :func:`cg.solve`:
+    w -> free A (free w) + (1 - free) w (identity on the constrained DOFs, so SPD and
+    consistent for any right-hand side, the cotangents of reverse mode included), and the
+    two-level preconditioner (patch blocks plus the coarse correction)."""
+    def matvec(w):
+        v = free * w
+        out = elastic.apply_elements(S.A, elements, v)
+        if S.diagonal is not None:
+            out = out + S.diagonal * v
+        return free * out + (1 - free) * w
+
+    def precondition(r):
+        z = jnp.einsum("nij,nj->ni", S.inverse_blocks, r)
+        if S.coarse is not None:
+            z = z + free * coarse_mod.correction(S.coarse, free * r)
+        return z
+
+    return matvec, precondition
+
+
+def forces(model, material, Q, elements, lumped=None, S: System | None = None):
+    """The pair (u -> f_int(u), v -> M v) [N/m]: element-matrix products for a linear
+    :class:`System` with its parts, otherwise quadrature sums (autodiff of the energies)."""
+    if S is not None and S.K is not None:
+        def f_int(u):
+            return elastic.apply_elements(S.K, elements, u)
+
+        def m_times(v):
+            return lumped * v if S.M is None else elastic.apply_elements(S.M, elements, v)
+    else:
+        def f_int(u):
+            return elastic.internal_force(model, material, Q, u)
+
+        def m_times(v):
+            return elastic.mass_times(model, material, Q, v, lumped)
+    return f_int, m_times
 
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
-            force_scale, prebuilt: System | None = None, aggregates=None):
+            force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
     applied element by element. Each correction is solved to rtol times the larger of its
     right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
-    not polished to a relative 1e-10 of its own tiny residual."""
+    not polished to a relative 1e-10 of its own tiny residual. With ``basis`` (a constant
+    ``prebuilt`` system only) the first correction starts from its projection onto the
+    past corrections (:mod:`.recycle`) and joins them. Returns ``(u, info, residual
+    norm, basis)``."""
     info = None
-    for _ in range(options.newton_iterations):
+    for i in range(options.newton_iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates)
-
-        def matvec(w, A=S.A):
-            w = free * w
-            out = elastic.apply_elements(A, elements, w)
-            if lumped is not None:
-                out = out + mass_coef * lumped * w
-            return free * out + (1 - free) * w
-
-        def precondition(r, S=S):
-            z = jnp.einsum("nij,nj->ni", S.inverse_blocks, r)
-            if S.coarse is not None:
-                z = z + free * coarse_mod.correction(S.coarse, free * r)
-            return z
-
-        du, solve_info = cg.solve(matvec, -free * residual(u), precondition, rtol=options.rtol,
-                                  atol=options.atol + options.rtol * force_scale, max_iter=options.max_iter)
+        matvec, precondition = operator(S, elements, free)
+        b = -free * residual(u)
+        # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
+        # with or without the basis; a b already within it gets no correction.
+        reference = jnp.maximum(force_scale, _norm(b))
+        atol = options.atol + options.rtol * reference
+        recycled = basis is not None and i == 0
+        x0 = jnp.zeros_like(b)
+        if recycled:  # the guess carries no gradient; the true residual b - A x0 carries A's
+            x0 = jnp.where(_norm(b) > atol, jax.lax.stop_gradient(recycle.project(basis, b)), x0)
+        rhs = b - matvec(x0) if recycled else b
+        du, solve_info = cg.solve(matvec, rhs, precondition, rtol=options.rtol, atol=atol,
+                                  max_iter=options.max_iter)
+        du = x0 + du
+        if recycled:  # A du = b to the CG tolerance: the image without a product
+            basis = recycle.extend(basis, jax.lax.stop_gradient(du), jax.lax.stop_gradient(b))
+        # ||b - A du|| relative to the stopping test's reference (<= rtol: met)
+        tiny = jnp.finfo(b.dtype).tiny
+        solve_info = solve_info._replace(
+            residual=solve_info.residual * _norm(rhs) / jnp.maximum(reference, tiny))
         u = u + free * du
         info = _merge(solve_info, info)
-    return u, info, jnp.sqrt(jnp.sum((free * residual(u)) ** 2))
+    return u, info, _norm(free * residual(u)), basis
 
 
 def _norm(x):
+    """||x|| for tolerances and diagnostics only: no gradient (sqrt's is infinite at 0,
+    and a zero cotangent times it would poison reverse mode with NaN)."""
+    x = jax.lax.stop_gradient(x)
     return jnp.sqrt(jnp.sum(x * x))
 
 
@@ -151,8 +221,8 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
     def residual(u):
         return elastic.internal_force(model, material, Q, u) - f_ext
 
-    u, info, res = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options,
-                           _norm(free * f_ext), aggregates=aggregates)
+    u, info, res, _ = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options,
+                              _norm(free * f_ext), aggregates=aggregates)
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
@@ -170,22 +240,27 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     def accel(u1):
         return c * (u1 - pred)
 
+    f_int, m_times = forces(model, material, Q, elements, lumped, prebuilt)
+
     def residual(u1):
-        return (elastic.mass_times(model, material, Q, accel(u1), lumped)
-                + elastic.internal_force(model, material, Q, u1) - f_ext)
+        return m_times(accel(u1)) + f_int(u1) - f_ext
 
     guess = pred + beta * dt * dt * a0
-    f_int = elastic.internal_force(model, material, Q, state.u)
-    scale = (_norm(free * f_ext) + _norm(free * f_int)
-             + _norm(free * elastic.mass_times(model, material, Q, a0, lumped)))
-    u1, info, res = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
-                            residual, c, lumped, options, scale, prebuilt, aggregates)
+    scale = _norm(free * f_ext) + _norm(free * f_int(state.u)) + _norm(free * m_times(a0))
+    basis = state.basis if prebuilt is not None else None
+    u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
+                                   residual, c, lumped, options, scale, prebuilt, aggregates, basis)
     a1 = free * accel(u1)
     v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
-    return SolidState(u1, v1, a1), StepInfo(info.iterations, info.residual, info.converged, res)
+    basis = state.basis if basis is None else basis
+    return SolidState(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def energy(model, material, Q, state: SolidState, f_ext, lumped=None):
-    """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads)."""
-    return (elastic.kinetic_energy(model, material, Q, state.v, lumped)
-            + elastic.strain_energy(model, material, Q, state.u) - jnp.sum(f_ext * state.u))
+def energy(model, material, Q, state: SolidState, f_ext, lumped=None, elements=None, S: System | None = None):
+    """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads); with
+    a linear :class:`System` with its parts (and ``elements``), from its element matrices."""
+    if S is None or S.K is None:
+        return (elastic.kinetic_energy(model, material, Q, state.v, lumped)
+                + elastic.strain_energy(model, material, Q, state.u) - jnp.sum(f_ext * state.u))
+    f_int, m_times = forces(model, material, Q, elements, lumped, S)
+    return jnp.sum(0.5 * state.v * m_times(state.v) + (0.5 * f_int(state.u) - f_ext) * state.u)

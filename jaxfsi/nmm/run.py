@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import cg, coarse, dynamics, elastic, geometry
+from . import cg, coarse, dynamics, elastic, geometry, recycle
 from .cover import Cover
 
 
@@ -126,7 +126,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         a crack will split off (masked: their DOFs fixed at zero, their quadrature
         weights zero), so that growing a crack never changes an array's shape.
       coarse_groups: aggregates of the two-level preconditioner ("auto": one per 8 patches,
-        at most 400; 0: block Jacobi alone).
+        at most 1200 coarse DOFs, :func:`coarse.auto_groups`; 0: block Jacobi alone).
     """
     if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
             and spare_patches >= 0 and spare_elements >= 0):
@@ -164,7 +164,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
 
     free = np.concatenate([~fixed, np.zeros((spare_patches, k), bool)])
     if coarse_groups == "auto":
-        coarse_groups = min(max(cover.n_patches // 8, 1), 400)
+        coarse_groups = coarse.auto_groups(cover.n_patches, k)
     if not (isinstance(coarse_groups, int) and coarse_groups >= 0):
         raise ValueError(f"coarse_groups must be 'auto' or a non-negative integer, got {coarse_groups!r}")
     agg = coarse.aggregates(cover, k, coarse_groups, spare_patches) if coarse_groups else None
@@ -239,10 +239,11 @@ def external_force(scene: SolidScene, params):
     return f
 
 
-def _record(scene, params, state, f_ext, lumped, info):
+def _record(scene, params, state, f_ext, lumped, info, prebuilt=None):
     S = scene.structure
     return Record(state.t, elastic.displacement(S.model, scene.probes, state.solid.u),
-                  dynamics.energy(S.model, params, scene.quadrature, state.solid, f_ext, lumped), info)
+                  dynamics.energy(S.model, params, scene.quadrature, state.solid, f_ext, lumped,
+                                  scene.elements, prebuilt), info)
 
 
 def initial_state(scene: SolidScene, params) -> State:
@@ -258,19 +259,16 @@ def initial_state(scene: SolidScene, params) -> State:
     if lumped is not None:
         a0 = scene.free * rhs / lumped
     else:
-        def matvec(w):
-            w = scene.free * w
-            Mw = elastic.mass_times(S.model, params, scene.quadrature, w)
-            return scene.free * Mw + (1 - scene.free) * w
-
-        M = elastic.element_matrices(S.model, params, scene.quadrature, scene.u0,
-                                     scene.elements.shape[0], stiffness_coef=0.0, mass_coef=1.0)
-        free = scene.free
-        blocks = elastic.patch_blocks(M, scene.elements, S.n_patches, S.model.dofs_per_patch)
-        blocks = free[:, :, None] * free[:, None, :] * blocks + jax.vmap(jnp.diag)(1 - free)
-        a0, _ = cg.solve(matvec, rhs, cg.block_jacobi(blocks), rtol=S.options.rtol, atol=S.options.atol,
+        mass = dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0,
+                               1.0, stiffness_coef=0.0)
+        matvec, precondition = dynamics.operator(mass, scene.elements, scene.free)
+        a0, _ = cg.solve(matvec, rhs, precondition, rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
-    return State(dynamics.SolidState(scene.u0, scene.v0, a0), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
+    basis = None
+    if S.model.kinematics == "linear" and S.options.recycle:
+        basis = recycle.empty(S.options.recycle, scene.u0)
+    return State(dynamics.SolidState(scene.u0, scene.v0, a0, basis), jnp.int32(0),
+                 jnp.zeros((), scene.u0.dtype))
 
 
 def prebuilt_system(scene: SolidScene, params, dt):
@@ -281,7 +279,7 @@ def prebuilt_system(scene: SolidScene, params, dt):
         return None
     c = 1.0 / (S.scheme.beta * dt * dt)
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
-                           _lumped(S, scene, params), scene.aggregates)
+                           _lumped(S, scene, params), scene.aggregates, keep_parts=True)
 
 
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
@@ -294,7 +292,7 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
                                         scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
                                         scene.aggregates)
     new = State(solid, state.step + 1, state.t + dt)
-    return new, _record(scene, params, new, f_ext, lumped, info)
+    return new, _record(scene, params, new, f_ext, lumped, info, prebuilt)
 
 
 def static(scene: SolidScene, params):
@@ -329,12 +327,17 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
 
 @functools.lru_cache(maxsize=16)
 def _compiled(S: SolidStructure, n: int):
-    def run(scene, params, state):
+    """A chunk of n steps; the (linear) system comes in built, once a run."""
+    def run(scene, params, state, prebuilt):
         dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        prebuilt = prebuilt_system(scene, params, dt)
         return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt), state, None, length=n)
 
     return jax.jit(run)
+
+
+@jax.jit
+def _prebuilt(scene, params):
+    return prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype))
 
 
 def _check(scene, records, first_step):
@@ -377,14 +380,15 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         n_chunks = int(math.ceil(n_steps / chunk))
         n_steps = n_chunks * chunk
         state = initial_state(scene, params)
-        compiled = _compiled(S, chunk).lower(scene, params, state).compile()
+        prebuilt = _prebuilt(scene, params)
+        compiled = _compiled(S, chunk).lower(scene, params, state, prebuilt).compile()
         compile_s = time.perf_counter() - t0
         frames = [(0.0, np.asarray(state.solid.u))]
         chunks = []
         t0 = time.perf_counter()
         progress = sys.stderr.isatty() if progress is None else progress
         for c in range(n_chunks):
-            state, rec = compiled(scene, params, state)
+            state, rec = compiled(scene, params, state, prebuilt)
             rec = jax.device_get(rec)
             _check(scene, rec, c * chunk)
             chunks.append(rec)
