@@ -42,7 +42,7 @@ def measure(precision, cases, n_steps, repeats):
         import time
 
         t0 = time.perf_counter()
-        compiled = fn.lower(scene.fluid_volume, scene.params, state0, dt).compile()
+        compiled = fn.lower(scene.fluid_volume, scene.params, state0, dt, None, None, None).compile()
         compile_s = time.perf_counter() - t0
         best = None
         for _ in range(repeats):
@@ -50,7 +50,7 @@ def measure(precision, cases, n_steps, repeats):
             jax.block_until_ready(state)
             t0 = time.perf_counter()
             for _ in range(5):
-                state, _ = compiled(scene.fluid_volume, scene.params, state, dt)
+                state, _ = compiled(scene.fluid_volume, scene.params, state, dt, None, None, None)
             jax.block_until_ready(state)
             elapsed = time.perf_counter() - t0
             best = elapsed if best is None else min(best, elapsed)

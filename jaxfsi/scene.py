@@ -14,7 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import geometry
+from . import coupling, geometry
+from .nmm.run import SolidScene
 from .observers import AbstractObserver
 from .params import Params
 from .sph import neighbors
@@ -43,6 +44,9 @@ class Structure:
     observers: tuple[tuple[str, AbstractObserver], ...]
     density_bounds: tuple[float, float] = (0.7, 1.3)
     max_cells_per_step: float = 0.9
+    #: the last ``n_virtual`` wall rows are an NMM solid's virtual particles (coupling)
+    n_virtual: int = 0
+    load_model: str = "pressure"
 
 
 class Scene(eqx.Module):
@@ -50,7 +54,9 @@ class Scene(eqx.Module):
 
     fluid_x (nf, 2) [m], fluid_v (nf, 2) [m/s], fluid_p (nf,) [Pa] the initial pressure
     (the density follows from it by eq. 7), fluid_volume (nf,) [m^2] (mass = rho0 volume);
-    wall: the boundary particles; params: default :class:`Params`; dt [s] the step and
+    wall: the boundary particles (rigid walls, then the solid's virtual particles);
+    params: default :class:`Params`; solid: the NMM solid (its own material parameters in
+    ``solid.params``) and interface: its virtual particles, or None; dt [s] the step and
     dt_bound [s] the stability bound; t_end [s] the default end time that covers the
     scene's validation; metrics: ``f(scene, series, final) -> (metrics, series)``.
     """
@@ -63,6 +69,8 @@ class Scene(eqx.Module):
     fluid_volume: jax.Array
     wall: WallState | None
     params: Params
+    solid: SolidScene | None
+    interface: coupling.Interface | None
     dt: float = eqx.field(static=True)
     dt_bound: float = eqx.field(static=True)
     t_end: float = eqx.field(static=True)
@@ -121,6 +129,9 @@ def make_scene(
     skin: float | None = None,
     cell_capacity: int | None = None,
     max_neighbors: int | None = None,
+    solid: SolidScene | None = None,
+    wetted=(),
+    load_model: str = "pressure",
 ) -> Scene:
     """Build a scene from fluid polygons and wall polylines.
 
@@ -140,6 +151,11 @@ def make_scene(
       skin: Verlet-list skin [m] (default a quarter of the kernel support; 0 rebuilds the
         list every step); cell_capacity, max_neighbors: the neighbour search's capacities
         (default: measured on the initial state, times 1.5).
+      solid: an NMM solid (:func:`jaxfsi.nmm.run.make_solid_scene`, dynamic), stepped
+        with the fluid's dt; ``wetted``: the polylines of its boundary that the fluid
+        touches (fluid on their left), where virtual particles go every dx;
+        ``load_model``: how the fluid loads the solid, "pressure" (eq. 10) or "reaction"
+        (:mod:`jaxfsi.coupling`).
     """
     _positive("dx", dx)
     _positive("h_factor", h_factor)
@@ -174,7 +190,24 @@ def make_scene(
     x_f = np.concatenate(points) if points else np.zeros((0, 2))
     if len(x_f) == 0:
         raise ValueError("the fluid regions hold no particle at this dx")
-    for line in walls:
+    if solid is not None:
+        if not isinstance(solid, SolidScene) or solid.structure.scheme is None:
+            raise TypeError("solid must be a dynamic SolidScene (make_solid_scene with a scheme)")
+        if not getattr(wall_model, "surface", False):
+            raise ValueError("a coupled solid needs the virtual-particle wall model (surface walls)")
+        if not wetted:
+            raise ValueError("a coupled solid needs its wetted boundary polylines")
+        coupling.check_load_model(load_model)
+        inside = solid.cover.contains(x_f)
+        if np.any(inside):
+            raise ValueError(f"the solid overlaps the fluid: the particle at "
+                             f"{x_f[np.argmax(inside)].round(6).tolist()} lies inside it")
+        for line in wetted:
+            line = np.asarray(line, np.float64)
+            if np.any(line < np.array(lower) - 1e-12) or np.any(line > np.array(upper) + 1e-12):
+                raise ValueError(f"a wetted boundary {line.tolist()} lies outside the fluid's domain "
+                                 f"{lower}-{upper}")
+    for line in [*walls, *wetted]:
         line = np.asarray(line, np.float64)
         if line.ndim != 2 or line.shape[1] != 2 or len(line) < 2:
             raise ValueError(f"a wall must be a polyline of shape (m >= 2, 2), got {line.shape}")
@@ -187,10 +220,14 @@ def make_scene(
 
     dtype = jnp.result_type(float)
     wall = None
-    n_wall = 0
     if walls:
         wall = wall_model.layout([np.asarray(w, np.float64) for w in walls], dx, r_cut, lattice_origin)
-        n_wall = int(wall.x.shape[0])
+    iface = None
+    if solid is not None:
+        iface = coupling.interface(solid.cover, wetted, dx)
+        virtual = coupling.virtual_wall(solid.structure.model, iface, solid.u0, solid.v0)
+        wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
+    n_wall = 0 if wall is None else int(wall.x.shape[0])
     g = float(np.linalg.norm(np.asarray(params.gravity)))
     bound, which = stable_dt(h=h, c0=float(params.c0), v_max=v_ref, g=g, nu=float(params.nu),
                              alpha=float(params.alpha))
@@ -209,16 +246,20 @@ def make_scene(
                               max_neighbors=max_neighbors)
     p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
     structure = Structure(
-        kernel=kernel, integrator=integrator, walls=wall_model if walls else None, spec=spec,
+        kernel=kernel, integrator=integrator, walls=wall_model if n_wall else None, spec=spec,
         dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
         shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
+        n_virtual=0 if iface is None else iface.n_virtual, load_model=load_model,
     )
+    if solid is not None:  # stepped with the fluid: one dt, one end time
+        solid = dataclasses.replace(solid, dt=float(dt), t_end=float(t_end))
     n_total = max(int(math.ceil(t_end / dt)), 1)
     save_every = save_every or max(n_total // 40, 1)
     return Scene(
         name=name, structure=structure, fluid_x=jnp.asarray(x_f, dtype),
         fluid_v=jnp.zeros((len(x_f), 2), dtype), fluid_p=jnp.asarray(p0, dtype),
         fluid_volume=jnp.full((len(x_f),), dx * dx, dtype), wall=wall, params=params,
-        dt=float(dt), dt_bound=float(bound), t_end=float(t_end), save_every=int(save_every),
+        solid=solid, interface=iface, dt=float(dt), dt_bound=float(bound), t_end=float(t_end),
+        save_every=int(save_every),
         metrics=metrics, info=tuple((info or {}).items()),
     )

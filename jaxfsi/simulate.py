@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import coupling
 from .nmm import run as nmm_run
 from .nmm.run import SolidScene
 from .params import Params
@@ -51,12 +52,18 @@ class Status(NamedTuple):
 
 
 class State(NamedTuple):
+    """The fluid, the boundary particles (rigid, then virtual), the neighbour list, the
+    guards, the step count and time; in a coupled scene, the solid's state and the loads
+    the fluid's last rate evaluation left at the virtual particles."""
+
     fluid: FluidState
     wall: WallState | None
     neighbors: neighbors.NeighborList
     status: Status
     step: jax.Array
     t: jax.Array
+    solid: nmm_run.State | None = None
+    loads: coupling.Loads | None = None
 
 
 class SimulationError(RuntimeError):
@@ -98,28 +105,46 @@ def _particles(S: Structure, params, x_f, v_f, rho_f, active_f, volume_f, wall, 
 
 
 def _rates(S: Structure, params, volume_f, wall, active_f, nbr, x_f, v_f, rho_f):
-    """Refresh the neighbour list at x_f, then the fluid rates (eqs. 5-6)."""
+    """Refresh the neighbour list at x_f, then the fluid rates (eqs. 5-6); in a coupled
+    scene also the :class:`coupling.Loads` at the virtual particles (else None)."""
     nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f),
                            _is_fluid(S))
     P = _particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
-    dv, drho = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], delta_sph=S.delta_sph,
-                           surface_walls=S.n_wall > 0 and S.walls.surface,
-                           spacing=S.dx if S.n_wall else None)
-    return nbr, dv, drho
+    out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], delta_sph=S.delta_sph,
+                      surface_walls=S.n_wall > 0 and S.walls.surface,
+                      spacing=S.dx if S.n_wall else None, reactions=S.n_virtual > 0)
+    if not S.n_virtual:
+        return nbr, out[0], out[1], None
+    dv, drho, reaction = out
+    return nbr, dv, drho, coupling.Loads(P.p[-S.n_virtual:], reaction[-S.n_virtual:])
 
 
 def initial_state(scene: Scene, params: Params) -> State:
-    """State at t = 0: density from the initial pressure (eq. 7), rates evaluated once."""
+    """State at t = 0: density from the initial pressure (eq. 7), rates evaluated once; a
+    coupled solid starts from its scene's state under the initial fluid loads."""
     S = scene.structure
     rho = eos.density(scene.fluid_p, params.rho0, params.c0)
     active = jnp.ones(S.n_fluid, bool)
     x_all = _all_positions(S, scene.fluid_x, scene.wall)
     nbr = neighbors.build(S.spec, x_all, _all_active(S, active), _is_fluid(S))
-    nbr, dv, drho = _rates(S, params, scene.fluid_volume, scene.wall, active, nbr,
-                           scene.fluid_x, scene.fluid_v, rho)
+    nbr, dv, drho, loads = _rates(S, params, scene.fluid_volume, scene.wall, active, nbr,
+                                  scene.fluid_x, scene.fluid_v, rho)
     status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1))
     f = FluidState(scene.fluid_x, scene.fluid_v, rho, active, dv, drho)
-    return State(f, scene.wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype))
+    solid = None
+    if S.n_virtual:
+        solid = nmm_run.initial_state(scene.solid, scene.solid.params,
+                                      _interface_force(S, scene.solid, scene.interface, scene.wall, loads)[0])
+    return State(f, scene.wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads)
+
+
+def _interface_force(S: Structure, solid, iface, wall, loads):
+    """The generalised force of the fluid on the solid (n_patches, k) and the point forces
+    (nv, 2) [N/m] it is made of, by the scene's load model."""
+    virtual = jax.tree.map(lambda a: a[-S.n_virtual:], wall)
+    forces = coupling.solid_forces(S.load_model, virtual, loads)
+    model = solid.structure.model
+    return coupling.generalised_force(model, iface, forces, solid.structure.n_patches), forces
 
 
 def _guard(S: Structure, params, f_old: FluidState, f_new: FluidState, status: Status, step):
@@ -153,29 +178,62 @@ def _observe(S: Structure, params, f: FluidState):
             for name, obs in S.observers}
 
 
-def step(S: Structure, volume_f, params: Params, state: State, dt):
-    """One time step of the fluid; returns ``(state, record)``."""
+def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
+    """The NMM implicit step under the fluid's loads, then the virtual particles moved to
+    the solid (rigid wall rows unchanged). Returns ``(solid state, wall, record)``."""
+    extra, forces = _interface_force(S, solid, iface, state.wall, state.loads)
+    new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra)
+    virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v)
+    wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
+    velocity = jax.tree.map(lambda a: a[-S.n_virtual:], state.wall).v
+    record = {"solid_probes": rec.probes, "solid_energy": rec.energy,
+              "cg_iterations": rec.info.cg_iterations, "cg_residual": rec.info.cg_residual,
+              "cg_converged": rec.info.converged, "virtual_load": forces,
+              "interface_load": jnp.sum(forces, axis=0),
+              "interface_reaction": jnp.sum(state.loads.reaction, axis=0),
+              "interface_power": jnp.sum(forces * 0.5 * (velocity + virtual.v))}
+    return new, wall, record
+
+
+def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, iface=None, prebuilt=None):
+    """One time step; returns ``(state, record)``. Coupled (``S.n_virtual``): the fluid's
+    loads from the last rates drive the NMM step (``solid``, ``iface``, the solid's
+    ``prebuilt`` Newmark system), the virtual particles follow it, then the fluid advances
+    against the moved boundary (paper section 4)."""
     f = state.fluid
+    wall, solid_state, solid_record = state.wall, state.solid, {}
+    if S.n_virtual:
+        solid_state, wall, solid_record = _solid_step(S, solid, iface, state, dt, prebuilt)
 
-    def rates(nbr, x, v, rho):
-        return _rates(S, params, volume_f, state.wall, f.active, nbr, x, v, rho)
+    def rates(aux, x, v, rho):
+        nbr, loads = aux
+        nbr, dv, drho, new_loads = _rates(S, params, volume_f, wall, f.active, nbr, x, v, rho)
+        return (nbr, loads if new_loads is None else new_loads), dv, drho
 
-    nbr, x, v, rho, dv, drho = S.integrator.advance(
-        rates, state.neighbors, f.x, f.v, f.rho, f.dv_dt, f.drho_dt, dt
+    (nbr, loads), x, v, rho, dv, drho = S.integrator.advance(
+        rates, (state.neighbors, state.loads), f.x, f.v, f.rho, f.dv_dt, f.drho_dt, dt
     )
     if S.shepard_every:
         def regularise(rho):
-            P = _particles(S, params, x, v, rho, f.active, volume_f, state.wall, nbr.idx[S.n_fluid:])
+            P = _particles(S, params, x, v, rho, f.active, volume_f, wall, nbr.idx[S.n_fluid:])
             return fluid.shepard_density(S.kernel, S.h, P, nbr.idx[:S.n_fluid])
 
         due = (state.step + 1) % S.shepard_every == 0
         rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
-    new = State(f_new, state.wall, nbr, status, state.step + 1, state.t + dt)
+    new = State(f_new, wall, nbr, status, state.step + 1, state.t + dt, solid_state, loads)
     record = _observe(S, params, f_new)
+    record.update(solid_record)
     record["t"] = new.t
     return new, record
+
+
+def _solid_args(scene: Scene, dt):
+    """(solid, interface, prebuilt Newmark system) of a coupled scene; Nones otherwise."""
+    if not scene.structure.n_virtual:
+        return None, None, None
+    return scene.solid, scene.interface, nmm_run.prebuilt_system(scene.solid, scene.solid.params, dt)
 
 
 def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = None,
@@ -194,11 +252,12 @@ def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = No
     chunk = chunk or max(int(math.sqrt(n_steps)), 1)
     if n_steps % chunk:
         raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
+    solid, iface, prebuilt = _solid_args(scene, dt)
     body = functools.partial(step, S, scene.fluid_volume, params)
 
     @jax.checkpoint
     def run_chunk(state, _):
-        return jax.lax.scan(lambda s, _: body(s, dt), state, None, length=chunk)
+        return jax.lax.scan(lambda s, _: body(s, dt, solid, iface, prebuilt), state, None, length=chunk)
 
     state, records = jax.lax.scan(run_chunk, state, None, length=n_steps // chunk)
     return state, jax.tree.map(lambda r: r.reshape((n_steps,) + r.shape[2:]), records)
@@ -206,8 +265,9 @@ def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = No
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(S: Structure, n: int):
-    def run(volume_f, params, state, dt):
-        return jax.lax.scan(lambda s, _: step(S, volume_f, params, s, dt), state, None, length=n)
+    def run(volume_f, params, state, dt, solid, iface, prebuilt):
+        return jax.lax.scan(lambda s, _: step(S, volume_f, params, s, dt, solid, iface, prebuilt), state,
+                            None, length=n)
 
     return jax.jit(run)
 
@@ -215,11 +275,12 @@ def _chunk_fn(S: Structure, n: int):
 _EXECUTABLES = {}
 
 
-def compiled_chunk(S: Structure, n: int, volume_f, params, state, dt):
+def compiled_chunk(S: Structure, n: int, volume_f, params, state, dt, solid=None, iface=None,
+                   prebuilt=None):
     """The compiled chunk of ``n`` steps for this structure and these argument shapes,
     compiled once and reused (new parameter values never recompile). Returns
     ``(executable, compile_s)`` with compile_s = 0 when it was already compiled."""
-    args = (volume_f, params, state, dt)
+    args = (volume_f, params, state, dt, solid, iface, prebuilt)
     key = (S, n, jax.tree.structure(args),
            tuple((a.shape, a.dtype) for a in jax.tree.leaves(args)))
     if key in _EXECUTABLES:
@@ -295,13 +356,14 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
 
     state = initial_state(scene, params)
     dt = jnp.asarray(scene.dt, scene.fluid_x.dtype)
-    compiled, compile_s = compiled_chunk(S, chunk, scene.fluid_volume, params, state, dt)
+    solid_args = _solid_args(scene, dt)  # the solid's Newmark system, built once a run
+    compiled, compile_s = compiled_chunk(S, chunk, scene.fluid_volume, params, state, dt, *solid_args)
 
     frames = [_frame(params, state)]
     records = []
     t0 = time.perf_counter()
     for k in range(n_chunks):
-        state, rec = compiled(scene.fluid_volume, params, state, dt)
+        state, rec = compiled(scene.fluid_volume, params, state, dt, *solid_args)
         check_state(scene, state)
         records.append(jax.device_get(rec))
         frames.append(_frame(params, state))
@@ -338,10 +400,37 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
         "metrics": {},
         "series": {},
     }
+    if S.n_virtual:
+        _coupled_summary(scene, records, summary)
     if scene.metrics is not None:
         metrics, series = scene.metrics(scene, records, state, frames)
-        summary["metrics"], summary["series"] = metrics, series
+        summary["metrics"].update(metrics)
+        summary["series"] = series
     return Result(summary, state, frames, records)
+
+
+def _coupled_summary(scene: Scene, records, summary):
+    """The solid's size, its CG report and the momentum balance across the interface:
+    mean |sum of the loads on the solid - sum of the reactions of the fluid's pair forces|
+    over the mean |sum of the reactions| (0 to round-off for the "reaction" model)."""
+    solid = scene.solid
+    converged = bool(np.all(records["cg_converged"]))
+    if not converged:
+        k = int(np.argmin(records["cg_converged"]))
+        warnings.warn(f"a CG solve of the solid missed its tolerance at step {k + 1} (relative "
+                      f"residual {float(records['cg_residual'][k]):.3g})", stacklevel=3)
+    gap = np.linalg.norm(records["interface_load"] - records["interface_reaction"], axis=1)
+    size = np.linalg.norm(records["interface_reaction"], axis=1)
+    summary.update({
+        "n_patches": solid.cover.n_patches, "n_elements": solid.cover.n_elements,
+        "n_dof": solid.cover.n_patches * solid.structure.model.dofs_per_patch,
+        "load_model": scene.structure.load_model, "cg_converged": converged,
+    })
+    summary["metrics"].update({
+        "interface_force_imbalance_rel": float(np.mean(gap) / max(np.mean(size), 1e-300)),
+        "cg_iterations_max": int(np.max(records["cg_iterations"])),
+        "cg_residual_max": float(np.max(records["cg_residual"])),
+    })
 
 
 def _frame(params, state: State):

@@ -44,7 +44,7 @@ def eqx_replace(params, name, value):
 
 
 def test_new_parameters_reuse_the_compiled_step():
-    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3)
+    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid")
     first = jaxfsi.simulate(scene, n_steps=20, progress=False)
     params = scene.params.replace(alpha=0.2)
     second = jaxfsi.simulate(scene, n_steps=20, params=params, progress=False)

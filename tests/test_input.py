@@ -16,14 +16,14 @@ SUMMARY_KEYS = {"scene", "precision", "n_fluid", "n_virtual", "n_patches", "n_el
 @pytest.mark.parametrize("dx", [0.0, -0.01, float("nan")])
 def test_non_positive_spacing_is_refused(dx):
     with pytest.raises(ValueError, match="dx must be a positive number"):
-        jaxfsi.scenes.hydrostatic_tank(dx=dx)
+        jaxfsi.scenes.hydrostatic_tank(dx=dx, walls="rigid")
 
 
 def test_fluid_outside_the_tank_is_refused():
     with pytest.raises(ValueError, match="does not fit the tank"):
         jaxfsi.scenes.dam_break(L=4.0)
     with pytest.raises(ValueError, match="depth=0.6 exceeds the tank height"):
-        jaxfsi.scenes.hydrostatic_tank(depth=0.6)
+        jaxfsi.scenes.hydrostatic_tank(depth=0.6, walls="rigid")
     with pytest.raises(ValueError, match="outside the domain"):
         jaxfsi.make_scene("x", dx=0.1, fluid=[jaxfsi.rectangle(0, 0, 2, 1)], lower=(0, 0),
                           upper=(1, 1), v_ref=1.0, t_end=1.0)
@@ -37,10 +37,10 @@ def test_fluid_overlapping_a_wall_is_refused():
 
 
 def test_time_step_above_the_bound_is_refused_unless_forced():
-    bound = jaxfsi.scenes.hydrostatic_tank().dt_bound
+    bound = jaxfsi.scenes.hydrostatic_tank(walls="rigid").dt_bound
     with pytest.raises(ValueError, match=r"dt=.* exceeds the stability bound .*force_dt=True"):
-        jaxfsi.scenes.hydrostatic_tank(dt=1.5 * bound)
-    assert jaxfsi.scenes.hydrostatic_tank(dt=1.5 * bound, force_dt=True).dt == 1.5 * bound
+        jaxfsi.scenes.hydrostatic_tank(walls="rigid", dt=1.5 * bound)
+    assert jaxfsi.scenes.hydrostatic_tank(walls="rigid", dt=1.5 * bound, force_dt=True).dt == 1.5 * bound
 
 
 def test_unknown_scene_and_option_are_refused(capsys):
@@ -78,7 +78,7 @@ def test_cli_lists_the_scenes(capsys):
 def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
     import equinox as eqx
 
-    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3)
+    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid")
     v = scene.fluid_v.at[3, 0].set(float("nan"))
     scene = eqx.tree_at(lambda s: s.fluid_v, scene, v)
     with pytest.raises(jaxfsi.SimulationError, match=r"non-finite position and velocity .* step 1 "):

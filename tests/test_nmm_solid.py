@@ -8,9 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import cg, cover, dynamics, elastic
+from jaxfsi.nmm import cg, dynamics, elastic
 from jaxfsi.nmm import run as nmm_run
-from jaxfsi.scene import rectangle
+from jaxfsi.scenes._beam import clamped_beam
 from jaxfsi.scenes.cantilever import cantilever
 from jaxfsi.scenes.oscillating_plate import oscillating_plate
 
@@ -19,12 +19,9 @@ E, NU = 7.0e10, 0.3
 
 def _uniaxial_scene(order, conforming):
     """A 1 x 0.5 m plate on rollers at x = 0, pulled by sigma_xx = s at x = 1."""
-    size = 0.125 if conforming else 1 / 8.5
-    origin = (0.0, 0.0) if conforming else (0.0, -0.37 * size)
-    mesh = cover.structured_mesh((0, 0), (1, 0.5), size, origin=origin)
-    c = cover.build_cover(mesh, rectangle(0, 0, 1, 0.5))
     model = elastic.SolidModel(order=order, plane="stress")
-    x_node = mesh.nodes[c.patch_node]
+    c, _ = clamped_beam(1.0, 0.5, 0.125, conforming, model)  # the cover only: rollers below
+    x_node = c.mesh.nodes[c.patch_node]
     fixed = np.zeros((c.n_patches, model.dofs_per_patch), bool)
     on_axis = np.abs(x_node[:, 0]) < 1e-12
     fixed[on_axis, 0] = True

@@ -27,7 +27,7 @@ VIRTUAL_BIAS = pytest.mark.xfail(
 
 @pytest.fixture(scope="module", params=["dummy", "virtual"])
 def tank(request):
-    scene = jaxfsi.scenes.hydrostatic_tank(wall_model=request.param)
+    scene = jaxfsi.scenes.hydrostatic_tank(walls="rigid", wall_model=request.param)
     return request.param, scene, jaxfsi.simulate(scene, progress=False)
 
 

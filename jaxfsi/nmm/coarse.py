@@ -1,11 +1,13 @@
-"""A two-level preconditioner: patch blocks plus a coarse space of rigid modes.
+"""A two-level preconditioner: patch blocks plus a coarse space of aggregate modes.
 
 Block Jacobi alone leaves the smooth, low-energy modes (bending of a slender body) to CG,
 which then needs hundreds of iterations. The coarse space groups the physical patches into
-aggregates (boxes of the mesh) and gives each aggregate its three rigid modes; the coarse
-matrix A_c = P^T A P is assembled from the element matrices (dense: a few hundred
-aggregates) and factorised (Cholesky) once per system. The preconditioner is additive,
-z = B^-1 r + P A_c^-1 P^T r, symmetric positive definite, so PCG stays PCG.
+aggregates (boxes of the mesh) and gives each aggregate its three rigid modes, and for
+linear covers the near-null modes of their linear dependence (the gradient DOFs constant,
+and linear, over the aggregate); the coarse matrix A_c = P^T A P is assembled from the
+element matrices (dense: at most ~1200 coarse DOFs) and inverted once per system. The
+preconditioner is additive, z = B^-1 r + P A_c^-1 P^T r, symmetric positive definite, so
+PCG stays PCG.
 """
 
 import equinox as eqx
@@ -13,13 +15,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import elastic
 from .cover import Cover
 
 
 class Aggregates(eqx.Module):
     """group (n_patches,): the aggregate of each patch; modes (n_patches, k, m): the
     aggregate's rigid modes (x, y translation, rotation about its centroid) at the patch's
-    DOFs, and for linear covers the four constant-gradient modes (m = 7); n_groups: static."""
+    DOFs, and for linear covers four constant-gradient and eight linear-gradient modes
+    (m = 15); n_groups: static."""
 
     group: jax.Array
     modes: jax.Array
@@ -48,12 +52,9 @@ def aggregates(cover: Cover, dofs_per_patch: int, n_target: int, spare_patches: 
     centre = np.stack([np.bincount(group, x[:, d]) for d in range(2)], 1) / np.bincount(group)[:, None]
     rel = x - centre[group]
     modes = np.zeros((cover.n_patches, dofs_per_patch, n_modes(dofs_per_patch)))
-    modes[:, 0, 0] = 1.0
-    modes[:, 1, 1] = 1.0
-    modes[:, 0, 2], modes[:, 1, 2] = -rel[:, 1], rel[:, 0]
+    modes[:, :, :3] = elastic.rigid_modes(rel, dofs_per_patch)  # about the aggregate's centre
     if dofs_per_patch == 6:
-        modes[:, 3, 2], modes[:, 4, 2] = -1.0, 1.0  # A = [[0, -1], [1, 0]]
-        # and A constant over the aggregate, d = 0: the local form of the linear
+        # A constant over the aggregate, d = 0: the local form of the linear
         # dependence of linear covers (near-null modes that stall CG otherwise).
         # One aggregate goes without them: their sum over all aggregates (A = B
         # everywhere, d = 0) is the global linear dependence, a null mode of A_c.

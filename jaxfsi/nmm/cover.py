@@ -126,27 +126,38 @@ class Cover:
                 elem.append(np.full(len(w), e))
         return np.concatenate(pts), np.concatenate(wts), np.concatenate(elem)
 
-    def locate(self, points, tol=1e-9):
-        """The manifold element holding each point (n, 2) (on its boundary counts, within
-        ``tol`` times the mesh scale); a point outside the body raises."""
+    def _nearest_elements(self, points, tol):
+        """Per point (n, 2): the manifold element nearest to holding it and how far
+        outside it the point lies [m] (0: inside or on its boundary; inf: no candidate)."""
         points = np.asarray(points, np.float64).reshape(-1, 2)
-        scale = np.max(np.ptp(self.mesh.nodes, axis=0))
         lam = _barycentric(self.weights, points)  # (n, m, 3)
-        out = np.empty(len(points), np.int64)
+        best = np.full(len(points), -1, np.int64)
+        best_d = np.full(len(points), np.inf)
         by_triangle = {}
         for e, t in enumerate(self.element_triangle):
             by_triangle.setdefault(int(t), []).append(e)
         for i, x in enumerate(points):
-            best, best_d = -1, np.inf
             for t in np.nonzero(np.all(lam[i] >= -tol, axis=1))[0]:
                 for e in by_triangle.get(int(t), []):
                     d = _distance_outside(self.element_rings[e], x)
-                    if d < best_d:
-                        best, best_d = e, d
-            if best < 0 or best_d > tol * scale:
-                raise ValueError(f"point {x.tolist()} lies outside the body")
-            out[i] = best
-        return out
+                    if d < best_d[i]:
+                        best[i], best_d[i] = e, d
+        return points, best, best_d
+
+    def contains(self, points, tol=1e-9):
+        """Mask (n,) of the points inside the body or on its boundary (within ``tol``
+        times the mesh scale)."""
+        _, _, dist = self._nearest_elements(points, tol)
+        return dist <= tol * np.max(np.ptp(self.mesh.nodes, axis=0))
+
+    def locate(self, points, tol=1e-9):
+        """The manifold element holding each point (n, 2) (on its boundary counts, within
+        ``tol`` times the mesh scale); a point outside the body raises."""
+        points, best, dist = self._nearest_elements(points, tol)
+        outside = dist > tol * np.max(np.ptp(self.mesh.nodes, axis=0))
+        if np.any(outside):
+            raise ValueError(f"point {points[np.argmax(outside)].tolist()} lies outside the body")
+        return best
 
 
 def _barycentric(weights, points):

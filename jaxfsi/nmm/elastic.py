@@ -164,6 +164,25 @@ def displacement(model, P: Points, u):
     return _local(model, P, u)[0]
 
 
+def displacement_gradient(model, P: Points, u):
+    """u(x) (n, 2) [m] and H = du/dX (n, 2, 2) at the points."""
+    return _local(model, P, u)
+
+
+def rigid_modes(x, dofs_per_patch: int):
+    """The three rigid-body motions (x, y translation, rotation about the origin of x) as
+    patch DOFs (n_patches, k, 3), x (n_patches, 2) the patch nodes (host, numpy). Linear
+    covers rotate their gradient too: A = [[0, -1], [1, 0]]."""
+    x = np.asarray(x, np.float64)
+    modes = np.zeros((x.shape[0], dofs_per_patch, 3))
+    modes[:, 0, 0] = 1.0
+    modes[:, 1, 1] = 1.0
+    modes[:, 0, 2], modes[:, 1, 2] = -x[:, 1], x[:, 0]
+    if dofs_per_patch == 6:
+        modes[:, 3, 2], modes[:, 4, 2] = -1.0, 1.0
+    return modes
+
+
 def _strain(model, H):
     if model.kinematics == "linear":
         return 0.5 * (H + jnp.swapaxes(H, 1, 2))

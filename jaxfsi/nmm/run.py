@@ -99,15 +99,7 @@ def edge_load(cover: Cover, a, b, traction):
 def rigid_modes(cover: Cover, model: elastic.SolidModel):
     """The three rigid-body modes as DOF arrays (3, n_patches, k): x, y translation and
     rotation about the origin."""
-    xn = cover.mesh.nodes[cover.patch_node]
-    k = model.dofs_per_patch
-    modes = np.zeros((3, cover.n_patches, k))
-    modes[0, :, 0] = 1.0
-    modes[1, :, 1] = 1.0
-    modes[2, :, 0], modes[2, :, 1] = -xn[:, 1], xn[:, 0]
-    if model.order == 1:
-        modes[2, :, 3], modes[2, :, 4] = -1.0, 1.0  # A = [[0, -1], [1, 0]]
-    return modes
+    return np.moveaxis(elastic.rigid_modes(cover.mesh.nodes[cover.patch_node], model.dofs_per_patch), 2, 0)
 
 
 def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: elastic.Material,
@@ -246,15 +238,18 @@ def _record(scene, params, state, f_ext, lumped, info, prebuilt=None):
                                   scene.elements, prebuilt), info)
 
 
-def initial_state(scene: SolidScene, params) -> State:
-    """Initial displacement and velocity; the acceleration from M a0 = f_ext - f_int(u0)."""
+def initial_state(scene: SolidScene, params, extra_force=None) -> State:
+    """Initial displacement and velocity; the acceleration from M a0 = f_ext - f_int(u0),
+    f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads)."""
     S = scene.structure
     zero = jnp.zeros_like(scene.u0)
     if S.scheme is None:
         return State(dynamics.SolidState(scene.u0, zero, zero), jnp.int32(0), jnp.zeros((), scene.u0.dtype))
     lumped = _lumped(S, scene, params)
-    rhs = scene.free * (external_force(scene, params)
-                        - elastic.internal_force(S.model, params, scene.quadrature, scene.u0))
+    f_ext = external_force(scene, params)
+    if extra_force is not None:
+        f_ext = f_ext + extra_force
+    rhs = scene.free * (f_ext - elastic.internal_force(S.model, params, scene.quadrature, scene.u0))
     a0 = zero
     if lumped is not None:
         a0 = scene.free * rhs / lumped
@@ -282,11 +277,14 @@ def prebuilt_system(scene: SolidScene, params, dt):
                            _lumped(S, scene, params), scene.aggregates, keep_parts=True)
 
 
-def step(scene: SolidScene, params, state: State, dt, prebuilt=None):
+def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
-    :func:`prebuilt_system` for this dt (optional)."""
+    :func:`prebuilt_system` for this dt (optional); ``extra_force`` (n_patches, k): loads
+    of this step on top of the scene's (a coupled fluid's)."""
     S = scene.structure
     f_ext = external_force(scene, params)
+    if extra_force is not None:
+        f_ext = f_ext + extra_force
     lumped = _lumped(S, scene, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
                                         scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,

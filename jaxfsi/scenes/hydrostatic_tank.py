@@ -1,30 +1,46 @@
-"""The paper's hydrostatic pressure test (section 5.1, Fig. 10), rigid walls."""
+"""The paper's hydrostatic pressure test (section 5.1, Figs. 10-12): water at rest in a
+tank whose walls are an NMM solid (default) or rigid walls."""
 
 import math
 
 import numpy as np
 
 from .. import reference
+from ..nmm import cover as nmm_cover
+from ..nmm import dynamics, elastic
+from ..nmm import run as nmm_run
 from ..observers import KineticEnergy, PressureProbe
 from ..params import Params
 from ..scene import make_scene, rectangle
 from ..sph.kernels import CubicSpline, ModifiedGaussian, WendlandC2
 from ..sph.walls import DummyParticles, VirtualParticles
 
+#: Concrete (normal-weight, C30/37 class of EN 1992-1-1: E_cm = 33 GPa, nu = 0.2,
+#: 2400 kg/m^3): the tank walls' default material.
+CONCRETE = {"E": 3.3e10, "nu": 0.2, "rho": 2400.0}
 
-def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls="rigid", *,
-                     wall_model="dummy", rho0=1000.0, g=9.8, c0=None, alpha=0.05,
+
+def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls="nmm", *,
+                     wall_model=None, rho0=1000.0, g=9.8, c0=None, alpha=0.05,
                      t_end=1.1, dt=None, force_dt=False, shepard_every=30, delta_sph=True,
-                     kernel="gaussian", max_neighbors=None, cell_capacity=None, skin=None):
+                     kernel="gaussian", max_neighbors=None, cell_capacity=None, skin=None,
+                     E=CONCRETE["E"], nu=CONCRETE["nu"], rho_s=CONCRETE["rho"], mesh_size=0.05,
+                     order=0, load_model="pressure"):
     """Water of ``depth`` at rest in a tank ``width`` x ``height`` [m] (inside), walls ``wall``
-    thick [m]; spacing ``dx`` [m]. ``walls="rigid"`` (issue 4 adds "nmm").
+    thick [m]; spacing ``dx`` [m].
 
-    ``wall_model``: "virtual" (the paper's single layer, eq. 9) or "dummy" (Adami et al.).
-    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic".
-    c0 defaults to 10 sqrt(g depth). Metrics: bottom pressure against rho g d, r.m.s. speed.
+    ``walls="nmm"`` (default): the tank is an NMM solid (plane strain, ``order`` 0: the
+    paper's constant covers, mesh ``mesh_size`` [m], material E [Pa], nu, rho_s [kg/m^3],
+    concrete by default) resting on its outer bottom face, loaded through the virtual
+    particles on its inner faces (``load_model`` "pressure": eq. 10, or "reaction"); dt
+    defaults to the paper's 1e-4 s. ``walls="rigid"``: fixed walls, ``wall_model``
+    "virtual" (the paper's single layer, eq. 9) or "dummy" (Adami et al., the default).
+    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". c0 defaults to
+    10 sqrt(g depth). Metrics: bottom pressure against rho g d, r.m.s. speed; with NMM
+    walls the load on each bottom virtual particle against rho g d dx (eq. 10).
     """
-    if walls != "rigid":
-        raise ValueError(f"walls must be 'rigid' (the NMM tank walls come with issue 4), got {walls!r}")
+    if walls not in ("nmm", "rigid"):
+        raise ValueError(f"walls must be 'nmm' or 'rigid', got {walls!r}")
     for name, value in (("width", width), ("height", height), ("depth", depth), ("wall", wall)):
         if not value > 0:
             raise ValueError(f"{name} must be positive, got {value}")
@@ -34,19 +50,45 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
     kernel, h_factor = kernel_choice(kernel)
     probes = tuple((float(x), 0.0) for x in np.linspace(0.2 * width, 0.8 * width, 7))
-    return make_scene(
-        "hydrostatic-tank", dx=dx,
-        fluid=[rectangle(0.0, 0.0, width, depth)],
-        walls=[np.array([[0.0, height], [0.0, 0.0], [width, 0.0], [width, height]])],
+    inner = np.array([[0.0, height], [0.0, 0.0], [width, 0.0], [width, height]])
+    common = dict(
+        dx=dx, fluid=[rectangle(0.0, 0.0, width, depth)],
         lower=(-wall, -wall), upper=(width + wall, height + wall),
         params=params, initial_pressure=lambda x: rho0 * g * (depth - x[:, 1]),
-        v_ref=math.sqrt(g * depth), t_end=t_end, dt=dt, force_dt=force_dt,
-        kernel=kernel, h_factor=h_factor,
-        wall_model=_wall_model(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
+        v_ref=math.sqrt(g * depth), t_end=t_end, force_dt=force_dt,
+        kernel=kernel, h_factor=h_factor, shepard_every=shepard_every, delta_sph=delta_sph,
         observers=(("bottom", PressureProbe(probes)), ("energy", KineticEnergy(dx * dx))),
-        metrics=_metrics, info={"width": width, "depth": depth, "g": g, "rho0": rho0},
+        metrics=_metrics,
+        info={"width": width, "depth": depth, "g": g, "rho0": rho0, "dx": dx, "walls": walls},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
     )
+    model = _wall_model(wall_model or ("dummy" if walls == "rigid" else "virtual"))
+    if walls == "rigid":
+        return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
+    if not isinstance(model, VirtualParticles):
+        raise ValueError("NMM tank walls carry the paper's virtual particles (wall_model='virtual')")
+    dt = 1e-4 if dt is None else dt
+    solid = _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end)
+    return make_scene("hydrostatic-tank", dt=dt, wall_model=VirtualParticles(), solid=solid,
+                      wetted=[inner], load_model=load_model, **common)
+
+
+def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end):
+    """The U-shaped tank (plane strain) on a cover of ``mesh_size``, its outer bottom face
+    fixed, under its own weight."""
+    body = np.array([[-wall, -wall], [width + wall, -wall], [width + wall, height], [width, height],
+                     [width, 0.0], [0.0, 0.0], [0.0, height], [-wall, height]])
+    mesh = nmm_cover.structured_mesh((-wall, -wall), (width + wall, height), mesh_size,
+                                     origin=(-wall, -wall))
+    cover = nmm_cover.build_cover(mesh, body)
+    model = elastic.SolidModel(order=order, plane="strain")
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    fixed[nmm_run.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
+    return nmm_run.make_solid_scene(
+        "tank-walls", cover=cover, model=model,
+        material=elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g)), fixed=fixed,
+        probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))],
+        scheme=dynamics.AVERAGE_ACCELERATION, dt=dt, t_end=t_end)
 
 
 #: kernel name -> (kernel, h / dx): each at the h/dx where its lattice sum is 1 +- 1e-3
@@ -98,4 +140,32 @@ def _metrics(scene, records, final, frames):
         "rms_speed": {"t_s": t[::every].tolist(),
                       "v_m_s": np.asarray(records["energy"])[::every, 1].tolist()},
     }
+    if scene.get("walls") == "nmm":
+        more, extra = _bottom_loads(scene, records, last, ref * scene.get("dx"))
+        metrics.update(more)
+        series.update(extra)
+    return metrics, series
+
+
+def _bottom_loads(scene, records, window, ref):
+    """The load on each bottom virtual particle (eq. 10, per metre of thickness) averaged
+    over ``window``, against rho g d dx, away from the corners (three smoothing lengths)."""
+    x0 = np.asarray(scene.interface.x0)
+    margin = 3.0 * scene.structure.h
+    width = scene.get("width")
+    bottom = (np.abs(x0[:, 1]) < 1e-9) & (x0[:, 0] > margin) & (x0[:, 0] < width - margin)
+    load = np.mean(-np.asarray(records["virtual_load"])[window][:, :, 1], axis=0)  # downward
+    on_bottom = load[bottom]
+    mean = float(np.mean(on_bottom))
+    metrics = {
+        "bottom_point_load_n": mean,
+        "bottom_point_load_ref_n": ref,
+        "bottom_point_load_rel_error": abs(mean - ref) / ref,
+        "bottom_point_load_max_rel_error": float(np.max(np.abs(on_bottom - ref)) / ref),
+        "bottom_point_load_particles": int(bottom.sum()),
+    }
+    all_bottom = np.abs(x0[:, 1]) < 1e-9
+    order = np.argsort(x0[all_bottom, 0])
+    series = {"bottom_point_load": {"x_m": x0[all_bottom, 0][order].tolist(),
+                                    "load_n": load[all_bottom][order].tolist()}}
     return metrics, series

@@ -84,7 +84,7 @@ def gather_pairs(x_rows, idx, particles: Particles, r_cut) -> Pairs:
 
 
 def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta_sph: bool,
-          surface_walls: bool, spacing: float | None):
+          surface_walls: bool, spacing: float | None, reactions: bool = False):
     """Time derivatives of the first ``idx.shape[0]`` (fluid) rows.
 
     Returns ``(dv_dt (nf, 2) [m/s^2], drho_dt (nf,) [kg/m^3/s])``:
@@ -105,7 +105,14 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
       pushed back along the wall normal with ``2 c0^2 s / spacing^2``; it never acts on a
       particle on the fluid side, so it changes nothing until the SPH wall lets one through
       (``spacing=None``: a scene without walls, no backstop traced).
+
+    With ``reactions`` (surface walls), also returns the reaction (n_wall, 2) [N/m] on
+    each wall row: minus the sum of the boundary and backstop forces it exerts on its
+    fluid neighbours, m_i times their share of the acceleration (the momentum the fluid
+    gains from the wall, to round-off).
     """
+    if reactions and not surface_walls:
+        raise ValueError("wall reactions need surface walls (virtual particles)")
     nf = idx.shape[0]
     P = particles
     q = gather_pairs(P.x[:nf], idx, P, kernel.support * h)
@@ -126,13 +133,15 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
     # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
     laminar = q.m * 4.0 * params.nu * f * r2 / ((rho_i + q.rho) * (r2 + eta2))
     accel = -scalar[..., None] * grad_w + laminar[..., None] * v_ij  # eq. (6)
+    backstop = 0.0
     if spacing is not None:
         height = jnp.sum(q.x_ij * q.normal, axis=-1)
         along2 = jnp.sum(q.x_ij**2, axis=-1) - height**2
         face = q.valid & ~q.is_fluid & (q.depth < spacing)
         crossed = jnp.where(face, jnp.maximum(q.depth - height, 0.0), 0.0)
         hat = jnp.maximum(1.0 - along2 / spacing**2, 0.0)
-        accel = accel + (2.0 * params.c0**2 / spacing**2 * crossed * hat)[..., None] * q.normal
+        backstop = (2.0 * params.c0**2 / spacing**2 * crossed * hat)[..., None] * q.normal
+        accel = accel + backstop
     terms += [accel[..., 0], accel[..., 1]]
     if delta_sph:
         hydro = -params.rho0 * jnp.sum(params.gravity * q.x_ij, axis=-1) / params.c0**2
@@ -154,7 +163,16 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
         gamma = P.m[:nf] / P.rho[:nf] * w0 + sums[:, -1]
         dv = (dv + sums[:, -4:-2]) / gamma[:, None]
         drho = (drho + sums[:, -2]) / gamma
-    return dv + params.gravity, drho
+    if not reactions:
+        return dv + params.gravity, drho
+    # dv above is (backstop + fluid pairs)/gamma for the fluid-pair part too; the wall's
+    # share of m_i dv_i is m_i (push + backstop)/gamma_i, pair by pair.
+    on_fluid = (P.m[:nf] / gamma)[:, None, None] * jnp.where(
+        (q.valid & ~q.is_fluid)[..., None], push + backstop, 0.0)
+    n_wall = P.x.shape[0] - nf
+    rows = jnp.where(q.valid & ~q.is_fluid, idx - nf, n_wall)  # n_wall: dropped
+    reaction = jnp.zeros((n_wall + 1, 2), on_fluid.dtype).at[rows].add(-on_fluid)[:n_wall]
+    return dv + params.gravity, drho, reaction
 
 
 def shepard_density(kernel: AbstractKernel, h, particles: Particles, idx):

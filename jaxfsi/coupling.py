@@ -1,0 +1,111 @@
+"""NMM-SPH coupling (paper section 4): virtual particles on the solid's wetted boundary.
+
+Each virtual particle is a material point of the solid (a point of a manifold element,
+located once on the host): its position and velocity are the solid's, x = X + u(X),
+v = du/dt(X) (eq. 8), and its normal is the reference normal carried by the deformation,
+n = F^-T N / |F^-T N|. To the fluid it is a boundary piece of length h like a rigid wall's
+virtual particle (``sph/walls.py``); its pressure is eq. 9. Back to the solid goes a
+point load per particle, spread through the weight functions, by one of two models:
+
+- ``"pressure"``: the paper's F = -P h n (eq. 10, on the solid, n into the fluid);
+- ``"reaction"``: minus the sum of the pair forces this particle puts on its fluid
+  neighbours (``fluid.rates(..., reactions=True)``), so the momentum the fluid gains is
+  exactly what the solid loses (to round-off).
+"""
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import geometry
+from .nmm import elastic
+from .nmm.cover import Cover
+from .sph.walls import WallState
+
+LOAD_MODELS = ("pressure", "reaction")
+
+
+class Interface(eqx.Module):
+    """The virtual particles of a solid: ``points`` (their material points in the
+    manifold elements), reference positions ``x0`` (nv, 2) [m], unit normals ``normal0``
+    (nv, 2) into the fluid and the boundary length ``size`` (nv,) [m] each stands for."""
+
+    points: elastic.Points
+    x0: jax.Array
+    normal0: jax.Array
+    size: jax.Array
+
+    @property
+    def n_virtual(self) -> int:
+        return int(self.x0.shape[0])
+
+
+def interface(cover: Cover, wetted, dx) -> Interface:
+    """Virtual particles every ``dx`` of arc length along the ``wetted`` polylines of the
+    solid's boundary (the fluid on their left; Fig. 6: none doubled at corners), located
+    in the cover (host). A polyline off the body raises."""
+    xs, ns, hs = [], [], []
+    for line in wetted:
+        line = np.asarray(line, np.float64)
+        if line.ndim != 2 or line.shape[1] != 2 or len(line) < 2:
+            raise ValueError(f"a wetted boundary must be a polyline of shape (m >= 2, 2), got {line.shape}")
+        x, n, spacing = geometry.sample_by_arc_length(line, dx)
+        xs.append(x)
+        ns.append(n)
+        hs.append(np.full(len(x), spacing))
+    x0, normal0 = np.concatenate(xs), np.concatenate(ns)
+    try:
+        points = elastic.probe(cover, x0)
+    except ValueError as err:
+        raise ValueError(f"a wetted polyline leaves the solid's boundary: {err}") from None
+    dtype = jnp.result_type(float)
+    return Interface(points, jnp.asarray(x0, dtype), jnp.asarray(normal0, dtype),
+                     jnp.asarray(np.concatenate(hs), dtype))
+
+
+def virtual_wall(model, iface: Interface, u, v) -> WallState:
+    """The virtual particles where the solid (patch DOFs u [m], v [m/s]) has put them."""
+    disp, H = elastic.displacement_gradient(model, iface.points, u)
+    F = jnp.eye(2, dtype=u.dtype) + H
+    n = jnp.linalg.solve(jnp.swapaxes(F, 1, 2), iface.normal0[..., None])[..., 0]  # F^-T N
+    n = n / jnp.sqrt(jnp.sum(n * n, axis=1, keepdims=True))
+    velocity = elastic.displacement(model, iface.points, v)
+    return WallState(iface.x0 + disp, velocity, n, iface.size, jnp.zeros_like(iface.size))
+
+
+def pressure_loads(wall: WallState, p):
+    """Eq. (10): the force F = -P h n [N/m] (nv, 2) of the fluid on the solid at each
+    virtual particle (n into the fluid)."""
+    return -(p * wall.size)[:, None] * wall.normal
+
+
+class Loads(NamedTuple):
+    """What the fluid's last rate evaluation left at the virtual particles: pressure p
+    (nv,) [Pa] (eq. 9) and the reaction (nv, 2) [N/m] of the pair forces they exerted."""
+
+    pressure: jax.Array
+    reaction: jax.Array
+
+
+def solid_forces(load_model: str, wall: WallState, loads: Loads):
+    """Point forces (nv, 2) [N/m] on the solid by ``load_model`` (:data:`LOAD_MODELS`)."""
+    if load_model == "pressure":
+        return pressure_loads(wall, loads.pressure)
+    return loads.reaction
+
+
+def generalised_force(model, iface: Interface, forces, n_patches):
+    """The point forces spread to the patches through the weight functions (n_patches, k)."""
+    return elastic.nodal_force(model, iface.points, forces, n_patches)
+
+
+def check_load_model(load_model):
+    if load_model not in LOAD_MODELS:
+        raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+
+
+def zero_loads(iface: Interface) -> Loads:
+    return Loads(jnp.zeros_like(iface.size), jnp.zeros_like(iface.x0))
