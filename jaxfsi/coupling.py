@@ -20,50 +20,58 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import geometry
 from .nmm import elastic
 from .nmm.cover import Cover
-from .sph.walls import WallState
+from .sph.walls import VirtualParticles, WallState
 
 LOAD_MODELS = ("pressure", "reaction")
+#: ``"pressure"``: eq. 10 at the virtual particles; ``"reaction"``: the pair forces.
 
 
 class Interface(eqx.Module):
-    """The virtual particles of a solid: ``points`` (their material points in the
+    """The boundary particles of a solid: ``points`` (their material points in the
     manifold elements), reference positions ``x0`` (nv, 2) [m], unit normals ``normal0``
-    (nv, 2) into the fluid and the boundary length ``size`` (nv,) [m] each stands for."""
+    (nv, 2) into the fluid, ``size`` (nv,) (the boundary length [m] a virtual particle
+    stands for, or a dummy particle's volume [m^2]) and ``depth`` (nv,) [m] below the
+    wetted face (0 for virtual particles)."""
 
     points: elastic.Points
     x0: jax.Array
     normal0: jax.Array
     size: jax.Array
+    depth: jax.Array
 
     @property
     def n_virtual(self) -> int:
         return int(self.x0.shape[0])
 
 
-def interface(cover: Cover, wetted, dx) -> Interface:
-    """Virtual particles every ``dx`` of arc length along the ``wetted`` polylines of the
-    solid's boundary (the fluid on their left; Fig. 6: none doubled at corners), located
-    in the cover (host). A polyline off the body raises."""
-    xs, ns, hs = [], [], []
+def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0.0, 0.0)) -> Interface:
+    """Boundary particles of the solid along its ``wetted`` polylines (the fluid on their
+    left), located in the cover (host). The paper's virtual particles (default) sit every
+    ``dx`` of arc length on the polylines (Fig. 6: none doubled at corners); a
+    :class:`~jaxfsi.sph.walls.DummyParticles` model fills the solid to the kernel
+    ``support`` [m] on the fluid's lattice (``origin``), keeping the points inside the
+    body. A polyline off the body raises."""
+    lines = []
     for line in wetted:
         line = np.asarray(line, np.float64)
         if line.ndim != 2 or line.shape[1] != 2 or len(line) < 2:
             raise ValueError(f"a wetted boundary must be a polyline of shape (m >= 2, 2), got {line.shape}")
-        x, n, spacing = geometry.sample_by_arc_length(line, dx)
-        xs.append(x)
-        ns.append(n)
-        hs.append(np.full(len(x), spacing))
-    x0, normal0 = np.concatenate(xs), np.concatenate(ns)
+        lines.append(line)
+    virtual = VirtualParticles().layout(lines, dx, 0.0, origin)
     try:
-        points = elastic.probe(cover, x0)
+        elastic.probe(cover, np.asarray(virtual.x))
     except ValueError as err:
         raise ValueError(f"a wetted polyline leaves the solid's boundary: {err}") from None
+    layout = virtual if wall_model is None or wall_model.surface else wall_model.layout(
+        lines, dx, support, origin)
+    x0 = np.asarray(layout.x)
+    keep = cover.contains(x0)
+    x0 = x0[keep]
     dtype = jnp.result_type(float)
-    return Interface(points, jnp.asarray(x0, dtype), jnp.asarray(normal0, dtype),
-                     jnp.asarray(np.concatenate(hs), dtype))
+    return Interface(elastic.probe(cover, x0), jnp.asarray(x0, dtype), layout.normal[keep],
+                     layout.size[keep], layout.depth[keep])
 
 
 def virtual_wall(model, iface: Interface, u, v) -> WallState:
@@ -73,7 +81,7 @@ def virtual_wall(model, iface: Interface, u, v) -> WallState:
     n = jnp.linalg.solve(jnp.swapaxes(F, 1, 2), iface.normal0[..., None])[..., 0]  # F^-T N
     n = n / jnp.sqrt(jnp.sum(n * n, axis=1, keepdims=True))
     velocity = elastic.displacement(model, iface.points, v)
-    return WallState(iface.x0 + disp, velocity, n, iface.size, jnp.zeros_like(iface.size))
+    return WallState(iface.x0 + disp, velocity, n, iface.size, iface.depth)
 
 
 def pressure_loads(wall: WallState, p):
@@ -91,7 +99,8 @@ class Loads(NamedTuple):
 
 
 def solid_forces(load_model: str, wall: WallState, loads: Loads):
-    """Point forces (nv, 2) [N/m] on the solid by ``load_model`` (:data:`LOAD_MODELS`)."""
+    """Point forces (nv, 2) [N/m] on the solid by ``load_model`` (:data:`LOAD_MODELS`;
+    dummy particles, volume particles, take the reactions only)."""
     if load_model == "pressure":
         return pressure_loads(wall, loads.pressure)
     return loads.reaction
@@ -102,9 +111,12 @@ def generalised_force(model, iface: Interface, forces, n_patches):
     return elastic.nodal_force(model, iface.points, forces, n_patches)
 
 
-def check_load_model(load_model):
+def check_load_model(load_model, wall_model):
     if load_model not in LOAD_MODELS:
         raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+    if load_model == "pressure" and not wall_model.surface:
+        raise ValueError("eq. 10 (load_model='pressure') needs virtual particles on the boundary; "
+                         "dummy particles load the solid by their reactions (load_model='reaction')")
 
 
 def zero_loads(iface: Interface) -> Loads:

@@ -193,11 +193,9 @@ def make_scene(
     if solid is not None:
         if not isinstance(solid, SolidScene) or solid.structure.scheme is None:
             raise TypeError("solid must be a dynamic SolidScene (make_solid_scene with a scheme)")
-        if not getattr(wall_model, "surface", False):
-            raise ValueError("a coupled solid needs the virtual-particle wall model (surface walls)")
         if not wetted:
             raise ValueError("a coupled solid needs its wetted boundary polylines")
-        coupling.check_load_model(load_model)
+        coupling.check_load_model(load_model, wall_model)
         inside = solid.cover.contains(x_f)
         if np.any(inside):
             raise ValueError(f"the solid overlaps the fluid: the particle at "
@@ -224,7 +222,7 @@ def make_scene(
         wall = wall_model.layout([np.asarray(w, np.float64) for w in walls], dx, r_cut, lattice_origin)
     iface = None
     if solid is not None:
-        iface = coupling.interface(solid.cover, wetted, dx)
+        iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
         virtual = coupling.virtual_wall(solid.structure.model, iface, solid.u0, solid.v0)
         wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
     n_wall = 0 if wall is None else int(wall.x.shape[0])

@@ -56,8 +56,10 @@ def test_unknown_scene_and_option_are_refused(capsys):
 
 def test_cli_run_writes_the_summary_contract_and_figures(tmp_path):
     out = tmp_path / "tank"
+    # NMM tank walls with the paper's virtual particles and eq. 10 loads
     code = cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.05", "--out",
-                     str(out), "--no-progress", "--set", "depth=0.3", "--set", "kernel=wendland"])
+                     str(out), "--no-progress", "--set", "depth=0.3", "--set", "kernel=wendland",
+                     "--set", "wall_model=virtual", "--set", "load_model=pressure"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
@@ -65,6 +67,10 @@ def test_cli_run_writes_the_summary_contract_and_figures(tmp_path):
     assert {"bottom_pressure_pa", "bottom_pressure_ref_pa", "bottom_pressure_rel_error",
             "rms_speed_m_s"} <= set(summary["metrics"])
     assert summary["metrics"]["bottom_pressure_ref_pa"] == pytest.approx(1000 * 9.8 * 0.3)
+    # eq. 10 loads are not the reaction of the virtual particles' forces on the fluid:
+    # the gap is reported
+    assert summary["n_patches"] > 0 and summary["load_model"] == "pressure"
+    assert 0.01 < summary["metrics"]["interface_force_imbalance_rel"] < 1.0
     assert (out / "snapshots.png").stat().st_size > 0
     assert (out / "bottom_pressure.png").stat().st_size > 0
 
@@ -87,7 +93,7 @@ def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
 
 def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, capsys):
     code = cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.01", "--out",
-                     str(tmp_path), "--no-progress", "--set", "max_neighbors=4"])
+                     str(tmp_path), "--no-progress", "--set", "max_neighbors=4", "--set", "walls=rigid"])
     assert code == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["finite"] is True  # stopped on the capacity, not on a blow-up

@@ -25,19 +25,23 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
                      t_end=1.1, dt=None, force_dt=False, shepard_every=30, delta_sph=True,
                      kernel="gaussian", max_neighbors=None, cell_capacity=None, skin=None,
                      E=CONCRETE["E"], nu=CONCRETE["nu"], rho_s=CONCRETE["rho"], mesh_size=0.05,
-                     order=0, load_model="pressure"):
+                     order=0, load_model="reaction"):
     """Water of ``depth`` at rest in a tank ``width`` x ``height`` [m] (inside), walls ``wall``
     thick [m]; spacing ``dx`` [m].
 
     ``walls="nmm"`` (default): the tank is an NMM solid (plane strain, ``order`` 0: the
     paper's constant covers, mesh ``mesh_size`` [m], material E [Pa], nu, rho_s [kg/m^3],
-    concrete by default) resting on its outer bottom face, loaded through the virtual
-    particles on its inner faces (``load_model`` "pressure": eq. 10, or "reaction"); dt
-    defaults to the paper's 1e-4 s. ``walls="rigid"``: fixed walls, ``wall_model``
-    "virtual" (the paper's single layer, eq. 9) or "dummy" (Adami et al., the default).
+    concrete by default) resting on its outer bottom face, loaded through its boundary
+    particles: ``wall_model`` "dummy" (default: Adami et al.'s layers inside the walls,
+    moving with them) with ``load_model`` "reaction", or "virtual" (the paper's single
+    layer on the inner faces, eq. 9) with "pressure" (eq. 10) or "reaction"; dt defaults
+    to the paper's 1e-4 s. ``walls="rigid"``: fixed walls, ``wall_model`` "dummy"
+    (default) or "virtual".
     ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". c0 defaults to
-    10 sqrt(g depth). Metrics: bottom pressure against rho g d, r.m.s. speed; with NMM
-    walls the load on each bottom virtual particle against rho g d dx (eq. 10).
+    10 sqrt(g depth). Metrics: bottom pressure against rho g d (rigid walls: eq. 9 at 7
+    points of the bottom; NMM walls: the traction the fluid puts on the bottom, load per
+    spacing / spacing, with the eq. 9 reading as ``bottom_probe_pressure_pa``), r.m.s.
+    speed; with NMM walls the load per particle spacing on the bottom against rho g d dx.
     """
     if walls not in ("nmm", "rigid"):
         raise ValueError(f"walls must be 'nmm' or 'rigid', got {walls!r}")
@@ -62,14 +66,12 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
         info={"width": width, "depth": depth, "g": g, "rho0": rho0, "dx": dx, "walls": walls},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
     )
-    model = _wall_model(wall_model or ("dummy" if walls == "rigid" else "virtual"))
+    model = _wall_model(wall_model or "dummy")
     if walls == "rigid":
         return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
-    if not isinstance(model, VirtualParticles):
-        raise ValueError("NMM tank walls carry the paper's virtual particles (wall_model='virtual')")
     dt = 1e-4 if dt is None else dt
     solid = _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end)
-    return make_scene("hydrostatic-tank", dt=dt, wall_model=VirtualParticles(), solid=solid,
+    return make_scene("hydrostatic-tank", dt=dt, wall_model=model, solid=solid,
                       wetted=[inner], load_model=load_model, **common)
 
 
@@ -142,30 +144,39 @@ def _metrics(scene, records, final, frames):
     }
     if scene.get("walls") == "nmm":
         more, extra = _bottom_loads(scene, records, last, ref * scene.get("dx"))
+        traction = more["bottom_point_load_n"] / scene.get("dx")
         metrics.update(more)
+        metrics.update({"bottom_probe_pressure_pa": p_bottom, "bottom_pressure_pa": traction,
+                        "bottom_pressure_rel_error": abs(traction - ref) / ref})
         series.update(extra)
     return metrics, series
 
 
 def _bottom_loads(scene, records, window, ref):
-    """The load on each bottom virtual particle (eq. 10, per metre of thickness) averaged
-    over ``window``, against rho g d dx, away from the corners (three smoothing lengths)."""
+    """The load the fluid puts on the tank bottom per particle spacing [N/m], averaged over
+    ``window``, against rho g d dx, away from the corners (three smoothing lengths): each
+    bottom virtual particle's (eq. 10 or its reaction), or for dummy particles the sum over
+    each lattice column under the bottom."""
     x0 = np.asarray(scene.interface.x0)
-    margin = 3.0 * scene.structure.h
-    width = scene.get("width")
-    bottom = (np.abs(x0[:, 1]) < 1e-9) & (x0[:, 0] > margin) & (x0[:, 0] < width - margin)
     load = np.mean(-np.asarray(records["virtual_load"])[window][:, :, 1], axis=0)  # downward
-    on_bottom = load[bottom]
-    mean = float(np.mean(on_bottom))
+    width, dx = scene.get("width"), scene.get("dx")
+    if scene.structure.walls.surface:
+        under = np.abs(x0[:, 1]) < 1e-9
+    else:
+        under = (x0[:, 1] < 0) & (x0[:, 0] > 0) & (x0[:, 0] < width)
+    column = np.round(x0[under, 0] / dx - 0.5).astype(int)
+    columns, which = np.unique(column, return_inverse=True)
+    per_column = np.bincount(which, load[under])
+    x = (columns + 0.5) * dx
+    margin = 3.0 * scene.structure.h
+    inner = (x > margin) & (x < width - margin)
+    mean = float(np.mean(per_column[inner]))
     metrics = {
         "bottom_point_load_n": mean,
         "bottom_point_load_ref_n": ref,
         "bottom_point_load_rel_error": abs(mean - ref) / ref,
-        "bottom_point_load_max_rel_error": float(np.max(np.abs(on_bottom - ref)) / ref),
-        "bottom_point_load_particles": int(bottom.sum()),
+        "bottom_point_load_max_rel_error": float(np.max(np.abs(per_column[inner] - ref)) / ref),
+        "bottom_point_load_particles": int(inner.sum()),
     }
-    all_bottom = np.abs(x0[:, 1]) < 1e-9
-    order = np.argsort(x0[all_bottom, 0])
-    series = {"bottom_point_load": {"x_m": x0[all_bottom, 0][order].tolist(),
-                                    "load_n": load[all_bottom][order].tolist()}}
+    series = {"bottom_point_load": {"x_m": x.tolist(), "load_n": per_column.tolist()}}
     return metrics, series

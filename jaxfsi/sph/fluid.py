@@ -106,13 +106,10 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
       particle on the fluid side, so it changes nothing until the SPH wall lets one through
       (``spacing=None``: a scene without walls, no backstop traced).
 
-    With ``reactions`` (surface walls), also returns the reaction (n_wall, 2) [N/m] on
-    each wall row: minus the sum of the boundary and backstop forces it exerts on its
-    fluid neighbours, m_i times their share of the acceleration (the momentum the fluid
-    gains from the wall, to round-off).
+    With ``reactions``, also returns the reaction (n_wall, 2) [N/m] on each wall row:
+    minus the sum of the forces it exerts on its fluid neighbours, m_i times their share of
+    the acceleration (the momentum the fluid gains from the wall, to round-off).
     """
-    if reactions and not surface_walls:
-        raise ValueError("wall reactions need surface walls (virtual particles)")
     nf = idx.shape[0]
     P = particles
     q = gather_pairs(P.x[:nf], idx, P, kernel.support * h)
@@ -165,10 +162,14 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
         drho = (drho + sums[:, -2]) / gamma
     if not reactions:
         return dv + params.gravity, drho
-    # dv above is (backstop + fluid pairs)/gamma for the fluid-pair part too; the wall's
-    # share of m_i dv_i is m_i (push + backstop)/gamma_i, pair by pair.
-    on_fluid = (P.m[:nf] / gamma)[:, None, None] * jnp.where(
-        (q.valid & ~q.is_fluid)[..., None], push + backstop, 0.0)
+    # The wall's share of m_i dv_i, pair by pair: m_i (push + backstop) / gamma_i for
+    # boundary pieces (dv is renormalised by gamma), m_i times the pair's momentum terms
+    # (pressure, viscosity, backstop) for volume particles.
+    wall_pair = (q.valid & ~q.is_fluid)[..., None]
+    if surface_walls:
+        on_fluid = (P.m[:nf] / gamma)[:, None, None] * jnp.where(wall_pair, push + backstop, 0.0)
+    else:
+        on_fluid = P.m[:nf, None, None] * jnp.where(wall_pair, accel, 0.0)
     n_wall = P.x.shape[0] - nf
     rows = jnp.where(q.valid & ~q.is_fluid, idx - nf, n_wall)  # n_wall: dropped
     reaction = jnp.zeros((n_wall + 1, 2), on_fluid.dtype).at[rows].add(-on_fluid)[:n_wall]

@@ -1,0 +1,122 @@
+"""NMM-SPH coupling: virtual particles that follow the solid, the reaction load model's
+momentum balance, the paper's hydrostatic tank with NMM walls, and bad input."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxfsi
+from jaxfsi import coupling
+from jaxfsi.nmm import cover as nmm_cover
+from jaxfsi.nmm import dynamics, elastic
+from jaxfsi.nmm import run as nmm_run
+from jaxfsi.params import Params
+from jaxfsi.sph import fluid
+from jaxfsi.sph.kernels import ModifiedGaussian
+
+
+def _block(width=1.0, height=0.2, size=0.1):
+    mesh = nmm_cover.structured_mesh((0, -height), (width, 0), size)
+    body = nmm_cover.build_cover(mesh, jaxfsi.rectangle(0, -height, width, 0))
+    model = elastic.SolidModel(order=1, plane="strain")
+    return body, model
+
+
+def test_virtual_particles_follow_the_solid_and_turn_with_it():
+    body, model = _block()
+    iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)  # top face, normal +y
+    assert iface.n_virtual == 20 and np.allclose(iface.normal0, [0.0, 1.0])
+    # A rigid rotation by theta about the origin plus a translation: linear covers
+    # reproduce it exactly (d = R x_i - x_i + c, A = R - I).
+    theta, c = 0.3, np.array([0.01, -0.02])
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    x = body.mesh.nodes[body.patch_node]
+    u = np.concatenate([x @ R.T - x + c, np.broadcast_to((R - np.eye(2)).ravel(), (len(x), 4))], axis=1)
+    v = np.zeros_like(u)
+    v[:, 0] = 2.0  # a uniform velocity
+    wall = coupling.virtual_wall(model, iface, jnp.asarray(u), jnp.asarray(v))
+    np.testing.assert_allclose(wall.x, np.asarray(iface.x0) @ R.T + c, atol=1e-12)
+    np.testing.assert_allclose(wall.normal, np.broadcast_to(R @ [0.0, 1.0], (20, 2)), atol=1e-12)
+    np.testing.assert_allclose(wall.v, np.broadcast_to([2.0, 0.0], (20, 2)), atol=1e-12)
+
+
+def test_pressure_loads_are_eq_10_and_spread_to_the_patches_with_their_resultant():
+    body, model = _block()
+    iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)
+    wall = coupling.virtual_wall(model, iface, jnp.zeros((body.n_patches, 6)), jnp.zeros((body.n_patches, 6)))
+    p = jnp.linspace(1.0e3, 2.0e3, iface.n_virtual)
+    forces = coupling.pressure_loads(wall, p)
+    np.testing.assert_allclose(forces[:, 1], -p * 0.05)  # F = -P h n, n = +y
+    f = coupling.generalised_force(model, iface, forces, body.n_patches)
+    # The translation DOFs collect the resultant (partition of unity).
+    np.testing.assert_allclose(jnp.sum(f[:, :2], axis=0), jnp.sum(forces, axis=0), rtol=1e-12)
+
+
+@pytest.mark.parametrize("surface", [True, False])
+def test_reactions_are_the_pair_forces_the_wall_puts_on_the_fluid(surface):
+    # Fluid particles more than a kernel support apart feel only the wall: m_i (dv_i - g)
+    # is then the wall's force on each, and the reactions must sum to minus it; for
+    # boundary pieces (virtual particles) and volume particles (dummy) alike.
+    kernel, h = ModifiedGaussian(), 0.02
+    params = Params(rho0=1000.0, c0=20.0, alpha=0.05, gravity=(0.0, -9.8))
+    x_f = np.array([[0.05, 0.012], [0.15, 0.018], [0.25, 0.009]])
+    x_w = np.stack([np.arange(0.005, 0.3, 0.01), np.zeros(30)], axis=1)
+    n, nf = len(x_f) + len(x_w), len(x_f)
+    x = jnp.asarray(np.concatenate([x_f, x_w]))
+    rho = jnp.asarray(np.r_[1000.5, 1001.0, 999.8, np.full(30, 1000.2)])
+    P = fluid.Particles(
+        x=x, v=jnp.zeros((n, 2)).at[:nf, 1].set(-0.1), rho=rho,
+        p=jnp.asarray(np.r_[100.0, 200.0, 50.0, np.linspace(150.0, 250.0, 30)]),
+        m=jnp.asarray(np.r_[np.full(nf, 0.4), np.full(30, 0.0 if surface else 0.1)]),
+        active=jnp.ones(n, bool), is_fluid=jnp.arange(n) < nf,
+        normal=jnp.zeros((n, 2)).at[nf:, 1].set(1.0),
+        length=jnp.asarray(np.r_[np.zeros(nf), np.full(30, 0.01 if surface else 0.0)]), depth=jnp.zeros(n))
+    idx = jnp.asarray(np.tile(np.arange(nf, n), (nf, 1)))  # every wall particle a neighbour
+    dv, _, reaction = fluid.rates(kernel, h, params, P, idx, delta_sph=False, surface_walls=surface,
+                                  spacing=0.01, reactions=True)
+    on_fluid = 0.4 * (dv - jnp.asarray(params.gravity))
+    assert float(jnp.abs(on_fluid).max()) > 1.0  # the wall does push
+    np.testing.assert_allclose(jnp.sum(reaction, axis=0), -jnp.sum(on_fluid, axis=0), rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def tank():
+    """The paper's tank (5.1) with concrete NMM walls (dummy particles moving with them,
+    reaction loads): dx 0.02 m, dt 1e-4 s, 1.1 s."""
+    return jaxfsi.simulate(jaxfsi.scenes.hydrostatic_tank(), progress=False).summary
+
+
+def test_tank_with_nmm_walls_carries_the_hydrostatic_load(tank):
+    m = tank["metrics"]
+    assert tank["finite"] and tank["cg_converged"] and m["wall_crossings"] == 0
+    assert m["bottom_point_load_ref_n"] == pytest.approx(94.08)
+    assert m["bottom_point_load_rel_error"] < 0.007 and m["bottom_point_load_max_rel_error"] < 0.007
+    assert m["bottom_pressure_ref_pa"] == pytest.approx(4704.0)
+    assert m["bottom_pressure_rel_error"] < 0.007
+    assert m["interface_force_imbalance_rel"] < 1e-12  # reaction loads: momentum balances
+
+
+def _solid(cover, model):
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    fixed[nmm_run.patches_on(cover, (0, -0.2), (1, -0.2))] = True
+    return nmm_run.make_solid_scene("block", cover=cover, model=model,
+                                    material=elastic.Material(E=1e9, nu=0.3, rho=1000.0), fixed=fixed,
+                                    scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.01)
+
+
+def test_bad_coupled_input_is_refused_before_any_compute():
+    body, model = _block()
+    solid = _solid(body, model)
+    kw = dict(dx=0.05, lower=(-0.5, -0.5), upper=(1.5, 1.5), v_ref=1.0, t_end=0.01, solid=solid)
+    top = np.array([[0.0, 0.0], [1.0, 0.0]])
+    with pytest.raises(ValueError, match="the solid overlaps the fluid"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, -0.1, 1, 0.3)], wetted=[top], **kw)
+    with pytest.raises(ValueError, match="outside the fluid's domain"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0.3, 0, 1, 0.3)], wetted=[top],
+                          **{**kw, "lower": (0.2, -0.5)})
+    with pytest.raises(ValueError, match="leaves the solid's boundary"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0.1, 1, 0.3)],
+                          wetted=[np.array([[0.0, 0.05], [1.0, 0.05]])], **kw)
+    with pytest.raises(ValueError, match="load_model"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], wetted=[top],
+                          load_model="magic", **kw)
