@@ -29,11 +29,12 @@ LOAD_MODELS = ("pressure", "reaction")
 
 
 class Interface(eqx.Module):
-    """The boundary particles of a solid: ``points`` (their material points in the
-    manifold elements), reference positions ``x0`` (nv, 2) [m], unit normals ``normal0``
-    (nv, 2) into the fluid, ``size`` (nv,) (the boundary length [m] a virtual particle
-    stands for, or a dummy particle's volume [m^2]) and ``depth`` (nv,) [m] below the
-    wetted face (0 for virtual particles)."""
+    """The boundary particles of a solid: ``points`` (the material points of their feet
+    on the wetted boundary, in the manifold elements), the feet's reference positions
+    ``x0`` (nv, 2) [m], unit normals ``normal0`` (nv, 2) into the fluid, ``size`` (nv,)
+    (the boundary length [m] a virtual particle stands for, or a dummy particle's volume
+    [m^2]) and ``depth`` (nv,) [m] of the particle below its foot (0 for virtual
+    particles)."""
 
     points: elastic.Points
     x0: jax.Array
@@ -48,11 +49,12 @@ class Interface(eqx.Module):
 
 def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0.0, 0.0)) -> Interface:
     """Boundary particles of the solid along its ``wetted`` polylines (the fluid on their
-    left), located in the cover (host). The paper's virtual particles (default) sit every
-    ``dx`` of arc length on the polylines (Fig. 6: none doubled at corners); a
-    :class:`~jaxfsi.sph.walls.DummyParticles` model fills the solid to the kernel
-    ``support`` [m] on the fluid's lattice (``origin``), keeping the points inside the
-    body. A polyline off the body raises."""
+    left), their feet located in the cover (host). The paper's virtual particles (default)
+    sit every ``dx`` of arc length on the polylines (Fig. 6: none doubled at corners); a
+    :class:`~jaxfsi.sph.walls.DummyParticles` model puts layers on the fluid's lattice
+    (``origin``) to the kernel ``support`` [m] behind them, each on the normal through a
+    foot on the boundary (so a solid thinner than the support still gets them all); those
+    whose foot is off the body are left out. A polyline off the body raises."""
     lines = []
     for line in wetted:
         line = np.asarray(line, np.float64)
@@ -66,22 +68,25 @@ def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0
         raise ValueError(f"a wetted polyline leaves the solid's boundary: {err}") from None
     layout = virtual if wall_model is None or wall_model.surface else wall_model.layout(
         lines, dx, support, origin)
-    x0 = np.asarray(layout.x)
-    keep = cover.contains(x0)
-    x0 = x0[keep]
+    depth, normal = np.asarray(layout.depth), np.asarray(layout.normal)
+    feet = np.asarray(layout.x) + depth[:, None] * normal
+    keep = cover.contains(feet)
     dtype = jnp.result_type(float)
-    return Interface(elastic.probe(cover, x0), jnp.asarray(x0, dtype), layout.normal[keep],
-                     layout.size[keep], layout.depth[keep])
+    return Interface(elastic.probe(cover, feet[keep]), jnp.asarray(feet[keep], dtype),
+                     jnp.asarray(normal[keep], dtype), layout.size[keep], jnp.asarray(depth[keep], dtype))
 
 
 def virtual_wall(model, iface: Interface, u, v) -> WallState:
-    """The virtual particles where the solid (patch DOFs u [m], v [m/s]) has put them."""
+    """The boundary particles where the solid (patch DOFs u [m], v [m/s]) has put them:
+    the foot moves with the solid, x = X + u(X), the normal turns with it, n = F^-T N /
+    |F^-T N|, and a dummy particle stays ``depth`` behind its foot along -n."""
     disp, H = elastic.displacement_gradient(model, iface.points, u)
     F = jnp.eye(2, dtype=u.dtype) + H
     n = jnp.linalg.solve(jnp.swapaxes(F, 1, 2), iface.normal0[..., None])[..., 0]  # F^-T N
     n = n / jnp.sqrt(jnp.sum(n * n, axis=1, keepdims=True))
     velocity = elastic.displacement(model, iface.points, v)
-    return WallState(iface.x0 + disp, velocity, n, iface.size, iface.depth)
+    x = iface.x0 + disp - iface.depth[:, None] * n
+    return WallState(x, velocity, n, iface.size, iface.depth)
 
 
 def pressure_loads(wall: WallState, p):

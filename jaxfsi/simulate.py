@@ -354,7 +354,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     n_steps = n_chunks * chunk
     progress = sys.stderr.isatty() if progress is None else progress
 
-    state = initial_state(scene, params)
+    state = jax.jit(initial_state)(scene, params)  # compiled once, not op by op
     dt = jnp.asarray(scene.dt, scene.fluid_x.dtype)
     solid_args = _solid_args(scene, dt)  # the solid's Newmark system, built once a run
     compiled, compile_s = compiled_chunk(S, chunk, scene.fluid_volume, params, state, dt, *solid_args)

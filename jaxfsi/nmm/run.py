@@ -377,7 +377,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         chunk = min(scene.save_every, n_steps)
         n_chunks = int(math.ceil(n_steps / chunk))
         n_steps = n_chunks * chunk
-        state = initial_state(scene, params)
+        state = jax.jit(initial_state)(scene, params)
         prebuilt = _prebuilt(scene, params)
         compiled = _compiled(S, chunk).lower(scene, params, state, prebuilt).compile()
         compile_s = time.perf_counter() - t0

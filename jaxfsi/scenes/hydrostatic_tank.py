@@ -156,14 +156,11 @@ def _bottom_loads(scene, records, window, ref):
     """The load the fluid puts on the tank bottom per particle spacing [N/m], averaged over
     ``window``, against rho g d dx, away from the corners (three smoothing lengths): each
     bottom virtual particle's (eq. 10 or its reaction), or for dummy particles the sum over
-    each lattice column under the bottom."""
+    each lattice column whose feet are on the bottom."""
     x0 = np.asarray(scene.interface.x0)
     load = np.mean(-np.asarray(records["virtual_load"])[window][:, :, 1], axis=0)  # downward
     width, dx = scene.get("width"), scene.get("dx")
-    if scene.structure.walls.surface:
-        under = np.abs(x0[:, 1]) < 1e-9
-    else:
-        under = (x0[:, 1] < 0) & (x0[:, 0] > 0) & (x0[:, 0] < width)
+    under = (np.abs(x0[:, 1]) < 1e-9) & (x0[:, 0] > 0) & (x0[:, 0] < width)  # feet on the bottom
     column = np.round(x0[under, 0] / dx - 0.5).astype(int)
     columns, which = np.unique(column, return_inverse=True)
     per_column = np.bincount(which, load[under])

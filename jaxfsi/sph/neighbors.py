@@ -165,7 +165,9 @@ def allocate(
         tuple(float(v) for v in lower), size, n_cells, float(r_cut), skin,
         int(cell_capacity), 9 * int(cell_capacity),
     )
-    measured = build(probe, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
+    # One compiled build (op-by-op dispatch would compile each of its operations).
+    measured = jax.jit(build, static_argnums=0)(probe, jnp.asarray(x), jnp.asarray(active),
+                                                jnp.asarray(is_fluid))
     most = int(measured.max_count)
     if max_neighbors is None:
         max_neighbors = max(int(math.ceil(margin * most)), 8)
