@@ -74,6 +74,12 @@ def _write_figures(scene, result, out):
                          out / "bottom_pressure.png",
                          result.summary["metrics"].get("bottom_pressure_ref_pa"))
         written.append("bottom_pressure.png")
+    if "bottom_point_load" in series:  # the paper's Fig. 12b
+        s = series["bottom_point_load"]
+        plot.time_series(s["x_m"], [s["load_n"]], ["fluid load on the bottom per particle spacing"],
+                         "load [N/m]", out / "bottom_load.png",
+                         result.summary["metrics"].get("bottom_point_load_ref_n"), xlabel="x [m]")
+        written.append("bottom_load.png")
     return written
 
 

@@ -48,14 +48,15 @@ def p1_history(series, path):
     plt.close(fig)
 
 
-def time_series(t, ys, labels, ylabel, path, reference_value=None):
-    """A few time series on one axis, with an optional horizontal reference line."""
+def time_series(t, ys, labels, ylabel, path, reference_value=None, xlabel="t [s]"):
+    """A few series over t (or over ``xlabel``) on one axis, with an optional horizontal
+    reference line."""
     fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
     for y, label in zip(ys, labels):
         ax.plot(t, y, lw=0.8, label=label)
     if reference_value is not None:
         ax.axhline(reference_value, color="k", ls="--", lw=0.8, label="reference")
-    ax.set_xlabel("t [s]")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend()
     fig.savefig(path, dpi=120)

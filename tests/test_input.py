@@ -73,6 +73,7 @@ def test_cli_run_writes_the_summary_contract_and_figures(tmp_path):
     assert 0.01 < summary["metrics"]["interface_force_imbalance_rel"] < 1.0
     assert (out / "snapshots.png").stat().st_size > 0
     assert (out / "bottom_pressure.png").stat().st_size > 0
+    assert (out / "bottom_load.png").stat().st_size > 0
 
 
 def test_cli_lists_the_scenes(capsys):
