@@ -24,8 +24,8 @@ from .nmm import elastic
 from .nmm.cover import Cover
 from .sph.walls import VirtualParticles, WallState
 
-LOAD_MODELS = ("pressure", "reaction")
 #: ``"pressure"``: eq. 10 at the virtual particles; ``"reaction"``: the pair forces.
+LOAD_MODELS = ("pressure", "reaction")
 
 
 class Interface(eqx.Module):
@@ -122,7 +122,3 @@ def check_load_model(load_model, wall_model):
     if load_model == "pressure" and not wall_model.surface:
         raise ValueError("eq. 10 (load_model='pressure') needs virtual particles on the boundary; "
                          "dummy particles load the solid by their reactions (load_model='reaction')")
-
-
-def zero_loads(iface: Interface) -> Loads:
-    return Loads(jnp.zeros_like(iface.size), jnp.zeros_like(iface.x0))

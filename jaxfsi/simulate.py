@@ -134,14 +134,19 @@ def initial_state(scene: Scene, params: Params) -> State:
     solid = None
     if S.n_virtual:
         solid = nmm_run.initial_state(scene.solid, scene.solid.params,
-                                      _interface_force(S, scene.solid, scene.interface, scene.wall, loads)[0])
+                                      _interface_force(S, scene.solid, scene.interface,
+                                                       _virtual_rows(S, scene.wall), loads)[0])
     return State(f, scene.wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads)
 
 
-def _interface_force(S: Structure, solid, iface, wall, loads):
+def _virtual_rows(S: Structure, wall):
+    """The solid's boundary particles: the last ``n_virtual`` wall rows."""
+    return jax.tree.map(lambda a: a[-S.n_virtual:], wall)
+
+
+def _interface_force(S: Structure, solid, iface, virtual, loads):
     """The generalised force of the fluid on the solid (n_patches, k) and the point forces
-    (nv, 2) [N/m] it is made of, by the scene's load model."""
-    virtual = jax.tree.map(lambda a: a[-S.n_virtual:], wall)
+    (nv, 2) [N/m] it is made of at the ``virtual`` rows, by the scene's load model."""
     forces = coupling.solid_forces(S.load_model, virtual, loads)
     model = solid.structure.model
     return coupling.generalised_force(model, iface, forces, solid.structure.n_patches), forces
@@ -181,17 +186,17 @@ def _observe(S: Structure, params, f: FluidState):
 def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
     """The NMM implicit step under the fluid's loads, then the virtual particles moved to
     the solid (rigid wall rows unchanged). Returns ``(solid state, wall, record)``."""
-    extra, forces = _interface_force(S, solid, iface, state.wall, state.loads)
+    old = _virtual_rows(S, state.wall)
+    extra, forces = _interface_force(S, solid, iface, old, state.loads)
     new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra)
     virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
-    velocity = jax.tree.map(lambda a: a[-S.n_virtual:], state.wall).v
     record = {"solid_probes": rec.probes, "solid_energy": rec.energy,
               "cg_iterations": rec.info.cg_iterations, "cg_residual": rec.info.cg_residual,
               "cg_converged": rec.info.converged, "virtual_load": forces,
               "interface_load": jnp.sum(forces, axis=0),
               "interface_reaction": jnp.sum(state.loads.reaction, axis=0),
-              "interface_power": jnp.sum(forces * 0.5 * (velocity + virtual.v))}
+              "interface_power": jnp.sum(forces * 0.5 * (old.v + virtual.v))}
     return new, wall, record
 
 
@@ -233,7 +238,7 @@ def _solid_args(scene: Scene, dt):
     """(solid, interface, prebuilt Newmark system) of a coupled scene; Nones otherwise."""
     if not scene.structure.n_virtual:
         return None, None, None
-    return scene.solid, scene.interface, nmm_run.prebuilt_system(scene.solid, scene.solid.params, dt)
+    return scene.solid, scene.interface, jax.jit(nmm_run.prebuilt_system)(scene.solid, scene.solid.params, dt)
 
 
 def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = None,
@@ -414,11 +419,8 @@ def _coupled_summary(scene: Scene, records, summary):
     mean |sum of the loads on the solid - sum of the reactions of the fluid's pair forces|
     over the mean |sum of the reactions| (0 to round-off for the "reaction" model)."""
     solid = scene.solid
-    converged = bool(np.all(records["cg_converged"]))
-    if not converged:
-        k = int(np.argmin(records["cg_converged"]))
-        warnings.warn(f"a CG solve of the solid missed its tolerance at step {k + 1} (relative "
-                      f"residual {float(records['cg_residual'][k]):.3g})", stacklevel=3)
+    converged, cg_metrics = nmm_run.cg_report(records["cg_converged"], records["cg_residual"],
+                                              records["cg_iterations"])
     gap = np.linalg.norm(records["interface_load"] - records["interface_reaction"], axis=1)
     size = np.linalg.norm(records["interface_reaction"], axis=1)
     summary.update({
@@ -426,11 +428,8 @@ def _coupled_summary(scene: Scene, records, summary):
         "n_dof": solid.cover.n_patches * solid.structure.model.dofs_per_patch,
         "load_model": scene.structure.load_model, "cg_converged": converged,
     })
-    summary["metrics"].update({
-        "interface_force_imbalance_rel": float(np.mean(gap) / max(np.mean(size), 1e-300)),
-        "cg_iterations_max": int(np.max(records["cg_iterations"])),
-        "cg_residual_max": float(np.max(records["cg_residual"])),
-    })
+    summary["metrics"].update(cg_metrics)
+    summary["metrics"]["interface_force_imbalance_rel"] = float(np.mean(gap) / max(np.mean(size), 1e-300))
 
 
 def _frame(params, state: State):

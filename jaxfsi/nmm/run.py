@@ -348,6 +348,17 @@ def _check(scene, records, first_step):
                               f"in scene {scene.name!r}")
 
 
+def cg_report(converged, residual, iterations):
+    """``(all converged, metrics)`` of a run's per-step CG records (host arrays); a missed
+    tolerance is a warning naming the first step that missed it."""
+    ok = bool(np.all(converged))
+    if not ok:
+        k = int(np.argmin(converged))
+        warnings.warn(f"a CG solve missed its tolerance at step {k + 1} (relative residual "
+                      f"{float(residual[k]):.3g} after {int(iterations[k])} iterations)", stacklevel=3)
+    return ok, {"cg_iterations_max": int(np.max(iterations)), "cg_residual_max": float(np.max(residual))}
+
+
 def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progress=None):
     """Run a solid scene: one static solve, or Newmark steps to ``t_end`` in compiled
     chunks of ``save_every`` steps. A CG solve that missed its tolerance gives a warning
@@ -398,12 +409,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         run_s = time.perf_counter() - t0
         rec = jax.tree.map(lambda *r: np.concatenate(r), *chunks)
     info = rec.info
-    converged = bool(np.all(info.converged))
-    if not converged:
-        k = int(np.argmin(info.converged))
-        warnings.warn(f"a CG solve missed its tolerance at step {k + 1} (relative residual "
-                      f"{float(info.cg_residual[k]):.3g} after {int(info.cg_iterations[k])} iterations)",
-                      stacklevel=2)
+    converged, cg_metrics = cg_report(info.converged, info.cg_residual, info.cg_iterations)
     records = {"t": np.asarray(rec.t), "energy": np.asarray(rec.energy),
                "newton_residual": np.asarray(info.newton_residual)}
     for j, name in enumerate(S.probe_names):
@@ -420,8 +426,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         "compile_s": compile_s, "run_s": run_s, "particle_steps_per_s": 0.0,
         "finite": True,
         "cg_converged": converged,
-        "metrics": {"cg_iterations_max": int(np.max(info.cg_iterations)),
-                    "cg_residual_max": float(np.max(info.cg_residual))},
+        "metrics": cg_metrics,
         "series": {},
     }
     if scene.metrics is not None:
