@@ -65,6 +65,9 @@ def _write_figures(scene, result, out):
         time_scale = math.sqrt(scene.get("g") / scene.get("H"))
     plot.snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
     written = ["snapshots.png"]
+    if result.solid_frames:
+        plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png", time_scale=time_scale)
+        written.append("fsi.png")
     if "p1" in series:
         plot.p1_history(series["p1"], out / "p1_pressure.png")
         written.append("p1_pressure.png")
@@ -74,6 +77,11 @@ def _write_figures(scene, result, out):
                          out / "bottom_pressure.png",
                          result.summary["metrics"].get("bottom_pressure_ref_pa"))
         written.append("bottom_pressure.png")
+    if "midspan" in series:
+        s = series["midspan"]
+        plot.time_series(s["t_s"], [s["w_m"]], ["plate mid-span deflection"], "w [m]",
+                         out / "midspan_deflection.png", result.summary["metrics"].get("midspan_deflection_ref_m"))
+        written.append("midspan_deflection.png")
     if "bottom_point_load" in series:  # the paper's Fig. 12b
         s = series["bottom_point_load"]
         plot.time_series(s["x_m"], [s["load_n"]], ["fluid load on the bottom per particle spacing"],

@@ -34,13 +34,15 @@ class Interface(eqx.Module):
     ``x0`` (nv, 2) [m], unit normals ``normal0`` (nv, 2) into the fluid, ``size`` (nv,)
     (the boundary length [m] a virtual particle stands for, or a dummy particle's volume
     [m^2]) and ``depth`` (nv,) [m] of the particle below its foot (0 for virtual
-    particles)."""
+    particles); ``added_mass``: element matrices (ne, 3k, 3k) [kg/m] of the fluid mass
+    the wall law moves with the boundary (:func:`added_mass`), or None."""
 
     points: elastic.Points
     x0: jax.Array
     normal0: jax.Array
     size: jax.Array
     depth: jax.Array
+    added_mass: jax.Array | None = None
 
     @property
     def n_virtual(self) -> int:
@@ -76,8 +78,16 @@ def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0
                      jnp.asarray(normal[keep], dtype), layout.size[keep], jnp.asarray(depth[keep], dtype))
 
 
-def virtual_wall(model, iface: Interface, u, v) -> WallState:
-    """The boundary particles where the solid (patch DOFs u [m], v [m/s]) has put them:
+def added_mass(model, iface: Interface, mass, n_elements):
+    """Element matrices (ne, 3k, 3k) [kg/m] of the added mass sum_k m_k N_k^T n_k n_k^T N_k:
+    ``mass`` (nv,) [kg/m] the fluid mass that each boundary particle's pressure law moves
+    with its normal acceleration (Adami's moving-wall term, measured by
+    :func:`jaxfsi.simulate.added_mass`), at its foot, along its normal."""
+    return elastic.normal_mass_matrices(model, iface.points, mass, iface.normal0, n_elements)
+
+
+def virtual_wall(model, iface: Interface, u, v, a) -> WallState:
+    """The boundary particles where the solid (patch DOFs u [m], v [m/s], a [m/s^2]) has put them:
     the foot moves with the solid, x = X + u(X), the normal turns with it, n = F^-T N /
     |F^-T N|, and a dummy particle stays ``depth`` behind its foot along -n."""
     disp, H = elastic.displacement_gradient(model, iface.points, u)
@@ -86,7 +96,7 @@ def virtual_wall(model, iface: Interface, u, v) -> WallState:
     n = n / jnp.sqrt(jnp.sum(n * n, axis=1, keepdims=True))
     velocity = elastic.displacement(model, iface.points, v)
     x = iface.x0 + disp - iface.depth[:, None] * n
-    return WallState(x, velocity, n, iface.size, iface.depth)
+    return WallState(x, velocity, n, iface.size, iface.depth, elastic.displacement(model, iface.points, a))
 
 
 def pressure_loads(wall: WallState, p):

@@ -63,40 +63,87 @@ def time_series(t, ys, labels, ylabel, path, reference_value=None, xlabel="t [s]
     plt.close(fig)
 
 
+class _Body:
+    """The solid's manifold elements as polygons, for drawing it displaced and coloured by
+    the element mean of sigma_xx."""
+
+    def __init__(self, scene):
+        from .nmm import elastic
+
+        self.scene, cover = scene, scene.cover
+        rings = [r[0] for r in cover.element_rings]
+        self.counts = [len(r) for r in rings]
+        self.vertices = np.concatenate(rings)
+        owner = np.repeat(np.arange(cover.n_elements), self.counts)
+        self.at_vertices = elastic.points(cover, self.vertices, owner)
+        q = scene.quadrature
+        self.weight, self.element = np.asarray(q.weight), np.asarray(q.element)
+        self.area = np.bincount(self.element, self.weight, cover.n_elements)
+        self.size = float(np.max(np.ptp(self.vertices, axis=0)))
+
+    def draw(self, ax, u, magnify=1.0, norm=None):
+        """Add the body at patch DOFs u, displacements times ``magnify``; the collection."""
+        from matplotlib.collections import PolyCollection
+
+        from .nmm import elastic
+
+        S, n = self.scene.structure, self.scene.cover.n_elements
+        sxx = np.asarray(elastic.stress(S.model, self.scene.params, self.scene.quadrature, u)[:, 0, 0])
+        sxx = np.bincount(self.element, self.weight * sxx, n) / self.area
+        moved = self.vertices + magnify * np.asarray(elastic.displacement(S.model, self.at_vertices, u))
+        polys = np.split(moved, np.cumsum(self.counts)[:-1])
+        pc = PolyCollection(polys, array=sxx, cmap="coolwarm", norm=norm, edgecolors="0.3", linewidths=0.1)
+        ax.add_collection(pc)
+        return pc
+
+
 def deformed_body(scene, frames, path, n=1):
     """The solid's manifold elements, displaced (magnified to 10 % of the body's size)
     and coloured by sigma_xx, at the last of the ``frames`` (``n`` panels ending there)."""
-    from matplotlib.collections import PolyCollection
-
-    from .nmm import elastic
-
-    S, cover = scene.structure, scene.cover
-    rings = [r[0] for r in cover.element_rings]
-    counts = [len(r) for r in rings]
-    vertices = np.concatenate(rings)
-    owner = np.repeat(np.arange(cover.n_elements), counts)
-    at_vertices = elastic.points(cover, vertices, owner)
-    size = float(np.max(np.ptp(vertices, axis=0)))
+    body = _Body(scene)
     picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:] if n > 1 else [len(frames) - 1]
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n + 0.6), constrained_layout=True, squeeze=False)
-    q = scene.quadrature
-    weight, element = np.asarray(q.weight), np.asarray(q.element)
-    area = np.bincount(element, weight, cover.n_elements)
     peak = max(float(np.max(np.abs(u))) for _, u in frames) or 1.0
-    magnify = 0.1 * size / peak
+    magnify = 0.1 * body.size / peak
     for ax, k in zip(axes[:, 0], picks):
         t, u = frames[k]
-        sxx = np.asarray(elastic.stress(S.model, scene.params, q, u)[:, 0, 0])
-        sxx = np.bincount(element, weight * sxx, cover.n_elements) / area
-        moved = vertices + magnify * np.asarray(elastic.displacement(S.model, at_vertices, u))
-        polys = np.split(moved, np.cumsum(counts)[:-1])
-        pc = PolyCollection(polys, array=sxx, cmap="coolwarm", edgecolors="0.3", linewidths=0.1)
-        ax.add_collection(pc)
+        pc = body.draw(ax, u, magnify)
         ax.autoscale_view()
         ax.set_aspect("equal")
         ax.set_title(f"t = {t:.4g} s, displacement x {magnify:.3g}")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         fig.colorbar(pc, ax=ax, label=r"$\sigma_{xx}$ [Pa]", shrink=0.8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
+    """Fluid particles coloured by pressure and the NMM solid (true displacements) by
+    sigma_xx, in one picture at ``n`` times; ``solid_frames`` (t, u) beside ``frames``."""
+    from matplotlib.colors import Normalize
+
+    body = _Body(scene.solid)
+    picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:]
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.6), constrained_layout=True, squeeze=False)
+    p_all = np.concatenate([frames[k][2][frames[k][3]] for k in picks])
+    vmax = float(np.percentile(p_all, 99)) if p_all.size else 1.0
+    rigid = scene.wall.x[:scene.structure.n_wall - scene.structure.n_virtual]
+    stress = None
+    for ax, k in zip(axes[0], picks):
+        t, x, p, active = frames[k]
+        if len(rigid):
+            ax.scatter(rigid[:, 0], rigid[:, 1], s=0.5, c="0.6", marker="s")
+        sc = ax.scatter(x[active, 0], x[active, 1], c=p[active], s=1.0, cmap="viridis", vmin=0.0, vmax=vmax)
+        pc = body.draw(ax, solid_frames[k][1], 1.0, norm=stress)
+        stress = stress or Normalize(*pc.get_clim())
+        pc.set_norm(stress)
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:.3f} s" if time_scale is None else f"t* = {t * time_scale:.2f}")
+        ax.set_xlabel("x [m]")
+    axes[0, 0].set_ylabel("y [m]")
+    fig.colorbar(sc, ax=axes, label="fluid p [Pa]", shrink=0.8)
+    fig.colorbar(pc, ax=axes, label=r"solid $\sigma_{xx}$ [Pa]", shrink=0.8)
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -223,7 +223,7 @@ def make_scene(
     iface = None
     if solid is not None:
         iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
-        virtual = coupling.virtual_wall(solid.structure.model, iface, solid.u0, solid.v0)
+        virtual = coupling.virtual_wall(solid.structure.model, iface, solid.u0, solid.v0, 0 * solid.u0)
         wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     g = float(np.linalg.norm(np.asarray(params.gravity)))

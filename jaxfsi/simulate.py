@@ -7,6 +7,7 @@ code). :func:`rollout` is the pure, differentiable run (nested ``lax.scan`` with
 steps, error checks once per chunk, frames, progress, ``summary``.
 """
 
+import dataclasses
 import functools
 import math
 import sys
@@ -19,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling
+from .nmm import elastic
 from .nmm import run as nmm_run
 from .nmm.run import SolidScene
 from .params import Params
@@ -90,7 +92,8 @@ def _particles(S: Structure, params, x_f, v_f, rho_f, active_f, volume_f, wall, 
     if S.n_wall == 0:
         return fluid.Particles(x_f, v_f, rho_f, p_f, m_f, active_f, _is_fluid(S), 0.0 * x_f, zero,
                                zero)
-    p_w = S.walls.pressure(S.kernel, S.h, params, wall, x_f, p_f, rho_f, active_f, idx_wall)
+    p_w = S.walls.pressure(S.kernel, S.h, params, wall, x_f, p_f, rho_f, active_f, idx_wall,
+                           acceleration=wall.a)
     rho_w = S.walls.density(params, p_w)
     cat = jnp.concatenate
     if S.walls.surface:
@@ -119,24 +122,65 @@ def _rates(S: Structure, params, volume_f, wall, active_f, nbr, x_f, v_f, rho_f)
     return nbr, dv, drho, coupling.Loads(P.p[-S.n_virtual:], reaction[-S.n_virtual:])
 
 
-def initial_state(scene: Scene, params: Params) -> State:
-    """State at t = 0: density from the initial pressure (eq. 7), rates evaluated once; a
-    coupled solid starts from its scene's state under the initial fluid loads."""
+def _start(scene: Scene, params, wall):
+    """The fluid at t = 0 (density from the initial pressure, eq. 7), its neighbour list
+    and its rates against ``wall``: ``(fluid state, neighbours, loads)``."""
     S = scene.structure
     rho = eos.density(scene.fluid_p, params.rho0, params.c0)
     active = jnp.ones(S.n_fluid, bool)
-    x_all = _all_positions(S, scene.fluid_x, scene.wall)
-    nbr = neighbors.build(S.spec, x_all, _all_active(S, active), _is_fluid(S))
-    nbr, dv, drho, loads = _rates(S, params, scene.fluid_volume, scene.wall, active, nbr,
-                                  scene.fluid_x, scene.fluid_v, rho)
-    status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1))
-    f = FluidState(scene.fluid_x, scene.fluid_v, rho, active, dv, drho)
+    nbr = neighbors.build(S.spec, _all_positions(S, scene.fluid_x, wall), _all_active(S, active),
+                          _is_fluid(S))
+    nbr, dv, drho, loads = _rates(S, params, scene.fluid_volume, wall, active, nbr, scene.fluid_x,
+                                  scene.fluid_v, rho)
+    return FluidState(scene.fluid_x, scene.fluid_v, rho, active, dv, drho), nbr, loads
+
+
+def _with_wall_acceleration(S: Structure, wall, a):
+    return wall._replace(a=wall.a.at[-S.n_virtual:].set(a))
+
+
+def coupled_interface(scene: Scene, params: Params) -> coupling.Interface:
+    """The scene's interface with its added mass: the fluid mass per boundary particle
+    that its pressure law (Adami's moving-wall term, eq. 27, hydrostatic wall models)
+    moves with the particle's normal acceleration, measured at t = 0 as minus the change
+    of the load on the solid per unit normal acceleration (a forward derivative), so that
+    the staggered step takes it implicitly (:func:`jaxfsi.nmm.dynamics.newmark_step`)."""
+    S, iface = scene.structure, scene.interface
+    if not S.walls.hydrostatic:
+        return iface
+    normal = iface.normal0
+
+    def load(a):
+        wall = _with_wall_acceleration(S, scene.wall, a)
+        return coupling.solid_forces(S.load_model, _virtual_rows(S, wall), _start(scene, params, wall)[2])
+
+    _, change = jax.jvp(load, (jnp.zeros_like(normal),), (normal,))
+    mass = jax.lax.stop_gradient(jnp.maximum(-jnp.sum(change * normal, axis=1), 0.0))
+    model = scene.solid.structure.model
+    return dataclasses.replace(iface, added_mass=coupling.added_mass(model, iface, mass,
+                                                                     scene.solid.elements.shape[0]))
+
+
+def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None = None) -> State:
+    """State at t = 0: density from the initial pressure (eq. 7), rates evaluated once; a
+    coupled solid starts from its scene's state under the initial fluid loads, its
+    acceleration from (M + M_a) a0 = f - f_int(u0) (``iface``: from
+    :func:`coupled_interface`, found when None), and the boundary particles and the
+    fluid's rates see that acceleration."""
+    S = scene.structure
+    wall = scene.wall
+    f, nbr, loads = _start(scene, params, wall)
     solid = None
     if S.n_virtual:
-        solid = nmm_run.initial_state(scene.solid, scene.solid.params,
-                                      _interface_force(S, scene.solid, scene.interface,
-                                                       _virtual_rows(S, scene.wall), loads)[0])
-    return State(f, scene.wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads)
+        iface = coupled_interface(scene, params) if iface is None else iface
+        force = _interface_force(S, scene.solid, iface, _virtual_rows(S, wall), loads)[0]
+        solid = nmm_run.initial_state(scene.solid, scene.solid.params, force, iface.added_mass)
+        if iface.added_mass is not None:
+            a = elastic.displacement(scene.solid.structure.model, iface.points, solid.solid.a)
+            wall = _with_wall_acceleration(S, wall, a)
+            f, nbr, loads = _start(scene, params, wall)
+    status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1))
+    return State(f, wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads)
 
 
 def _virtual_rows(S: Structure, wall):
@@ -188,8 +232,9 @@ def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
     the solid (rigid wall rows unchanged). Returns ``(solid state, wall, record)``."""
     old = _virtual_rows(S, state.wall)
     extra, forces = _interface_force(S, solid, iface, old, state.loads)
-    new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra)
-    virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v)
+    new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra,
+                            added=iface.added_mass)
+    virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
     record = {"solid_probes": rec.probes, "solid_energy": rec.energy,
               "cg_iterations": rec.info.cg_iterations, "cg_residual": rec.info.cg_residual,
@@ -234,11 +279,18 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
     return new, record
 
 
-def _solid_args(scene: Scene, dt):
-    """(solid, interface, prebuilt Newmark system) of a coupled scene; Nones otherwise."""
+def _solid_args(scene: Scene, params, dt):
+    """(solid, interface with its added mass, prebuilt Newmark system) of a coupled scene;
+    Nones otherwise."""
     if not scene.structure.n_virtual:
         return None, None, None
-    return scene.solid, scene.interface, jax.jit(nmm_run.prebuilt_system)(scene.solid, scene.solid.params, dt)
+
+    def args(scene, params, dt):
+        iface = coupled_interface(scene, params)
+        return iface, nmm_run.prebuilt_system(scene.solid, scene.solid.params, dt, iface.added_mass)
+
+    iface, prebuilt = jax.jit(args)(scene, params, dt)  # compiled, not op by op
+    return scene.solid, iface, prebuilt
 
 
 def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = None,
@@ -252,12 +304,12 @@ def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = No
     and ``state.neighbors.error``.
     """
     S = scene.structure
-    state = initial_state(scene, params) if state is None else state
     dt = jnp.asarray(scene.dt if dt is None else dt, scene.fluid_x.dtype)
     chunk = chunk or max(int(math.sqrt(n_steps)), 1)
     if n_steps % chunk:
         raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
-    solid, iface, prebuilt = _solid_args(scene, dt)
+    solid, iface, prebuilt = _solid_args(scene, params, dt)
+    state = initial_state(scene, params, iface) if state is None else state
     body = functools.partial(step, S, scene.fluid_volume, params)
 
     @jax.checkpoint
@@ -298,13 +350,16 @@ def compiled_chunk(S: Structure, n: int, volume_f, params, state, dt, solid=None
 
 class Result(NamedTuple):
     """What :func:`simulate` returns: the JSON-ready ``summary``, the ``final`` state,
-    ``frames`` (a list of ``(t, x, p, active)`` numpy snapshots of the fluid) and
-    ``records`` (numpy arrays of every observer, every step)."""
+    ``frames`` (a list of ``(t, x, p, active)`` numpy snapshots of the fluid),
+    ``records`` (numpy arrays of every observer, every step) and, in a coupled scene,
+    ``solid_frames`` (a list of ``(t, u)`` snapshots of the solid's patch DOFs, taken with
+    ``frames``)."""
 
     summary: dict
     final: State
     frames: list
     records: dict
+    solid_frames: list = []
 
 
 def check_state(scene: Scene, state: State) -> None:
@@ -359,12 +414,13 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     n_steps = n_chunks * chunk
     progress = sys.stderr.isatty() if progress is None else progress
 
-    state = jax.jit(initial_state)(scene, params)  # compiled once, not op by op
     dt = jnp.asarray(scene.dt, scene.fluid_x.dtype)
-    solid_args = _solid_args(scene, dt)  # the solid's Newmark system, built once a run
+    solid_args = _solid_args(scene, params, dt)  # the solid's Newmark system, built once a run
+    state = jax.jit(initial_state)(scene, params, solid_args[1])  # compiled once, not op by op
     compiled, compile_s = compiled_chunk(S, chunk, scene.fluid_volume, params, state, dt, *solid_args)
 
     frames = [_frame(params, state)]
+    solid_frames = [_solid_frame(state)] if S.n_virtual else []
     records = []
     t0 = time.perf_counter()
     for k in range(n_chunks):
@@ -372,6 +428,8 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
         check_state(scene, state)
         records.append(jax.device_get(rec))
         frames.append(_frame(params, state))
+        if S.n_virtual:
+            solid_frames.append(_solid_frame(state))
         if progress:
             el = time.perf_counter() - t0
             _progress((k + 1) * chunk, n_steps, float(state.t), S.n_fluid * (k + 1) * chunk / el)
@@ -411,7 +469,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
         metrics, series = scene.metrics(scene, records, state, frames)
         summary["metrics"].update(metrics)
         summary["series"] = series
-    return Result(summary, state, frames, records)
+    return Result(summary, state, frames, records, solid_frames)
 
 
 def _coupled_summary(scene: Scene, records, summary):
@@ -436,3 +494,7 @@ def _frame(params, state: State):
     f = state.fluid
     p = eos.pressure(f.rho, params.rho0, params.c0)
     return (float(state.t), np.asarray(f.x), np.asarray(p), np.asarray(f.active))
+
+
+def _solid_frame(state: State):
+    return float(state.t), np.asarray(state.solid.solid.u)

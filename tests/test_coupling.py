@@ -34,7 +34,7 @@ def test_virtual_particles_follow_the_solid_and_turn_with_it():
     u = np.concatenate([x @ R.T - x + c, np.broadcast_to((R - np.eye(2)).ravel(), (len(x), 4))], axis=1)
     v = np.zeros_like(u)
     v[:, 0] = 2.0  # a uniform velocity
-    wall = coupling.virtual_wall(model, iface, jnp.asarray(u), jnp.asarray(v))
+    wall = coupling.virtual_wall(model, iface, jnp.asarray(u), jnp.asarray(v), jnp.zeros_like(jnp.asarray(u)))
     np.testing.assert_allclose(wall.x, np.asarray(iface.x0) @ R.T + c, atol=1e-12)
     np.testing.assert_allclose(wall.normal, np.broadcast_to(R @ [0.0, 1.0], (20, 2)), atol=1e-12)
     np.testing.assert_allclose(wall.v, np.broadcast_to([2.0, 0.0], (20, 2)), atol=1e-12)
@@ -43,7 +43,8 @@ def test_virtual_particles_follow_the_solid_and_turn_with_it():
 def test_pressure_loads_are_eq_10_and_spread_to_the_patches_with_their_resultant():
     body, model = _block()
     iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)
-    wall = coupling.virtual_wall(model, iface, jnp.zeros((body.n_patches, 6)), jnp.zeros((body.n_patches, 6)))
+    zero = jnp.zeros((body.n_patches, 6))
+    wall = coupling.virtual_wall(model, iface, zero, zero, zero)
     p = jnp.linspace(1.0e3, 2.0e3, iface.n_virtual)
     forces = coupling.pressure_loads(wall, p)
     np.testing.assert_allclose(forces[:, 1], -p * 0.05)  # F = -P h n, n = +y
@@ -102,6 +103,43 @@ def _solid(cover, model):
     return nmm_run.make_solid_scene("block", cover=cover, model=model,
                                     material=elastic.Material(E=1e9, nu=0.3, rho=1000.0), fixed=fixed,
                                     scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.01)
+
+
+def _plate_static_deflection(scene):
+    """The NMM plate of ``scene`` alone under the water's weight as a uniform pressure on
+    its top face (static solve): the solid's own answer on its cover."""
+    solid = scene.solid
+    q = scene.params.rho0 * 9.81 * 2.0
+    points, forces = nmm_run.edge_load(solid.cover, (0.0, 0.0), (1.0, 0.0),
+                                       lambda s: np.tile([0.0, -q], (len(s), 1)))
+    static = nmm_run.make_solid_scene(
+        "plate-static", cover=solid.cover, model=solid.structure.model, material=solid.params,
+        fixed=np.asarray(solid.free) == 0, loads=[(points, forces)], probes=[("midspan", (0.5, -0.025))])
+    return -float(nmm_run.simulate(static).records["midspan"][-1, 1])
+
+
+def test_plate_under_a_water_column_deflects_as_plate_theory_and_as_the_solid_alone():
+    # the issue's plate (1 m x 0.05 m aluminium, 2 m of water), dx 0.1 m, to 0.5 s
+    scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1)
+    s = jaxfsi.simulate(scene, progress=False).summary
+    m = s["metrics"]
+    D = 67.5e9 * 0.05**3 / (12 * (1 - 0.3**2))
+    assert m["midspan_deflection_ref_m"] == pytest.approx(9.81 * (1000 * 2.0 + 2700 * 0.05) / (384 * D))
+    assert m["midspan_deflection_rel_error"] < 0.05  # thin-plate theory (shear adds ~3 % here)
+    # the coupling passes the water's weight exactly: the same as the NMM plate under
+    # rho g H as a pressure (measured 0.6 % apart at this fluid resolution, 0.05 % at dx 0.05)
+    assert m["midspan_deflection_m"] == pytest.approx(_plate_static_deflection(scene), rel=0.01)
+    assert m["midspan_ringing_m"] < 0.1 * m["midspan_deflection_m"]  # rings down, does not grow
+    assert m["interface_force_imbalance_rel"] < 1e-12 and s["cg_converged"]
+
+
+@pytest.mark.filterwarnings("ignore:.*fluid particles were excluded")
+def test_average_acceleration_plate_under_water_is_unstable_staggered():
+    # the one-step lag of the fluid's load feeds the plate's high modes when the solid's
+    # scheme is neutral: why the coupled scenes step the solid with dissipative Newmark
+    scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1, newmark_gamma=0.5, t_end=0.15)
+    w = -np.asarray(jaxfsi.simulate(scene, progress=False).records["solid_probes"])[:, 0, 1]
+    assert np.max(np.abs(w[len(w) // 2:])) > 10 * scene.get("ref")
 
 
 def test_bad_coupled_input_is_refused_before_any_compute():

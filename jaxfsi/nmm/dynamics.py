@@ -39,6 +39,15 @@ AVERAGE_ACCELERATION = Newmark(0.25, 0.5)
 SHI_DDA = Newmark(0.5, 1.0)
 
 
+def dissipative(gamma=0.6) -> Newmark:
+    """Newmark with beta = (gamma + 1/2)^2 / 4: unconditionally stable, damping the modes
+    a step resolves poorly (damping ratio ~ (gamma - 1/2) omega dt / 2 for omega dt << 1,
+    so slow modes keep their amplitude). A solid under a fluid's load that lags a step
+    (the staggered coupling) needs it: average acceleration is neutral, and the lag
+    feeds its highest modes (measured on the hydrostatic plate)."""
+    return Newmark(0.25 * (gamma + 0.5) ** 2, gamma)
+
+
 @dataclasses.dataclass(frozen=True)
 class SolverOptions:
     """Newton iterations per step (static) and the CG tolerances; ``rtol`` None means
@@ -106,10 +115,11 @@ class System(NamedTuple):
 
 
 def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
-           keep_parts=False, stiffness_coef=1.0) -> System:
-    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef M at u (for linear
-    elasticity it does not depend on u, so a run builds it once, ``keep_parts``); with
-    ``aggregates``, the coarse space too."""
+           keep_parts=False, stiffness_coef=1.0, added=None) -> System:
+    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) at u (for
+    linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
+    ``added``: element matrices of an added mass M_a (a fluid's, :mod:`jaxfsi.coupling`),
+    kept out of the parts; with ``aggregates``, the coarse space too."""
     n_patches, k = u.shape
     ne = elements.shape[0]
     K = M = None
@@ -120,6 +130,8 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     else:
         A = elastic.element_matrices(model, material, Q, u, ne, stiffness_coef,
                                      mass_coef if lumped is None else 0.0)
+    if added is not None:
+        A = A + mass_coef * added
     diagonal = None if lumped is None else mass_coef * lumped
     blocks = elastic.patch_blocks(A, elements, n_patches, k)
     if diagonal is not None:
@@ -172,7 +184,8 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
-            force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None):
+            force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
+            added=None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
     applied element by element. Each correction is solved to rtol times the larger of its
     right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
@@ -183,7 +196,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     info = None
     for i in range(options.newton_iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
-                                                         mass_coef, lumped, aggregates)
+                                                         mass_coef, lumped, aggregates, added=added)
         matvec, precondition = operator(S, elements, free)
         b = -free * residual(u)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
@@ -227,10 +240,15 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
 
 
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
-                 options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None):
+                 options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
+                 added=None):
     """One implicit step: M a1 + f_int(u1) = f_ext with Newmark's relations. Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
-    (linear elasticity, fixed dt)."""
+    (linear elasticity, fixed dt), built with the same ``added``. ``added``: element
+    matrices of an added mass M_a for a load f_ext that lags a step behind the solid's
+    motion (a partitioned fluid's): M a1 + f_int(u1) = f_ext - M_a (a1 - a0) takes the
+    load's change with the acceleration implicitly (the added-mass stabilisation of
+    partitioned FSI) and leaves a steady or converged answer unchanged."""
     beta, gamma = scheme.beta, scheme.gamma
     v0 = scheme.velocity_factor * state.v
     a0 = scheme.velocity_factor * state.a
@@ -243,13 +261,16 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     f_int, m_times = forces(model, material, Q, elements, lumped, prebuilt)
 
     def residual(u1):
-        return m_times(accel(u1)) + f_int(u1) - f_ext
+        r = m_times(accel(u1)) + f_int(u1) - f_ext
+        if added is not None:
+            r = r + elastic.apply_elements(added, elements, accel(u1) - a0)
+        return r
 
     guess = pred + beta * dt * dt * a0
     scale = _norm(free * f_ext) + _norm(free * f_int(state.u)) + _norm(free * m_times(a0))
     basis = state.basis if prebuilt is not None else None
     u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
-                                   residual, c, lumped, options, scale, prebuilt, aggregates, basis)
+                                   residual, c, lumped, options, scale, prebuilt, aggregates, basis, added)
     a1 = free * accel(u1)
     v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
     basis = state.basis if basis is None else basis

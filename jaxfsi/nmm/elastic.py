@@ -267,6 +267,25 @@ def element_matrices(model, material, P: Points, u, n_elements, stiffness_coef=1
     return jax.ops.segment_sum(Hq, P.element, n_elements, indices_are_sorted=True)
 
 
+def normal_mass_matrices(model, P: Points, mass, normal, n_elements):
+    """Local matrices (ne, 3k, 3k) of the boundary mass sum_k m_k N_k^T n_k n_k^T N_k: point
+    masses ``mass`` (n,) [kg/m] at the points that move with the solid along their unit
+    ``normal`` (n, 2) only (the coupling's added mass), summed per manifold element."""
+    k = model.dofs_per_patch
+
+    def point_energy(U, one, m, n):
+        Pq = jax.tree.map(lambda a: a[None], one)
+        Pq = eqx.tree_at(lambda p: p.patches, Pq, jnp.arange(3, dtype=jnp.int32)[None])
+        return 0.5 * m * jnp.sum(displacement(model, Pq, U)[0] * n) ** 2
+
+    def hessian(one, m, n):
+        U = jnp.zeros((3, k), mass.dtype)
+        return jax.hessian(point_energy)(U, one, m, n).reshape(3 * k, 3 * k)
+
+    Hq = jax.vmap(hessian)(P, mass, normal)
+    return jax.ops.segment_sum(Hq, P.element, n_elements)
+
+
 def apply_elements(A, element_patches, v):
     """sum_e A_e v_e scattered to the patches: the matrix-free product (n_patches, k)."""
     ne = element_patches.shape[0]

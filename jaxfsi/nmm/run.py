@@ -238,9 +238,10 @@ def _record(scene, params, state, f_ext, lumped, info, prebuilt=None):
                                   scene.elements, prebuilt), info)
 
 
-def initial_state(scene: SolidScene, params, extra_force=None) -> State:
-    """Initial displacement and velocity; the acceleration from M a0 = f_ext - f_int(u0),
-    f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads)."""
+def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> State:
+    """Initial displacement and velocity; the acceleration from (M + M_a) a0 = f_ext -
+    f_int(u0), f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads),
+    M_a the element matrices ``added`` (the fluid's added mass, or None)."""
     S = scene.structure
     zero = jnp.zeros_like(scene.u0)
     if S.scheme is None:
@@ -251,11 +252,11 @@ def initial_state(scene: SolidScene, params, extra_force=None) -> State:
         f_ext = f_ext + extra_force
     rhs = scene.free * (f_ext - elastic.internal_force(S.model, params, scene.quadrature, scene.u0))
     a0 = zero
-    if lumped is not None:
+    if lumped is not None and added is None:
         a0 = scene.free * rhs / lumped
     else:
         mass = dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0,
-                               1.0, stiffness_coef=0.0)
+                               1.0, lumped, stiffness_coef=0.0, added=added)
         matvec, precondition = dynamics.operator(mass, scene.elements, scene.free)
         a0, _ = cg.solve(matvec, rhs, precondition, rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
@@ -266,21 +267,23 @@ def initial_state(scene: SolidScene, params, extra_force=None) -> State:
                  jnp.zeros((), scene.u0.dtype))
 
 
-def prebuilt_system(scene: SolidScene, params, dt):
+def prebuilt_system(scene: SolidScene, params, dt, added=None):
     """The Newmark system matrix when it is the same every step (linear elasticity), so a
-    run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration)."""
+    run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration).
+    ``added``: the element matrices of an added mass (:func:`step`)."""
     S = scene.structure
     if S.model.kinematics != "linear":
         return None
     c = 1.0 / (S.scheme.beta * dt * dt)
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
-                           _lumped(S, scene, params), scene.aggregates, keep_parts=True)
+                           _lumped(S, scene, params), scene.aggregates, keep_parts=True, added=added)
 
 
-def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None):
+def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
-    :func:`prebuilt_system` for this dt (optional); ``extra_force`` (n_patches, k): loads
-    of this step on top of the scene's (a coupled fluid's)."""
+    :func:`prebuilt_system` for this dt and ``added`` (optional); ``extra_force``
+    (n_patches, k): loads of this step on top of the scene's (a coupled fluid's, lagging a
+    step: ``added`` the element matrices of its added mass, :func:`dynamics.newmark_step`)."""
     S = scene.structure
     f_ext = external_force(scene, params)
     if extra_force is not None:
@@ -288,7 +291,7 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     lumped = _lumped(S, scene, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
                                         scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
-                                        scene.aggregates)
+                                        scene.aggregates, added)
     new = State(solid, state.step + 1, state.t + dt)
     return new, _record(scene, params, new, f_ext, lumped, info, prebuilt)
 

@@ -4,12 +4,14 @@
 from .cantilever import cantilever as cantilever
 from .csm3_beam import csm3_beam as csm3_beam
 from .dam_break import dam_break as dam_break
+from .hydrostatic_plate import hydrostatic_plate as hydrostatic_plate
 from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
 from .oscillating_plate import oscillating_plate as oscillating_plate
 
 #: CLI name -> scene function.
 REGISTRY = {
     "hydrostatic-tank": hydrostatic_tank,
+    "hydrostatic-plate": hydrostatic_plate,
     "dam-break": dam_break,
     "cantilever": cantilever,
     "oscillating-plate": oscillating_plate,

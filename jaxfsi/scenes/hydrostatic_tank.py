@@ -25,7 +25,7 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
                      t_end=1.1, dt=None, force_dt=False, shepard_every=30, delta_sph=True,
                      kernel="gaussian", max_neighbors=None, cell_capacity=None, skin=None,
                      E=CONCRETE["E"], nu=CONCRETE["nu"], rho_s=CONCRETE["rho"], mesh_size=0.05,
-                     order=0, load_model="reaction"):
+                     order=0, load_model="reaction", newmark_gamma=0.6):
     """Water of ``depth`` at rest in a tank ``width`` x ``height`` [m] (inside), walls ``wall``
     thick [m]; spacing ``dx`` [m].
 
@@ -35,7 +35,8 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     particles: ``wall_model`` "dummy" (default: Adami et al.'s layers inside the walls,
     moving with them) with ``load_model`` "reaction", or "virtual" (the paper's single
     layer on the inner faces, eq. 9) with "pressure" (eq. 10) or "reaction"; dt defaults
-    to the paper's 1e-4 s. ``walls="rigid"``: fixed walls, ``wall_model`` "dummy"
+    to the paper's 1e-4 s; the walls step by dissipative Newmark (``newmark_gamma``, as
+    every staggered coupled scene, :func:`~jaxfsi.nmm.dynamics.dissipative`). ``walls="rigid"``: fixed walls, ``wall_model`` "dummy"
     (default) or "virtual".
     ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". c0 defaults to
     10 sqrt(g depth). Metrics: bottom pressure against rho g d (rigid walls: eq. 9 at 7
@@ -70,12 +71,12 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     if walls == "rigid":
         return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
     dt = 1e-4 if dt is None else dt
-    solid = _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end)
+    solid = _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end, newmark_gamma)
     return make_scene("hydrostatic-tank", dt=dt, wall_model=model, solid=solid,
                       wetted=[inner], load_model=load_model, **common)
 
 
-def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end):
+def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end, newmark_gamma):
     """The U-shaped tank (plane strain) on a cover of ``mesh_size``, its outer bottom face
     fixed, under its own weight."""
     body = np.array([[-wall, -wall], [width + wall, -wall], [width + wall, height], [width, height],
@@ -90,7 +91,7 @@ def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_en
         "tank-walls", cover=cover, model=model,
         material=elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g)), fixed=fixed,
         probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))],
-        scheme=dynamics.AVERAGE_ACCELERATION, dt=dt, t_end=t_end)
+        scheme=dynamics.dissipative(newmark_gamma), dt=dt, t_end=t_end)
 
 
 #: kernel name -> (kernel, h / dx): each at the h/dx where its lattice sum is 1 +- 1e-3

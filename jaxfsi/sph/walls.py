@@ -38,13 +38,15 @@ class WallState(NamedTuple):
     """Boundary particles: x (nw, 2) [m], v (nw, 2) [m/s], normal (nw, 2) unit vectors into
     the fluid, size (nw,): the volume [m^2] of a dummy particle or the boundary length [m]
     a virtual particle stands for (per unit thickness); depth (nw,) [m]: distance below the
-    wall face (0 for virtual particles, which sit on it)."""
+    wall face (0 for virtual particles, which sit on it); a (nw, 2) [m/s^2] the wall's
+    acceleration (Adami's moving-wall pressure, eq. 27)."""
 
     x: jax.Array
     v: jax.Array
     normal: jax.Array
     size: jax.Array
     depth: jax.Array
+    a: jax.Array
 
 
 class AbstractWallModel(eqx.Module):
@@ -139,4 +141,4 @@ def _wall_state(x, normals, size, depth):
     dtype = jnp.result_type(float)
     x = jnp.asarray(x, dtype)
     return WallState(x, jnp.zeros_like(x), jnp.asarray(normals, dtype), jnp.asarray(size, dtype),
-                     jnp.asarray(depth, dtype))
+                     jnp.asarray(depth, dtype), jnp.zeros_like(x))
