@@ -66,7 +66,8 @@ def _write_figures(scene, result, out):
     plot.snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
     written = ["snapshots.png"]
     if result.solid_frames:
-        plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png", time_scale=time_scale)
+        plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png",
+                               time_scale=time_scale)
         written.append("fsi.png")
     if "p1" in series:
         plot.p1_history(series["p1"], out / "p1_pressure.png")
@@ -80,7 +81,8 @@ def _write_figures(scene, result, out):
     if "midspan" in series:
         s = series["midspan"]
         plot.time_series(s["t_s"], [s["w_m"]], ["plate mid-span deflection"], "w [m]",
-                         out / "midspan_deflection.png", result.summary["metrics"].get("midspan_deflection_ref_m"))
+                         out / "midspan_deflection.png",
+                         result.summary["metrics"].get("midspan_deflection_ref_m"))
         written.append("midspan_deflection.png")
     if "bottom_point_load" in series:  # the paper's Fig. 12b
         s = series["bottom_point_load"]

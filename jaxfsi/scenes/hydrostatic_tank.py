@@ -36,8 +36,8 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     moving with them) with ``load_model`` "reaction", or "virtual" (the paper's single
     layer on the inner faces, eq. 9) with "pressure" (eq. 10) or "reaction"; dt defaults
     to the paper's 1e-4 s; the walls step by dissipative Newmark (``newmark_gamma``, as
-    every staggered coupled scene, :func:`~jaxfsi.nmm.dynamics.dissipative`). ``walls="rigid"``: fixed walls, ``wall_model`` "dummy"
-    (default) or "virtual".
+    every staggered coupled scene, :func:`~jaxfsi.nmm.dynamics.dissipative`).
+    ``walls="rigid"``: fixed walls, ``wall_model`` "dummy" (default) or "virtual".
     ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". c0 defaults to
     10 sqrt(g depth). Metrics: bottom pressure against rho g d (rigid walls: eq. 9 at 7
     points of the bottom; NMM walls: the traction the fluid puts on the bottom, load per
