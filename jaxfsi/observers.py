@@ -1,4 +1,4 @@
-"""What a run records every step: pressure probes and the surge front.
+"""What a run records every step: pressure probes, the surge front, the run-up on a wall.
 
 An observer is a static object (its points are tuples, so it is part of the jit key)
 called with the fluid at the end of each step; it returns a small array.
@@ -39,6 +39,18 @@ class SurgeFront(AbstractObserver):
     def __call__(self, kernel, h, params, x, v, rho, p, active):
         near_floor = active & (x[:, 1] < self.y0 + self.band)
         return jnp.max(jnp.where(near_floor, x[:, 0], -jnp.inf))
+
+
+class RunUp(AbstractObserver):
+    """y [m] of the highest active fluid particle within ``band`` [m] of the wall x = ``x0``
+    (the run-up, or impact height, on a vertical wall)."""
+
+    x0: float = eqx.field(static=True)
+    band: float = eqx.field(static=True)
+
+    def __call__(self, kernel, h, params, x, v, rho, p, active):
+        near_wall = active & (jnp.abs(x[:, 0] - self.x0) < self.band)
+        return jnp.max(jnp.where(near_wall, x[:, 1], -jnp.inf))
 
 
 class KineticEnergy(AbstractObserver):

@@ -26,7 +26,7 @@ from .nmm.run import SolidScene
 from .params import Params
 from .scene import Scene, Structure
 from .sph import eos, fluid, neighbors
-from .sph.walls import WallState
+from .sph.walls import WallState, keep_out
 
 EXCLUSION_CAUSES = ("left_domain", "density", "speed")
 NONFINITE_FIELDS = ("position", "velocity", "density")
@@ -55,8 +55,9 @@ class Status(NamedTuple):
 
 class State(NamedTuple):
     """The fluid, the boundary particles (rigid, then virtual), the neighbour list, the
-    guards, the step count and time; in a coupled scene, the solid's state and the loads
-    the fluid's last rate evaluation left at the virtual particles."""
+    guards, the step count and time; in a coupled scene, the solid's state, the loads
+    the fluid's last rate evaluation left at the virtual particles and the generalised
+    force (n_patches, k) the solid felt in the last step (for the work's trapezoidal sum)."""
 
     fluid: FluidState
     wall: WallState | None
@@ -66,6 +67,7 @@ class State(NamedTuple):
     t: jax.Array
     solid: nmm_run.State | None = None
     loads: coupling.Loads | None = None
+    felt: jax.Array | None = None
 
 
 class SimulationError(RuntimeError):
@@ -180,7 +182,8 @@ def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None
             wall = _with_wall_acceleration(S, wall, a)
             f, nbr, loads = _start(scene, params, wall)
     status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1))
-    return State(f, wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads)
+    felt = force if S.n_virtual else None  # (M + M_a) a0 + f_int(u0) = felt
+    return State(f, wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads, felt)
 
 
 def _virtual_rows(S: Structure, wall):
@@ -229,20 +232,39 @@ def _observe(S: Structure, params, f: FluidState):
 
 def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
     """The NMM implicit step under the fluid's loads, then the virtual particles moved to
-    the solid (rigid wall rows unchanged). Returns ``(solid state, wall, record)``."""
+    the solid (rigid wall rows unchanged). Returns ``(solid state, wall, felt force,
+    record)``."""
     old = _virtual_rows(S, state.wall)
     extra, forces = _interface_force(S, solid, iface, old, state.loads)
     new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra,
                             added=iface.added_mass)
     virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
-    record = {"solid_probes": rec.probes, "solid_energy": rec.energy,
+    u0, u1 = state.solid.solid.u, new.solid.u
+    model = solid.structure.model
+    # the step solves (M + M_a) a1 + f_int(u1) = felt, the fluid's load plus M_a a0
+    felt = extra
+    if iface.added_mass is not None:
+        felt = extra + elastic.apply_elements(iface.added_mass, solid.elements, state.solid.solid.a)
+
+    def energy(s):
+        return nmm_run.carried_energy(solid, solid.params, s, prebuilt, iface.added_mass)
+
+    gamma = solid.structure.scheme.gamma
+
+    stress = elastic.stress(model, solid.params, solid.probes, u1)
+    record = {"solid_probes": rec.probes,
+              "solid_probe_stress": jnp.stack([stress[:, 0, 0], stress[:, 1, 1], stress[:, 0, 1]], axis=1),
+              # the step's change of the solid's energy (with the fluid layer M_a it carries),
+              # bounded by the fluid's work
+              "solid_energy_change": energy(new.solid) - energy(state.solid.solid),
+              # weighted as Newmark's velocity update weighs the two ends' accelerations
+              "interface_work": jnp.sum(((1 - gamma) * state.felt + gamma * felt) * (u1 - u0)),
               "cg_iterations": rec.info.cg_iterations, "cg_residual": rec.info.cg_residual,
               "cg_converged": rec.info.converged, "virtual_load": forces,
               "interface_load": jnp.sum(forces, axis=0),
-              "interface_reaction": jnp.sum(state.loads.reaction, axis=0),
-              "interface_power": jnp.sum(forces * 0.5 * (old.v + virtual.v))}
-    return new, wall, record
+              "interface_reaction": jnp.sum(state.loads.reaction, axis=0)}
+    return new, wall, felt, record
 
 
 def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, iface=None, prebuilt=None):
@@ -251,9 +273,9 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
     ``prebuilt`` Newmark system), the virtual particles follow it, then the fluid advances
     against the moved boundary (paper section 4)."""
     f = state.fluid
-    wall, solid_state, solid_record = state.wall, state.solid, {}
+    wall, solid_state, felt, solid_record = state.wall, state.solid, state.felt, {}
     if S.n_virtual:
-        solid_state, wall, solid_record = _solid_step(S, solid, iface, state, dt, prebuilt)
+        solid_state, wall, felt, solid_record = _solid_step(S, solid, iface, state, dt, prebuilt)
 
     def rates(aux, x, v, rho):
         nbr, loads = aux
@@ -263,6 +285,8 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
     (nbr, loads), x, v, rho, dv, drho = S.integrator.advance(
         rates, (state.neighbors, state.loads), f.x, f.v, f.rho, f.dv_dt, f.drho_dt, dt
     )
+    if S.n_wall:
+        x, v, loads = _keep_out(S, volume_f, params, x, v, wall, nbr, loads, dt)
     if S.shepard_every:
         def regularise(rho):
             P = _particles(S, params, x, v, rho, f.active, volume_f, wall, nbr.idx[S.n_fluid:])
@@ -272,11 +296,24 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
         rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
-    new = State(f_new, wall, nbr, status, state.step + 1, state.t + dt, solid_state, loads)
+    new = State(f_new, wall, nbr, status, state.step + 1, state.t + dt, solid_state, loads, felt)
     record = _observe(S, params, f_new)
     record.update(solid_record)
     record["t"] = new.t
     return new, record
+
+
+def _keep_out(S: Structure, volume_f, params, x, v, wall, nbr, loads, dt):
+    """No fluid particle inside a wall or the solid (:func:`walls.keep_out`, margin 1e-3
+    dx); with reaction loads, the solid's rows take the momentum of the push."""
+    x, v, row, dv = keep_out(x, v, wall, nbr.idx[:S.n_fluid], S.n_fluid, S.dx, 1e-3 * S.dx)
+    if S.n_virtual and S.load_model == "reaction":
+        impulse = (params.rho0 * volume_f)[:, None] * dv / dt
+        first = S.n_wall - S.n_virtual
+        rows = jnp.where(row >= first, row - first, S.n_virtual)  # rigid rows: dropped
+        reaction = loads.reaction.at[rows].add(-impulse, mode="drop")
+        loads = loads._replace(reaction=reaction)
+    return x, v, loads
 
 
 def _solid_args(scene: Scene, params, dt):
@@ -465,6 +502,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     }
     if S.n_virtual:
         _coupled_summary(scene, records, summary)
+        summary["metrics"]["solid_intrusions"] = solid_intrusions(scene, frames, solid_frames)
     if scene.metrics is not None:
         metrics, series = scene.metrics(scene, records, state, frames)
         summary["metrics"].update(metrics)
@@ -488,6 +526,44 @@ def _coupled_summary(scene: Scene, records, summary):
     })
     summary["metrics"].update(cg_metrics)
     summary["metrics"]["interface_force_imbalance_rel"] = float(np.mean(gap) / max(np.mean(size), 1e-300))
+    summary["metrics"].update(energy_balance(records))
+
+
+def solid_intrusions(scene: Scene, frames, solid_frames):
+    """The most active fluid particles found inside the solid in any saved frame: on the
+    solid's side of the nearest foot of a boundary particle on the deformed wetted
+    boundary (within a kernel support of it)."""
+    iface, model = scene.interface, scene.solid.structure.model
+    support = scene.structure.kernel.support * scene.structure.h
+    worst = 0
+    for (_, x, _, active), (_, u) in zip(frames, solid_frames):
+        u = jnp.asarray(u)
+        wall = coupling.virtual_wall(model, iface, u, 0 * u, 0 * u)
+        normal = np.asarray(wall.normal)
+        foot = np.asarray(wall.x) + np.asarray(iface.depth)[:, None] * normal
+        x = x[active]
+        for rows in np.array_split(np.arange(len(x)), max(len(x) // 512, 1)):
+            d = x[rows, None, :] - foot[None]
+            dist = np.sum(d * d, axis=2)
+            near = np.argmin(dist, axis=1)
+            signed = np.sum(d[np.arange(len(rows)), near] * normal[near], axis=1)
+            close = dist[np.arange(len(rows)), near] < support**2
+            worst = max(worst, int(np.sum(close & (signed < -1e-9 * support)))) if len(rows) else worst
+    return worst
+
+
+def energy_balance(records):
+    """The solid's energy against the work the fluid did on it: the gain E(t) - E(0) of
+    its energy with the fluid layer it carries (:func:`jaxfsi.nmm.run.carried_energy`)
+    [J/m], the work W(t) of the load each step solved with (the fluid's plus the
+    added-mass term; the two ends of a step weighted (1 - gamma, gamma)), and the largest
+    excess max_t (E - E(0) - W) over the largest |W| (<= 0: the solid does not create
+    energy; a discrete balance, so to the step's truncation, not to round-off)."""
+    gain = np.cumsum(records["solid_energy_change"])
+    work = np.cumsum(records["interface_work"])
+    scale = max(float(np.max(np.abs(work))), 1e-300)
+    return {"solid_energy_gain_max_j": float(np.max(gain)), "interface_work_j": float(work[-1]),
+            "solid_energy_excess_over_work_rel": float(np.max(gain - work)) / scale}
 
 
 def _frame(params, state: State):

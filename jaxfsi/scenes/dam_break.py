@@ -5,15 +5,17 @@ above the floor (the reference file's header); the pressure at 0.2 H, where peer
 the same data, is recorded beside it.
 """
 
+import inspect
 import math
 
 import numpy as np
 
 from .. import reference
-from ..observers import PressureProbe, SurgeFront
+from ..nmm import elastic
+from ..observers import PressureProbe, RunUp, SurgeFront
 from ..params import Params
 from ..scene import make_scene, rectangle
-from .hydrostatic_tank import _wall_model, kernel_choice
+from .hydrostatic_tank import CONCRETE, _wall_model, kernel_choice, tank_walls
 
 P1_HEIGHT = 0.16
 
@@ -36,13 +38,20 @@ def column_pressure(x, H, L, rho0, g, terms=60):
 def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_model="dummy",
               rho0=1000.0, g=9.81, c0=None, alpha=0.02, t_end=None, dt=None, force_dt=False,
               shepard_every=30, delta_sph=True, kernel="gaussian", max_neighbors=None,
-              cell_capacity=None, skin=None):
+              cell_capacity=None, skin=None, walls="rigid", wall=0.1, E=CONCRETE["E"], nu=CONCRETE["nu"],
+              rho_s=CONCRETE["rho"], mesh_size=0.05, order=0, load_model="reaction", newmark_gamma=0.6):
     """Water column H x L [m] at the back of a tank ``tank_length`` x ``tank_height`` [m].
 
     dx defaults to H/50 (the paper's 50 x 100 particles); c0 to 10 sqrt(g H); t_end to
     t sqrt(g/H) = 7.5. ``wall_model``: "virtual" (paper, eq. 9) or "dummy" (Adami);
-    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic".
+    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". ``walls="nmm"``
+    (:func:`dam_break_elastic`): the tank is an NMM solid ``wall`` thick [m] (E [Pa], nu,
+    rho_s [kg/m^3], concrete by default; mesh ``mesh_size``, cover ``order``, fixed on
+    its outer bottom face) loaded by ``load_model``; its right wall's top displacement
+    and root stress are recorded.
     """
+    if walls not in ("rigid", "nmm"):
+        raise ValueError(f"walls must be 'rigid' or 'nmm', got {walls!r}")
     dx = H / 50 if dx is None else dx
     for name, value in (("H", H), ("L", L), ("tank_length", tank_length),
                         ("tank_height", tank_height), ("dx", dx)):
@@ -54,20 +63,28 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
     t_ref = math.sqrt(H / g)
     t_end = 7.5 * t_ref if t_end is None else t_end
     kernel, h_factor = kernel_choice(kernel)
-    margin = 0.1 * tank_height
+    margin = max(0.1 * tank_height, 1.5 * wall)
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
+    inner = np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0], [tank_length, tank_height]])
+    coupled = {"walls": [inner]}
+    if walls == "nmm":
+        root = (tank_length + 0.9 * wall, 0.1 * tank_height)
+        material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g))
+        solid = tank_walls(tank_length, tank_height, wall, mesh_size, order, material, 1e-4, t_end,
+                           newmark_gamma, probes=[("wall_top", (tank_length + 0.5 * wall, tank_height)),
+                                                  ("wall_root", root)])
+        coupled = {"walls": [], "solid": solid, "wetted": [inner], "load_model": load_model}
     return make_scene(
-        "dam-break", dx=dx,
-        fluid=[rectangle(0.0, 0.0, L, H)],
-        walls=[np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0],
-                         [tank_length, tank_height]])],
+        "dam-break" if walls == "rigid" else "dam-break-elastic", dx=dx,
+        fluid=[rectangle(0.0, 0.0, L, H)], **coupled,
         lower=(-margin, -margin), upper=(tank_length + margin, tank_height + margin),
         params=params, initial_pressure=lambda x: column_pressure(x, H, L, rho0, g),
         v_ref=2.0 * math.sqrt(g * H), t_end=t_end, dt=dt, force_dt=force_dt,
         kernel=kernel, h_factor=h_factor,
         wall_model=_wall_model(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
         observers=(("p1", PressureProbe(((tank_length, P1_HEIGHT), (tank_length, 0.2 * H)))),
-                   ("front", SurgeFront(y0=0.0, band=3 * dx))),
+                   ("front", SurgeFront(y0=0.0, band=3 * dx)),
+                   ("run_up", RunUp(x0=tank_length, band=3 * dx))),
         metrics=_metrics, info={"H": H, "L": L, "g": g, "rho0": rho0,
                                 "tank_length": tank_length, "tank_height": tank_height},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
@@ -99,10 +116,33 @@ def _metrics(scene, records, final, frames):
         "wall_crossings": reference.wall_crossings(
             frames, (0.0, 0.0), (scene.get("tank_length"), np.inf)),
     }
+    run_up = np.asarray(records["run_up"])
+    metrics["impact_height_m"] = float(np.max(run_up))
     every = max(len(t_star) // 4000, 1)
     front = np.asarray(records["front"])
     series = {
         "p1": {"t_star": t_star[::every].tolist(), "p_star": p_star[::every].tolist()},
         "front": {"t_star": t_star[::every].tolist(), "x_over_H": (front / H)[::every].tolist()},
+        "run_up": {"t_star": t_star[::every].tolist(), "y_m": run_up[::every].tolist()},
     }
+    if "solid_probes" in records:  # elastic walls: the right wall's top and root
+        top = np.asarray(records["solid_probes"])[:, 0]
+        root = np.asarray(records["solid_probe_stress"])[:, 1, 1]  # sigma_yy at the outer root
+        metrics.update({"wall_top_ux_max_m": float(np.max(np.abs(top[:, 0]))),
+                        "wall_root_sigma_yy_max_pa": float(np.max(root)),
+                        "wall_root_sigma_yy_min_pa": float(np.min(root))})
+        series["wall_displacement"] = {"t_s": np.asarray(records["t"])[::every].tolist(),
+                                       "ux_m": top[::every, 0].tolist(), "uy_m": top[::every, 1].tolist(),
+                                       "root_sigma_yy_pa": root[::every].tolist()}
     return metrics, series
+
+
+def dam_break_elastic(**kwargs):
+    """The paper's dam break (5.2) in a tank of elastic NMM walls (:func:`dam_break` with
+    ``walls="nmm"``: concrete 0.1 m thick by default, dummy particles moving with them,
+    reaction loads)."""
+    return dam_break(walls="nmm", **kwargs)
+
+
+dam_break_elastic.__signature__ = inspect.signature(dam_break).replace(
+    parameters=[p for name, p in inspect.signature(dam_break).parameters.items() if name != "walls"])

@@ -71,14 +71,17 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     if walls == "rigid":
         return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
     dt = 1e-4 if dt is None else dt
-    solid = _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end, newmark_gamma)
+    material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g))
+    solid = tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma,
+                       probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))])
     return make_scene("hydrostatic-tank", dt=dt, wall_model=model, solid=solid,
                       wetted=[inner], load_model=load_model, **common)
 
 
-def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_end, newmark_gamma):
-    """The U-shaped tank (plane strain) on a cover of ``mesh_size``, its outer bottom face
-    fixed, under its own weight."""
+def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma, probes):
+    """A U-shaped tank ``width`` x ``height`` inside, walls ``wall`` thick [m] (plane strain)
+    on a cover of ``mesh_size`` [m], its outer bottom face fixed, under its own weight,
+    stepped by dissipative Newmark; ``probes`` pairs (name, point)."""
     body = np.array([[-wall, -wall], [width + wall, -wall], [width + wall, height], [width, height],
                      [width, 0.0], [0.0, 0.0], [0.0, height], [-wall, height]])
     mesh = nmm_cover.structured_mesh((-wall, -wall), (width + wall, height), mesh_size,
@@ -87,11 +90,9 @@ def _tank_walls(width, height, wall, mesh_size, order, E, nu, rho_s, g, dt, t_en
     model = elastic.SolidModel(order=order, plane="strain")
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     fixed[nmm_run.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
-    return nmm_run.make_solid_scene(
-        "tank-walls", cover=cover, model=model,
-        material=elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g)), fixed=fixed,
-        probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))],
-        scheme=dynamics.dissipative(newmark_gamma), dt=dt, t_end=t_end)
+    return nmm_run.make_solid_scene("tank-walls", cover=cover, model=model, material=material, fixed=fixed,
+                                    probes=probes, scheme=dynamics.dissipative(newmark_gamma), dt=dt,
+                                    t_end=t_end)
 
 
 #: kernel name -> (kernel, h / dx): each at the h/dx where its lattice sum is 1 +- 1e-3

@@ -142,3 +142,36 @@ def _wall_state(x, normals, size, depth):
     x = jnp.asarray(x, dtype)
     return WallState(x, jnp.zeros_like(x), jnp.asarray(normals, dtype), jnp.asarray(size, dtype),
                      jnp.asarray(depth, dtype), jnp.zeros_like(x))
+
+
+def keep_out(x, v, wall: WallState, idx, n_fluid, spacing, margin):
+    """Fluid particles put back on the fluid side of the wall faces (a kinematic
+    constraint after the position update, so no particle is ever inside a wall or solid).
+
+    x, v (nf, 2) the fluid after the step, ``idx`` (nf, K) its neighbour rows (wall rows
+    from ``n_fluid``). For each particle, its first-layer wall neighbours within
+    ``spacing`` [m] along their face measure the crossing s = depth - (x - x_w) . n; the
+    largest s > 0 moves the particle back along that face's normal n by s + ``margin``
+    [m] and removes the velocity into the wall relative to it. Returns ``(x, v, row, dv)``:
+    the wall row that pushed each particle (n_wall for none) and the velocity change
+    (nf, 2) [m/s] (its momentum is the wall's reaction).
+    """
+    n_wall = wall.x.shape[0]
+    is_wall = (idx >= n_fluid) & (idx < n_fluid + n_wall)
+    w = jnp.clip(idx - n_fluid, 0, n_wall - 1)
+    g = jnp.concatenate([wall.x, wall.normal, wall.depth[:, None]], axis=1)[w]  # one gather
+    normal = g[..., 2:4]
+    x_iw = x[:, None, :] - g[..., 0:2]
+    height = jnp.sum(x_iw * normal, axis=-1)
+    along2 = jnp.sum(x_iw * x_iw, axis=-1) - height**2
+    face = is_wall & (g[..., 4] < spacing) & (along2 < spacing**2)
+    crossed = jnp.where(face, g[..., 4] - height, -jnp.inf)
+    k = jnp.argmax(crossed, axis=1)
+    s = jnp.take_along_axis(crossed, k[:, None], axis=1)[:, 0]
+    out = s > 0
+    n = jnp.take_along_axis(normal, k[:, None, None], axis=1)[:, 0]
+    row = jnp.where(out, jnp.take_along_axis(w, k[:, None], axis=1)[:, 0], n_wall)
+    x = jnp.where(out[:, None], x + (s + margin)[:, None] * n, x)
+    into = jnp.sum((v - wall.v[jnp.minimum(row, n_wall - 1)]) * n, axis=1)
+    dv = jnp.where((out & (into < 0))[:, None], -into[:, None] * n, 0.0)
+    return x, v + dv, row, dv
