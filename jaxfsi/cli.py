@@ -78,6 +78,14 @@ def _write_figures(scene, result, out):
                          out / "bottom_pressure.png",
                          result.summary["metrics"].get("bottom_pressure_ref_pa"))
         written.append("bottom_pressure.png")
+    if "gate_tip" in series:
+        plot.gate_tip(series["gate_tip"], out / "gate_tip.png")
+        written.append("gate_tip.png")
+    if "wall_displacement" in series:
+        s = series["wall_displacement"]
+        plot.time_series(s["t_s"], [s["ux_m"]], ["right wall top u_x"], "u [m]",
+                         out / "wall_displacement.png")
+        written.append("wall_displacement.png")
     if "midspan" in series:
         s = series["midspan"]
         plot.time_series(s["t_s"], [s["w_m"]], ["plate mid-span deflection"], "w [m]",

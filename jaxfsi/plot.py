@@ -48,6 +48,21 @@ def p1_history(series, path):
     plt.close(fig)
 
 
+def gate_tip(series, path):
+    """The elastic gate's free end against Antoci et al.'s (2007) measurement."""
+    measured = reference.antoci_gate()
+    fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+    for key, colour in (("ux", "C0"), ("uy", "C1")):
+        ax.plot(series["t"], series[key], lw=0.8, color=colour, label=f"jaxfsi {key}")
+        ax.plot(measured["t_s"], measured[f"{key}_m"], "o", ms=4, color=colour, mfc="none",
+                label=f"Antoci et al. (2007) {key}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("free-end displacement [m]")
+    ax.legend(ncol=2, fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def time_series(t, ys, labels, ylabel, path, reference_value=None, xlabel="t [s]"):
     """A few series over t (or over ``xlabel``) on one axis, with an optional horizontal
     reference line."""

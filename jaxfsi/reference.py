@@ -32,6 +32,11 @@ def turek_hron_csm3():
     return load("turek_hron_csm3_tip.csv")
 
 
+def antoci_gate():
+    """Antoci, Gallati & Sibilla (2007): t_s, ux_m, uy_m of the rubber gate's free end."""
+    return load("elastic_gate_antoci_tip.csv")
+
+
 def oscillation(t, y, window):
     """Mean, amplitude ((max - min) / 2) and frequency [Hz] of ``y`` over the time
     ``window`` = (t0, t1); the frequency from the spacing of the upward and downward

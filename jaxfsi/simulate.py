@@ -30,6 +30,7 @@ from .sph.walls import WallState, keep_out
 
 EXCLUSION_CAUSES = ("left_domain", "density", "speed")
 NONFINITE_FIELDS = ("position", "velocity", "density")
+SOLID_NONFINITE = 1 << len(NONFINITE_FIELDS)  # the status bit of a non-finite solid
 
 
 class FluidState(NamedTuple):
@@ -296,6 +297,11 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
         rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
+    if S.n_virtual:  # a solid that blew up stops the run as a fluid does
+        bad = ~jnp.all(jnp.isfinite(solid_state.solid.u))
+        first = jnp.where((status.nonfinite_step < 0) & bad, state.step + 1, status.nonfinite_step)
+        status = status._replace(nonfinite=status.nonfinite | jnp.where(bad, SOLID_NONFINITE, 0),
+                                 nonfinite_step=first)
     new = State(f_new, wall, nbr, status, state.step + 1, state.t + dt, solid_state, loads, felt)
     record = _observe(S, params, f_new)
     record.update(solid_record)
@@ -405,9 +411,12 @@ def check_state(scene: Scene, state: State) -> None:
     bits = int(status.nonfinite)
     if bits:
         fields = [name for k, name in enumerate(NONFINITE_FIELDS) if bits >> k & 1]
+        what = [f"{' and '.join(fields)} of a fluid particle"] if fields else []
+        if bits & SOLID_NONFINITE:
+            what.append("displacement of the solid")
         step = int(status.nonfinite_step)
         raise SimulationError(
-            f"non-finite {' and '.join(fields)} of a fluid particle at step {step} "
+            f"non-finite {' and '.join(what)} at step {step} "
             f"(t = {step * scene.dt:.6g} s) in scene {scene.name!r}"
         )
     try:

@@ -105,19 +105,6 @@ def _solid(cover, model):
                                     scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.01)
 
 
-def _plate_static_deflection(scene):
-    """The NMM plate of ``scene`` alone under the water's weight as a uniform pressure on
-    its top face (static solve): the solid's own answer on its cover."""
-    solid = scene.solid
-    q = scene.params.rho0 * 9.81 * 2.0
-    points, forces = nmm_run.edge_load(solid.cover, (0.0, 0.0), (1.0, 0.0),
-                                       lambda s: np.tile([0.0, -q], (len(s), 1)))
-    static = nmm_run.make_solid_scene(
-        "plate-static", cover=solid.cover, model=solid.structure.model, material=solid.params,
-        fixed=np.asarray(solid.free) == 0, loads=[(points, forces)], probes=[("midspan", (0.5, -0.025))])
-    return -float(nmm_run.simulate(static).records["midspan"][-1, 1])
-
-
 def test_plate_under_a_water_column_deflects_as_plate_theory_and_as_the_solid_alone():
     # the issue's plate (1 m x 0.05 m aluminium, 2 m of water), dx 0.1 m, to 0.5 s
     scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1)
@@ -128,7 +115,7 @@ def test_plate_under_a_water_column_deflects_as_plate_theory_and_as_the_solid_al
     assert m["midspan_deflection_rel_error"] < 0.05  # thin-plate theory (shear adds ~3 % here)
     # the coupling passes the water's weight exactly: the same as the NMM plate under
     # rho g H as a pressure (measured 0.6 % apart at this fluid resolution, 0.05 % at dx 0.05)
-    assert m["midspan_deflection_m"] == pytest.approx(_plate_static_deflection(scene), rel=0.01)
+    assert m["midspan_deflection_m"] == pytest.approx(m["midspan_deflection_solid_alone_m"], rel=0.01)
     assert m["midspan_ringing_m"] < 0.1 * m["midspan_deflection_m"]  # rings down, does not grow
     assert m["interface_force_imbalance_rel"] < 1e-12 and s["cg_converged"]
 
@@ -155,6 +142,15 @@ def test_dam_break_in_elastic_walls_runs_to_its_end_stably():
     assert m["wall_top_ux_max_m"] > 0 and m["wall_root_sigma_yy_min_pa"] < 0
     assert 0.5 < m["impact_height_m"] < 1.8  # the jet climbs the right wall, stays in the tank
     assert {"t_s", "ux_m", "uy_m"} <= set(s["series"]["wall_displacement"])
+
+
+def test_a_solid_that_blows_up_stops_the_run_naming_it():
+    import equinox as eqx
+
+    scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1, t_end=0.01)
+    scene = eqx.tree_at(lambda s: s.solid.v0, scene, scene.solid.v0.at[5, 1].set(float("nan")))
+    with pytest.raises(jaxfsi.SimulationError, match=r"displacement of the solid at step 1 "):
+        jaxfsi.simulate(scene, progress=False)
 
 
 def test_bad_coupled_input_is_refused_before_any_compute():

@@ -5,6 +5,7 @@ from .cantilever import cantilever as cantilever
 from .csm3_beam import csm3_beam as csm3_beam
 from .dam_break import dam_break as dam_break
 from .dam_break import dam_break_elastic as dam_break_elastic
+from .elastic_gate import elastic_gate as elastic_gate
 from .hydrostatic_plate import hydrostatic_plate as hydrostatic_plate
 from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
 from .oscillating_plate import oscillating_plate as oscillating_plate
@@ -13,6 +14,7 @@ from .oscillating_plate import oscillating_plate as oscillating_plate
 REGISTRY = {
     "hydrostatic-tank": hydrostatic_tank,
     "hydrostatic-plate": hydrostatic_plate,
+    "elastic-gate": elastic_gate,
     "dam-break": dam_break,
     "dam-break-elastic": dam_break_elastic,
     "cantilever": cantilever,

@@ -34,7 +34,8 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
     stepped by :func:`~jaxfsi.nmm.dynamics.dissipative` Newmark (``newmark_gamma``; 0.5
     is average acceleration, unstable here). The water starts at hydrostatic pressure and
     the plate flat, so the plate rings about its static deflection. Metrics: the mean
-    mid-span deflection over t in [0.25, 0.5] s against :func:`midspan_deflection`.
+    mid-span deflection over t in [0.25, 0.5] s against :func:`midspan_deflection` and
+    :func:`solid_alone_deflection`.
     """
     for name, value in (("width", width), ("water", water), ("thickness", thickness)):
         if not value > 0:
@@ -55,7 +56,8 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
         params=params, initial_pressure=lambda x: rho0 * g * (water - x[:, 1]),
         v_ref=math.sqrt(g * water), t_end=t_end, dt=dt, force_dt=force_dt, kernel=kernel,
         h_factor=h_factor, wall_model=_wall_model(wall_model), shepard_every=shepard_every,
-        delta_sph=delta_sph, metrics=_metrics, info={"ref": ref},
+        delta_sph=delta_sph, metrics=_metrics,
+        info={"ref": ref, "width": width, "water": water, "thickness": thickness, "g": g},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
         solid=solid, wetted=[np.array([[0.0, 0.0], [width, 0.0]])], load_model=load_model,
     )
@@ -77,6 +79,21 @@ def _plate(width, thickness, mesh_size, order, scheme, material):
         probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, dt=1e-4, t_end=1.0)
 
 
+def solid_alone_deflection(scene):
+    """Mid-span deflection [m] of the scene's NMM plate alone under the water's weight
+    rho0 g H as a pressure on its top face (one static solve): the coupling's exact answer
+    on this cover."""
+    solid, width, water = scene.solid, scene.get("width"), scene.get("water")
+    q = scene.params.rho0 * scene.get("g") * water
+    points, forces = nmm_run.edge_load(solid.cover, (0.0, 0.0), (width, 0.0),
+                                       lambda s: np.tile([0.0, -q], (len(s), 1)))
+    static = nmm_run.make_solid_scene(
+        "plate-alone", cover=solid.cover, model=solid.structure.model, material=solid.params,
+        fixed=np.asarray(solid.free) == 0, loads=[(points, forces)],
+        probes=[("midspan", (0.5 * width, -0.5 * scene.get("thickness")))])
+    return -float(nmm_run.simulate(static).records["midspan"][-1, 1])
+
+
 def _metrics(scene, records, final, frames):
     t = records["t"]
     window = (t >= 0.25) & (t <= 0.5)
@@ -88,6 +105,7 @@ def _metrics(scene, records, final, frames):
         "midspan_deflection_m": mean,
         "midspan_deflection_ref_m": ref,
         "midspan_deflection_rel_error": abs(mean - ref) / ref,
+        "midspan_deflection_solid_alone_m": solid_alone_deflection(scene),
         "midspan_ringing_m": float(0.5 * (w[window].max() - w[window].min())),
         "window_s": [float(t[window][0]), float(t[window][-1])],
     }

@@ -1,0 +1,106 @@
+"""Coupled step against rigid-wall step: the paper's dam break (5.2) with rigid walls and
+with 0.1 m concrete NMM walls (``dam-break-elastic``), same resolution and dt, measured side
+by side in one process (alternating repeats, best of each). Writes
+``benchmarks/results/coupled_step.{json,md}`` with ``rigid_step_s``, ``coupled_step_s``
+and ``ratio`` (the issue's bound: at most 1.5).
+
+    python benchmarks/coupled_step.py           # H/50 (the main job), 1000 steps, 3 repeats
+    python benchmarks/coupled_step.py --quick   # H/25, 200 steps, 2 repeats
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def _runner(scene, n_steps):
+    """A compiled chunk of ``n_steps`` steps and a function timing one call of it from the
+    initial state [s]."""
+    import importlib
+
+    import jax
+
+    sim = importlib.import_module("jaxfsi.simulate")
+    dt = jax.numpy.asarray(scene.dt, scene.fluid_x.dtype)
+    solid_args = sim._solid_args(scene, scene.params, dt)
+    state0 = jax.jit(sim.initial_state)(scene, scene.params, solid_args[1])
+    t0 = time.perf_counter()
+    compiled, _ = sim.compiled_chunk(scene.structure, n_steps, scene.fluid_volume, scene.params, state0, dt,
+                                     *solid_args)
+    compile_s = time.perf_counter() - t0
+
+    def timed():
+        jax.block_until_ready(state0)
+        t0 = time.perf_counter()
+        state, _ = compiled(scene.fluid_volume, scene.params, state0, dt, *solid_args)
+        jax.block_until_ready(state)
+        elapsed = time.perf_counter() - t0
+        sim.check_state(scene, state)
+        return elapsed
+
+    return timed, compile_s
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="H/25, 200 steps, 2 repeats")
+    args = parser.parse_args()
+    per_h, n_steps, repeats = (25, 200, 2) if args.quick else (50, 1000, 3)
+    import jax
+
+    import jaxfsi
+
+    scenes = {"rigid": jaxfsi.scenes.dam_break(dx=0.6 / per_h),
+              "coupled": jaxfsi.scenes.dam_break_elastic(dx=0.6 / per_h)}
+    runners = {name: _runner(scene, n_steps) for name, scene in scenes.items()}
+    best = {name: float("inf") for name in scenes}
+    for _ in range(repeats):  # alternating, so both see the same machine
+        for name, (timed, _) in runners.items():
+            best[name] = min(best[name], timed())
+    rigid_step_s, coupled_step_s = best["rigid"] / n_steps, best["coupled"] / n_steps
+    coupled = scenes["coupled"]
+    result = {
+        "benchmark": "coupled_step",
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
+                   f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
+        "jax_version": jax.__version__,
+        "quick": args.quick,
+        "precision": "float64" if jax.config.jax_enable_x64 else "float32",
+        "case": f"dam break H/{per_h}",
+        "n_fluid": coupled.n_fluid,
+        "n_patches": coupled.solid.n_patches,
+        "n_steps": n_steps,
+        "dt_s": coupled.dt,
+        "rigid_step_s": rigid_step_s,
+        "coupled_step_s": coupled_step_s,
+        "ratio": coupled_step_s / rigid_step_s,
+        "compile_s": {name: c for name, (_, c) in runners.items()},
+    }
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "coupled_step.json").write_text(json.dumps(result, indent=2))
+    lines = [
+        "# Coupled step against rigid-wall step: dam break, concrete NMM walls",
+        "",
+        f"{result['date']}, {result['machine']}, jax {result['jax_version']}, {result['precision']}"
+        + (" (--quick)" if args.quick else ""),
+        "",
+        "| case | fluid particles | solid patches | steps | rigid step [ms] | coupled step [ms] | ratio |",
+        "|---|---|---|---|---|---|---|",
+        f"| {result['case']} | {result['n_fluid']} | {result['n_patches']} | {n_steps} | "
+        f"{1e3 * rigid_step_s:.2f} | {1e3 * coupled_step_s:.2f} | {result['ratio']:.2f} |",
+        "",
+        f"Best of {repeats} alternating repeats of {n_steps} steps from the column at rest, one process.",
+    ]
+    (RESULTS / "coupled_step.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
