@@ -47,6 +47,19 @@ def scene_kwargs(function, assignments):
     return kwargs
 
 
+#: One-line figures of a series: (series, x key, y key, label, y label, file, reference metric).
+_LINE_FIGURES = (
+    ("bottom_pressure", "t_s", "p_pa", "bottom (mean of probes)", "p [Pa]", "bottom_pressure.png",
+     "bottom_pressure_ref_pa"),
+    ("wall_displacement", "t_s", "ux_m", "right wall top u_x", "u [m]", "wall_displacement.png", None),
+    ("midspan", "t_s", "w_m", "plate mid-span deflection", "w [m]", "midspan_deflection.png",
+     "midspan_deflection_ref_m"),
+    # the paper's Fig. 12b
+    ("bottom_point_load", "x_m", "load_n", "fluid load on the bottom per particle spacing", "load [N/m]",
+     "bottom_load.png", "bottom_point_load_ref_n"),
+)
+
+
 def _write_figures(scene, result, out):
     from . import plot
 
@@ -72,32 +85,16 @@ def _write_figures(scene, result, out):
     if "p1" in series:
         plot.p1_history(series["p1"], out / "p1_pressure.png")
         written.append("p1_pressure.png")
-    if "bottom_pressure" in series:
-        s = series["bottom_pressure"]
-        plot.time_series(s["t_s"], [s["p_pa"]], ["bottom (mean of probes)"], "p [Pa]",
-                         out / "bottom_pressure.png",
-                         result.summary["metrics"].get("bottom_pressure_ref_pa"))
-        written.append("bottom_pressure.png")
     if "gate_tip" in series:
         plot.gate_tip(series["gate_tip"], out / "gate_tip.png")
         written.append("gate_tip.png")
-    if "wall_displacement" in series:
-        s = series["wall_displacement"]
-        plot.time_series(s["t_s"], [s["ux_m"]], ["right wall top u_x"], "u [m]",
-                         out / "wall_displacement.png")
-        written.append("wall_displacement.png")
-    if "midspan" in series:
-        s = series["midspan"]
-        plot.time_series(s["t_s"], [s["w_m"]], ["plate mid-span deflection"], "w [m]",
-                         out / "midspan_deflection.png",
-                         result.summary["metrics"].get("midspan_deflection_ref_m"))
-        written.append("midspan_deflection.png")
-    if "bottom_point_load" in series:  # the paper's Fig. 12b
-        s = series["bottom_point_load"]
-        plot.time_series(s["x_m"], [s["load_n"]], ["fluid load on the bottom per particle spacing"],
-                         "load [N/m]", out / "bottom_load.png",
-                         result.summary["metrics"].get("bottom_point_load_ref_n"), xlabel="x [m]")
-        written.append("bottom_load.png")
+    metrics = result.summary["metrics"]
+    for key, x, y, label, ylabel, name, ref in _LINE_FIGURES:
+        if key in series:
+            s = series[key]
+            plot.time_series(s[x], [s[y]], [label], ylabel, out / name, metrics.get(ref) if ref else None,
+                             xlabel="x [m]" if x == "x_m" else "t [s]")
+            written.append(name)
     return written
 
 

@@ -144,6 +144,16 @@ def test_dam_break_in_elastic_walls_runs_to_its_end_stably():
     assert {"t_s", "ux_m", "uy_m"} <= set(s["series"]["wall_displacement"])
 
 
+def test_elastic_gate_opens_downstream_and_its_energy_is_the_waters_work():
+    # Antoci's gate, coarse (dx 5 mm), its first 20 ms: the free end moves with the water
+    scene = jaxfsi.scenes.elastic_gate(dx=0.005, t_end=0.02)
+    s = jaxfsi.simulate(scene, progress=False).summary
+    m = s["metrics"]
+    assert s["cg_converged"] and m["gate_tip_ux_max_m"] > 0
+    assert m["solid_energy_excess_over_work_rel"] <= 0.0 and m["interface_work_j"] > 0
+    assert {"t", "ux", "uy"} <= set(s["series"]["gate_tip"])
+
+
 def test_a_solid_that_blows_up_stops_the_run_naming_it():
     import equinox as eqx
 

@@ -80,6 +80,7 @@ def test_cli_lists_the_scenes(capsys):
     assert cli.main(["list"]) == 0
     listed = capsys.readouterr().out
     assert "dam-break" in listed and "hydrostatic-tank" in listed
+    assert {"hydrostatic-plate", "dam-break-elastic", "elastic-gate"} <= set(listed.split())
 
 
 def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
