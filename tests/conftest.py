@@ -7,6 +7,10 @@ jax.config.update("jax_enable_x64", True)
 
 
 def pytest_collection_modifyitems(items):
-    """The paper's validation runs (the longest module, the main job among them) first:
-    the suite's workers take modules in this order, so the longest starts at once."""
-    items.sort(key=lambda item: item.module.__name__.rsplit(".", 1)[-1] != "test_validation")
+    """The paper's validation runs (the longest module) first, the main job's dam break
+    first among them: the suite's workers take modules in this order, so the longest run
+    starts at once."""
+    def key(item):
+        return item.module.__name__.rsplit(".", 1)[-1] != "test_validation", "dam_break" not in item.name
+
+    items.sort(key=key)
