@@ -58,7 +58,8 @@ class State(NamedTuple):
     """The fluid, the boundary particles (rigid, then virtual), the neighbour list, the
     guards, the step count and time; in a coupled scene, the solid's state, the loads
     the fluid's last rate evaluation left at the virtual particles and the generalised
-    force (n_patches, k) the solid felt in the last step (for the work's trapezoidal sum)."""
+    force (n_patches, k) the solid felt in the last step (the work weighs a step's two
+    ends (1 - gamma, gamma))."""
 
     fluid: FluidState
     wall: WallState | None
