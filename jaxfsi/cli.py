@@ -1,4 +1,5 @@
-"""The ``jaxfsi`` command: ``jaxfsi list`` and ``jaxfsi run SCENE [options]``."""
+"""The ``jaxfsi`` command: ``jaxfsi list``, ``jaxfsi run SCENE [options]`` and ``jaxfsi
+calibrate CASE [options]``."""
 
 import argparse
 import inspect
@@ -111,12 +112,21 @@ def main(argv=None):
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="any keyword of the scene function (repeatable)")
+    cal = sub.add_parser("calibrate", help="fit a parameter to a record by gradient descent (float64), "
+                                           "write calibration.json and a figure")
+    cal.add_argument("case", help="cantilever, hydrostatic-plate, elastic-gate, dam-break or antoci-gate")
+    cal.add_argument("--out", default="out", help="output folder (default: out)")
+    cal.add_argument("--start-factor", type=float, default=0.5,
+                     help="start at this factor times the true (or literature) value (default 0.5)")
+    cal.add_argument("--max-iterations", type=int, default=30)
     args = parser.parse_args(argv)
 
     import jax
 
-    if getattr(args, "x64", False):
+    if getattr(args, "x64", False) or args.command == "calibrate":
         jax.config.update("jax_enable_x64", True)
+    if args.command == "calibrate":
+        return _calibrate(args)
     from . import scenes
     from .simulate import SimulationError, simulate
     from .sph.neighbors import CapacityError
@@ -168,6 +178,31 @@ def main(argv=None):
     for key, value in s["metrics"].items():
         print(f"  {key} = {value}")
     print(f"wrote {out / 'summary.json'} and {', '.join(figures)}", file=sys.stderr)
+    return 0
+
+
+def _calibrate(args):
+    """``jaxfsi calibrate``: the case's fit, its ``calibration.json`` and figure."""
+    from . import cases, plot
+
+    if args.case not in cases.CASES:
+        raise SystemExit(f"unknown case {args.case!r}; the cases are: {', '.join(cases.CASES)}")
+    if not args.start_factor > 0:
+        raise SystemExit(f"--start-factor must be positive, got {args.start_factor}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def show(entry):
+        values = ", ".join(f"{k} = {v:.6g}" for k, v in entry["values"].items())
+        print(f"iteration {entry['iteration']}: loss {entry['loss']:.3e}, {values}", file=sys.stderr)
+
+    result = cases.run(args.case, args.start_factor, max_iterations=args.max_iterations, callback=show)
+    (out / "calibration.json").write_text(json.dumps(result, indent=2))
+    plot.calibration(result, out / "calibration.png")
+    error = "" if result["rel_error"] is None else f" (relative error {result['rel_error']:.2e})"
+    print(f"{result['parameter']}: {result['initial']:.6g} -> {result['final']:.6g}{error} in "
+          f"{result['iterations']} iterations", file=sys.stderr)
+    print(f"wrote {out / 'calibration.json'} and calibration.png", file=sys.stderr)
     return 0
 
 

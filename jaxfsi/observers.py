@@ -17,6 +17,9 @@ class AbstractObserver(eqx.Module):
     def __call__(self, kernel, h, params, x, v, rho, p, active):
         """A record of the fluid state (x, v, rho, p, active of the fluid rows)."""
 
+    def check(self, lower, upper):
+        """Raise ``ValueError`` if the sensor lies outside the domain [lower, upper] [m]."""
+
 
 class PressureProbe(AbstractObserver):
     """Pressure [Pa] at fixed points on a wall (a sensor), by eq. (9) with the
@@ -28,6 +31,11 @@ class PressureProbe(AbstractObserver):
         points = jnp.asarray(self.points, x.dtype)
         value, _ = interpolate_pressure(kernel, h, params, points, x, p, rho, active, hydrostatic=True)
         return value
+
+    def check(self, lower, upper):
+        for point in self.points:
+            if not all(lo <= c <= hi for c, lo, hi in zip(point, lower, upper)):
+                raise ValueError(f"pressure probe {tuple(point)} lies outside the domain {lower}-{upper}")
 
 
 class SurgeFront(AbstractObserver):

@@ -162,3 +162,24 @@ def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
     fig.colorbar(pc, ax=axes, label=r"solid $\sigma_{xx}$ [Pa]", shrink=0.8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def calibration(result: dict, path):
+    """Loss and parameter against iteration of a calibration (``calibration.json``'s fields),
+    the true value dashed where there is one."""
+    history = result["history"]
+    k = [h["iteration"] for h in history]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    ax1.semilogy(k, [max(h["loss"], 1e-300) for h in history], "o-")
+    ax1.set_xlabel("iteration")
+    ax1.set_ylabel("loss (relative mean-square misfit)")
+    ax2.plot(k, [h["value"] for h in history], "o-", label="fitted")
+    if result.get("true") is not None:
+        ax2.axhline(result["true"], color="k", ls="--", label="true")
+    ax2.set_xlabel("iteration")
+    ax2.set_ylabel(result["parameter"])
+    ax2.legend()
+    fig.suptitle(f"calibration: {result['case']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -58,8 +58,8 @@ class Scene(eqx.Module):
     fluid_x (nf, 2) [m], fluid_v (nf, 2) [m/s], fluid_p (nf,) [Pa] the initial pressure
     (the density follows from it by eq. 7), fluid_volume (nf,) [m^2] (mass = rho0 volume);
     wall: the boundary particles (rigid walls, then the solid's virtual particles);
-    params: default :class:`Params`; solid: the NMM solid (its own material parameters in
-    ``solid.params``) and interface: its virtual particles, or None; dt [s] the step and
+    params: default :class:`Params` (a coupled solid's material in ``params.solid``, which
+    the run uses); solid: the NMM solid and interface: its virtual particles, or None; dt [s] the step and
     dt_bound [s] the stability bound; t_end [s] the default end time that covers the
     scene's validation; metrics: ``f(scene, series, final) -> (metrics, series)``.
     """
@@ -178,10 +178,21 @@ def make_scene(
         if not isinstance(obj, base):
             raise TypeError(f"{label} must be a {base.__name__}, got {type(obj).__name__}")
     params = Params() if params is None else params
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a Params, got {type(params).__name__}")
+    if solid is None and params.solid is not None:
+        raise ValueError("params.solid is set but the scene has no solid")
+    if solid is not None and params.solid is None:  # the coupled run's one parameter tree
+        params = params.replace(solid=solid.params)
     lower = tuple(float(v) for v in lower)
     upper = tuple(float(v) for v in upper)
     if not (upper[0] > lower[0] and upper[1] > lower[1]):
         raise ValueError(f"domain upper {upper} must exceed lower {lower}")
+
+    for name, observer in observers:
+        if not isinstance(observer, AbstractObserver):
+            raise TypeError(f"observer {name!r} must be an AbstractObserver, got {type(observer).__name__}")
+        observer.check(lower, upper)
 
     h = h_factor * dx
     r_cut = kernel.support * h

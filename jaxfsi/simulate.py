@@ -20,10 +20,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling
+from . import params as params_mod
 from .nmm import elastic
 from .nmm import run as nmm_run
 from .nmm.run import SolidScene
 from .params import Params
+from .scan import checkpointed_scan
 from .scene import Scene, Structure
 from .sph import eos, fluid, neighbors, walls
 from .sph.walls import WallState
@@ -161,7 +163,7 @@ def coupled_interface(scene: Scene, params: Params) -> coupling.Interface:
         return coupling.solid_forces(S.load_model, _virtual_rows(S, wall), _start(scene, params, wall)[2])
 
     _, change = jax.jvp(load, (jnp.zeros_like(normal),), (normal,))
-    mass = jax.lax.stop_gradient(jnp.maximum(-jnp.sum(change * normal, axis=1), 0.0))
+    mass = jnp.maximum(-jnp.sum(change * normal, axis=1), 0.0)
     model = scene.solid.structure.model
     return dataclasses.replace(iface, added_mass=coupling.added_mass(model, iface, mass,
                                                                      scene.solid.elements.shape[0]))
@@ -180,7 +182,7 @@ def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None
     if S.n_virtual:
         iface = coupled_interface(scene, params) if iface is None else iface
         force = _interface_force(S, scene.solid, iface, _virtual_rows(S, wall), loads)[0]
-        solid = nmm_run.initial_state(scene.solid, scene.solid.params, force, iface.added_mass)
+        solid = nmm_run.initial_state(scene.solid, params.solid, force, iface.added_mass)
         if iface.added_mass is not None:
             a = elastic.displacement(scene.solid.structure.model, iface.points, solid.solid.a)
             wall = _with_wall_acceleration(S, wall, a)
@@ -234,13 +236,13 @@ def _observe(S: Structure, params, f: FluidState):
             for name, obs in S.observers}
 
 
-def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
+def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt):
     """The NMM implicit step under the fluid's loads, then the virtual particles moved to
-    the solid (rigid wall rows unchanged). Returns ``(solid state, wall, felt force,
-    record)``."""
+    the solid (rigid wall rows unchanged); ``material``: the solid's (``params.solid``).
+    Returns ``(solid state, wall, felt force, record)``."""
     old = _virtual_rows(S, state.wall)
     extra, forces = _interface_force(S, solid, iface, old, state.loads)
-    new, rec = nmm_run.step(solid, solid.params, state.solid, dt, prebuilt, extra_force=extra,
+    new, rec = nmm_run.step(solid, material, state.solid, dt, prebuilt, extra_force=extra,
                             added=iface.added_mass)
     virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
@@ -252,11 +254,11 @@ def _solid_step(S: Structure, solid, iface, state: State, dt, prebuilt):
         felt = extra + elastic.apply_elements(iface.added_mass, solid.elements, state.solid.solid.a)
 
     def energy(s):
-        return nmm_run.carried_energy(solid, solid.params, s, prebuilt, iface.added_mass)
+        return nmm_run.carried_energy(solid, material, s, prebuilt, iface.added_mass)
 
     gamma = solid.structure.scheme.gamma
 
-    stress = elastic.stress(model, solid.params, solid.probes, u1)
+    stress = elastic.stress(model, material, solid.probes, u1)
     record = {"solid_probes": rec.probes,
               "solid_probe_stress": jnp.stack([stress[:, 0, 0], stress[:, 1, 1], stress[:, 0, 1]], axis=1),
               # the step's change of the solid's energy (with the fluid layer M_a it carries),
@@ -279,7 +281,8 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
     f = state.fluid
     wall, solid_state, felt, solid_record = state.wall, state.solid, state.felt, {}
     if S.n_virtual:
-        solid_state, wall, felt, solid_record = _solid_step(S, solid, iface, state, dt, prebuilt)
+        solid_state, wall, felt, solid_record = _solid_step(S, params.solid, solid, iface, state, dt,
+                                                            prebuilt)
 
     def rates(aux, x, v, rho):
         nbr, loads, _ = aux
@@ -343,37 +346,46 @@ def _solid_args(scene: Scene, params, dt):
 
     def args(scene, params, dt):
         iface = coupled_interface(scene, params)
-        return iface, nmm_run.prebuilt_system(scene.solid, scene.solid.params, dt, iface.added_mass)
+        return iface, nmm_run.prebuilt_system(scene.solid, params.solid, dt, iface.added_mass)
 
     iface, prebuilt = jax.jit(args)(scene, params, dt)  # compiled, not op by op
     return scene.solid, iface, prebuilt
 
 
-def rollout(scene: Scene, params: Params, n_steps: int, state: State | None = None,
-            *, dt=None, chunk: int | None = None):
+def rollout(scene: Scene | SolidScene, params: Params | None, n_steps: int, state: State | None = None,
+            *, dt=None, chunk: int | None = None, record_every: int = 1, checkpoint: bool = True):
     """Pure, differentiable run of ``n_steps`` steps: ``(final_state, records)``.
 
-    ``records`` holds each observer's value every step (stacked on axis 0) and ``t``.
-    Steps are scanned in chunks (outer scan) with ``jax.checkpoint`` on each chunk, so
-    reverse mode stores one state per chunk. Usable under ``jax.jit`` and ``jax.grad``
-    (with ``scene`` closed over); no host checks happen here: read ``state.status``
-    and ``state.neighbors.error``.
+    ``params``: the scene's tree (None: its defaults), checked against it (structure on
+    the host; ranges on concrete values, or guarded by ``eqx.error_if`` when traced).
+    ``records`` holds each observer's value (and a coupled solid's probes, loads and
+    energies) every ``record_every`` steps, stacked on axis 0, and ``t``. Reverse mode
+    keeps one state per checkpointed ``chunk`` of steps (:func:`jaxfsi.scan.checkpointed_scan`;
+    ``checkpoint=False``: every step's). Usable under ``jax.jit``, ``jax.grad``,
+    ``jax.jvp`` and ``jax.vmap`` over params (with ``scene`` closed over); no host checks
+    happen here: read ``state.status`` and ``state.neighbors.error``. A
+    :class:`SolidScene` runs :func:`jaxfsi.nmm.run.rollout`.
     """
+    if isinstance(scene, SolidScene):
+        return nmm_run.rollout(scene, params, n_steps, state, chunk=chunk, record_every=record_every,
+                               checkpoint=checkpoint)
+    params = _checked(scene, params)
     S = scene.structure
     dt = jnp.asarray(scene.dt if dt is None else dt, scene.fluid_x.dtype)
-    chunk = chunk or max(int(math.sqrt(n_steps)), 1)
-    if n_steps % chunk:
-        raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
     solid, iface, prebuilt = _solid_args(scene, params, dt)
     state = initial_state(scene, params, iface) if state is None else state
-    body = functools.partial(step, S, scene.fluid_volume, params)
+    return checkpointed_scan(
+        lambda s: step(S, scene.fluid_volume, params, s, dt, solid, iface, prebuilt), state, n_steps,
+        chunk=chunk, record_every=record_every, checkpoint=checkpoint)
 
-    @jax.checkpoint
-    def run_chunk(state, _):
-        return jax.lax.scan(lambda s, _: body(s, dt, solid, iface, prebuilt), state, None, length=chunk)
 
-    state, records = jax.lax.scan(run_chunk, state, None, length=n_steps // chunk)
-    return state, jax.tree.map(lambda r: r.reshape((n_steps,) + r.shape[2:]), records)
+def _checked(scene, params):
+    """The scene's parameters (None: its defaults), their tree checked against the
+    scene's and their values validated (:func:`jaxfsi.params.validate`)."""
+    if params is None:
+        return scene.params
+    params_mod.check_matches(scene.params, params)
+    return params_mod.validate(params)
 
 
 @functools.lru_cache(maxsize=32)
@@ -460,7 +472,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     if isinstance(scene, SolidScene):
         return nmm_run.simulate(scene, t_end=t_end, n_steps=n_steps, params=params, progress=progress)
     S = scene.structure
-    params = scene.params if params is None else params
+    params = _checked(scene, params)
     if n_steps is None:
         t_end = scene.t_end if t_end is None else t_end
         if not t_end > 0:

@@ -47,6 +47,16 @@ class Material(eqx.Module):
         self.rho = jnp.asarray(rho, dtype)
         self.gravity = jnp.asarray(gravity, dtype)
 
+    def replace(self, **values) -> "Material":
+        """A copy with some fields set, e.g. ``material.replace(E=1e7)`` (cast to the
+        field's dtype and shape, so a compiled run is reused)."""
+        from ..params import replace
+
+        out = self
+        for name, value in values.items():
+            out = replace(out, name, value)
+        return out
+
     def lame(self, plane):
         """Lame constants (lambda, mu) [Pa] per material; plane stress uses the reduced
         lambda* = 2 lambda mu / (lambda + 2 mu)."""

@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..scan import checkpointed_scan
 from . import cg, coarse, dynamics, elastic, geometry, recycle
 from .cover import Cover
 
@@ -322,23 +323,31 @@ def static(scene: SolidScene, params):
     return state, _record(scene, params, state, f_ext, None, info)
 
 
-def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None, *, chunk=None):
-    """Pure, differentiable run of ``n_steps`` steps: ``(final_state, records)``, records
-    stacked on axis 0; reverse mode stores one state per chunk (``jax.checkpoint``)."""
+def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None, *, chunk=None,
+            record_every: int = 1, checkpoint: bool = True):
+    """Pure, differentiable run of ``n_steps`` Newmark steps (a static scene: its one solve,
+    ``n_steps`` ignored): ``(final_state, records)``, every ``record_every``-th step's
+    :class:`Record` stacked on axis 0; reverse mode keeps one state per checkpointed
+    ``chunk`` (:func:`jaxfsi.scan.checkpointed_scan`). ``params``: a :class:`Material`
+    matching the scene's (None: its own), validated."""
+    params = _checked(scene, params)
+    if scene.structure.scheme is None:
+        state, record = static(scene, params)
+        return state, jax.tree.map(lambda r: r[None], record)
     state = initial_state(scene, params) if state is None else state
     dt = jnp.asarray(scene.dt, scene.u0.dtype)
-    chunk = chunk or max(int(math.sqrt(n_steps)), 1)
-    if n_steps % chunk:
-        raise ValueError(f"n_steps={n_steps} must be a multiple of chunk={chunk}")
-
     prebuilt = prebuilt_system(scene, params, dt)
+    return checkpointed_scan(lambda s: step(scene, params, s, dt, prebuilt), state, n_steps, chunk=chunk,
+                             record_every=record_every, checkpoint=checkpoint)
 
-    @jax.checkpoint
-    def run_chunk(state, _):
-        return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt), state, None, length=chunk)
 
-    state, records = jax.lax.scan(run_chunk, state, None, length=n_steps // chunk)
-    return state, jax.tree.map(lambda r: r.reshape((n_steps,) + r.shape[2:]), records)
+def _checked(scene: SolidScene, params):
+    from .. import params as params_mod
+
+    if params is None:
+        return scene.params
+    params_mod.check_matches(scene.params, params)
+    return params_mod.validate(params)
 
 
 @functools.lru_cache(maxsize=16)
@@ -384,7 +393,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
     from ..simulate import Result
 
     S = scene.structure
-    params = scene.params if params is None else params
+    params = _checked(scene, params)
     t0 = time.perf_counter()
     if S.scheme is None:
         fn = jax.jit(static)

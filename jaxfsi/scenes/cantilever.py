@@ -1,6 +1,7 @@
 """A cantilever under a tip shear load: statics against Timoshenko beam theory, dynamics
 (released from its static deflection) against the Euler-Bernoulli first-mode period."""
 
+import functools
 import math
 
 import jax
@@ -34,7 +35,7 @@ def euler_bernoulli_period(length, height, E, rho, nu=0.0, plane="stress"):
 
 def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3, mesh_size=None,
                conforming=True, dynamic=False, *, order=1, plane="stress", periods=10,
-               steps_per_period=100, rtol=None):
+               steps_per_period=100, rtol=None, from_rest=False):
     """Steel-like cantilever ``length`` x ``height`` [m] clamped at x = 0, a parabolic shear
     traction of resultant ``load`` [N/m] (downward) at the free end.
 
@@ -43,7 +44,10 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     paper's) or 1 (linear). Static: one solve, metrics ``tip_deflection_m`` against
     Timoshenko. ``dynamic=True``: released from the static deflection and run ``periods``
     Euler-Bernoulli periods with average-acceleration Newmark; metrics ``period_s``,
-    ``energy_drift_rel``.
+    ``energy_drift_rel``. ``from_rest=True`` (dynamic): instead, the beam starts at rest
+    and undeformed under the load applied at t = 0, so that it swings about the static
+    deflection (the tip history then depends on E and rho separately, not on E / rho
+    alone: what a calibration of both needs).
     """
     mesh_size = height / 4 if mesh_size is None else mesh_size
     model = elastic.SolidModel(order=order, plane=plane)
@@ -64,17 +68,20 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
                                       metrics=_static_metrics(ref), info=info)
     if not dynamic:
         return static
+    period_ref = euler_bernoulli_period(length, height, E, rho, nu, plane)
+    dt = period_ref / steps_per_period
+    dynamic_scene = functools.partial(
+        nmm_run.make_solid_scene, "cantilever", cover=cover, model=model, material=material, fixed=fixed,
+        probes=probes, scheme=dynamics.AVERAGE_ACCELERATION, options=options, dt=dt,
+        t_end=periods * period_ref, metrics=_dynamic_metrics(period_ref), info=info,
+        save_every=max(steps_per_period // 4, 1))
+    if from_rest:
+        return dynamic_scene(loads=[tip_load])
     state, record = jax.jit(nmm_run.static)(static, material)
     if not bool(record.info.converged):
         raise RuntimeError(f"the static solve for the initial deflection missed its tolerance (relative "
                            f"residual {float(record.info.cg_residual):.3g}); loosen rtol or refine")
-    period_ref = euler_bernoulli_period(length, height, E, rho, nu, plane)
-    dt = period_ref / steps_per_period
-    return nmm_run.make_solid_scene(
-        "cantilever", cover=cover, model=model, material=material, fixed=fixed, probes=probes,
-        scheme=dynamics.AVERAGE_ACCELERATION, options=options, dt=dt, t_end=periods * period_ref,
-        u0=jnp.asarray(state.solid.u), metrics=_dynamic_metrics(period_ref), info=info,
-        save_every=max(steps_per_period // 4, 1))
+    return dynamic_scene(u0=jnp.asarray(state.solid.u))
 
 
 def _static_metrics(ref):

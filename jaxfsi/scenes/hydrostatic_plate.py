@@ -24,7 +24,7 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
                       rho0=1000.0, g=9.81, c0=None, alpha=0.05, t_end=0.5, dt=None, force_dt=False,
                       shepard_every=30, delta_sph=True, kernel="gaussian", wall_model="dummy",
                       load_model="reaction", mesh_size=None, order=1, newmark_gamma=0.6,
-                      max_neighbors=None, cell_capacity=None, skin=None):
+                      max_neighbors=None, cell_capacity=None, skin=None, rtol=None):
     """Water ``water`` [m] deep over a plate ``width`` x ``thickness`` [m] clamped at both
     ends (aluminium: E [Pa], nu, rho_s [kg/m^3]), rigid side walls; spacing ``dx`` [m].
 
@@ -35,7 +35,8 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
     is average acceleration, unstable here). The water starts at hydrostatic pressure and
     the plate flat, so the plate rings about its static deflection. Metrics: the mean
     mid-span deflection over t in [0.25, 0.5] s against :func:`midspan_deflection` and
-    :func:`solid_alone_deflection`.
+    :func:`solid_alone_deflection`. ``rtol``: the CG tolerance (default
+    :class:`~jaxfsi.nmm.dynamics.SolverOptions`').
     """
     for name, value in (("width", width), ("water", water), ("thickness", thickness)):
         if not value > 0:
@@ -46,7 +47,8 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
     top = water + 0.1 * width
     scheme = dynamics.dissipative(newmark_gamma)
     solid = _plate(width, thickness, mesh_size or thickness / 2, order, scheme,
-                   elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g)))
+                   elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g)),
+                   dynamics.SolverOptions(rtol=rtol))
     ref = midspan_deflection(width, water, thickness, E, nu, rho0, rho_s, g)
     margin = 4 * dx
     return make_scene(
@@ -63,7 +65,7 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
     )
 
 
-def _plate(width, thickness, mesh_size, order, scheme, material):
+def _plate(width, thickness, mesh_size, order, scheme, material, options=None):
     """The plate [0, width] x [-thickness, 0] on a structured cover, clamped at both ends,
     under its own weight; probe at mid-span, mid-depth."""
     cells = max(int(round(width / mesh_size)), 1)
@@ -76,7 +78,8 @@ def _plate(width, thickness, mesh_size, order, scheme, material):
         fixed[nmm_run.patches_on(cover, (x, -thickness), (x, 0.0))] = True
     return nmm_run.make_solid_scene(
         "plate", cover=cover, model=model, material=material, fixed=fixed,
-        probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, dt=1e-4, t_end=1.0)
+        probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, options=options, dt=1e-4,
+        t_end=1.0)
 
 
 def solid_alone_deflection(scene):

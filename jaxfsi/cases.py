@@ -1,0 +1,131 @@
+"""Built-in calibration cases (``jaxfsi calibrate CASE``): a scene, the parameter to fit,
+the sensor whose record the fit matches, and the record, made by the solver at the
+scene's own values ("synthetic": the start is a factor off the true value) or measured
+(Antoci et al.'s elastic gate)."""
+
+import dataclasses
+import functools
+import math
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import params as params_mod
+from . import reference, scenes
+from .calibrate import calibrate, record_loss
+from .simulate import rollout
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """``build()`` the scene; fit ``parameter`` to the record of ``sensor(final, records)``
+    over ``n_steps`` steps (recorded every ``record_every``); ``measured(times)``: the
+    measured record at the record's times (None: synthetic)."""
+
+    name: str
+    build: Callable
+    parameter: str
+    n_steps: int
+    sensor: Callable
+    record_every: int = 1
+    measured: Callable | None = None
+    description: str = ""
+
+
+def _tip(final, records):
+    return records.probes[:, 0, 1]
+
+
+def _solid_probe(final, records):
+    return records["solid_probes"][:, 0, :]
+
+
+def _midspan(final, records):
+    return records["solid_probes"][:, 0, 1]
+
+
+def _p1(final, records):
+    return records["p1"][:, 0]
+
+
+def _gate_scene(dx=0.005):
+    return scenes.elastic_gate(dx=dx)
+
+
+def _antoci_record(times):
+    ref = reference.antoci_gate()
+    return np.stack([np.interp(times, ref["t_s"], ref[f"{axis}_m"]) for axis in ("ux", "uy")], axis=1)
+
+
+CASES = {
+    "cantilever": Case(
+        "cantilever", lambda: scenes.cantilever(mesh_size=0.05, dynamic=True, from_rest=True, periods=1,
+                                                steps_per_period=50),
+        "E", 50, _tip, description="the steel cantilever's tip deflection over one period of its swing "
+                                   "under a load applied at t = 0"),
+    "hydrostatic-plate": Case(
+        "hydrostatic-plate", lambda: scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland"),
+        "solid.E", 200, _midspan, description="the plate's mid-span deflection over 200 coupled steps "
+                                              "(0.14 s) under 1 m of water"),
+    "elastic-gate": Case(
+        "elastic-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20,
+        description="the gate tip's displacement over its first 0.05 s (dx 5 mm)"),
+    "dam-break": Case(
+        "dam-break", lambda: scenes.dam_break(dx=0.03, t_end=1.0, kernel="wendland"), "c0", 0, _p1,
+        record_every=10, description="the P1 pressure history of a dam break at H/20 over 1 s"),
+    "antoci-gate": Case(
+        "antoci-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20, measured=_antoci_record,
+        description="the gate tip's displacement over [0, 0.2] s against Antoci et al.'s measurement"),
+}
+#: end times [s] of the cases whose step count follows from their scene's dt
+_WINDOWS = {"elastic-gate": 0.05, "dam-break": 1.0, "antoci-gate": 0.2}
+
+
+@functools.lru_cache(maxsize=8)
+def problem(name: str):
+    """The case's scene, step count, scene value of its parameter, record times, compiled
+    record and loss, built once a process (a second start reuses the compiled
+    iteration)."""
+    if name not in CASES:
+        raise ValueError(f"unknown case {name!r}; the cases are: {', '.join(CASES)}")
+    case = CASES[name]
+    scene = case.build()
+    every = case.record_every
+    n_steps = case.n_steps or int(math.ceil(_WINDOWS[name] / scene.dt / every)) * every
+    value = float(np.asarray(params_mod.get(scene.params, case.parameter)).reshape(-1)[0])
+    times = scene.dt * every * np.arange(1, n_steps // every + 1)
+    simulated = jax.jit(lambda p: case.sensor(*rollout(scene, p, n_steps, record_every=every)))
+    if case.measured is None:
+        target = simulated(scene.params)
+    else:
+        target = jnp.asarray(case.measured(times), jnp.result_type(float))
+    loss = record_loss(scene, n_steps, case.sensor, target, record_every=every)
+    return case, scene, n_steps, value, simulated, target, loss
+
+
+def run(name: str, start_factor: float = 0.5, *, max_iterations: int = 30, callback=None) -> dict:
+    """Run case ``name`` from ``start_factor`` times the scene's value (synthetic cases: the
+    true one; measured: the literature's): the fields of ``calibration.json``."""
+    if not start_factor > 0:
+        raise ValueError(f"the start factor must be positive, got {start_factor}")
+    case, scene, n_steps, truth, simulated, target, loss = problem(name)
+    result = calibrate(loss, scene.params, case.parameter, start={case.parameter: start_factor * truth},
+                       max_iterations=max_iterations, callback=callback)
+    final = result.final[case.parameter]
+    out = {"case": name, "description": case.description, "parameter": case.parameter,
+           "true": None if case.measured else truth, "initial": result.initial[case.parameter],
+           "final": final, "rel_error": None if case.measured else abs(final - truth) / truth,
+           "iterations": result.iterations, "stopped_by": result.reason, "n_steps": n_steps,
+           "dt_s": scene.dt, "record_every": case.record_every,
+           "history": [{"iteration": h["iteration"], "loss": h["loss"], "value": h["values"][case.parameter],
+                        "grad_norm": h["grad_norm"]} for h in result.history]}
+    if case.measured is not None:
+        def rms(params):
+            return float(jnp.sqrt(jnp.mean((simulated(params) - target) ** 2)))
+
+        out.update({"literature_value": truth, "literature_range_pa": [7.8e6, 12.0e6],
+                    "rms_error_before_m": rms(params_mod.replace(scene.params, case.parameter, truth)),
+                    "rms_error_after_m": rms(result.params)})
+    return out

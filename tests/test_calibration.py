@@ -1,0 +1,41 @@
+"""Calibration by gradient descent (issue 5): the cantilever's E recovered from its tip
+record from 0.5x and 2x the true value, through the command line's contract; the coupled
+plate's is in notebooks/calibrate_plate.ipynb (executed by test_notebooks.py)."""
+
+import json
+
+import pytest
+
+from jaxfsi import cases, cli
+
+
+def test_cantilever_modulus_recovered_from_half_the_true_value():
+    result = cases.run("cantilever", 0.5)
+    assert result["initial"] == pytest.approx(0.5 * result["true"])
+    assert result["rel_error"] < 0.01
+    assert 0 < result["iterations"] <= 30 and result["stopped_by"] in ("loss_tol", "step_tol")
+    assert result["history"][-1]["loss"] < 1e-3 * result["history"][0]["loss"]
+
+
+def test_cli_calibrate_writes_the_contract_from_twice_the_true_value(tmp_path):
+    assert cli.main(["calibrate", "cantilever", "--out", str(tmp_path), "--start-factor", "2"]) == 0
+    result = json.loads((tmp_path / "calibration.json").read_text())
+    for key in ("case", "parameter", "true", "initial", "final", "rel_error", "iterations", "history"):
+        assert key in result
+    assert result["case"] == "cantilever" and result["parameter"] == "E"
+    assert result["initial"] == pytest.approx(2 * result["true"])
+    assert result["rel_error"] < 0.01
+    assert (tmp_path / "calibration.png").stat().st_size > 0
+
+
+def test_unknown_case_and_parameter_are_refused():
+    with pytest.raises(SystemExit, match="unknown case"):
+        cli.main(["calibrate", "nope", "--out", "/tmp/unused"])
+    with pytest.raises(SystemExit, match="start-factor"):
+        cli.main(["calibrate", "cantilever", "--start-factor", "-1"])
+    from jaxfsi import scenes
+    from jaxfsi.calibrate import calibrate
+
+    beam = scenes.cantilever(mesh_size=0.05)
+    with pytest.raises(ValueError, match="no 'c0'"):
+        calibrate(lambda p: 0.0, beam.params, "c0")
