@@ -1,11 +1,11 @@
-"""Calibration of parameters by gradient descent (optax) on a loss of a run's record.
+"""Calibration of parameters by gradient descent on a loss of a run's record.
 
 :func:`calibrate` minimises ``loss(params)`` over the named leaves of ``params``, each
 optimised as an unconstrained theta: value = exp(theta) for a positive parameter (log
-space), or lo (hi / lo)^sigmoid(theta) inside ``bounds``; one compiled iteration serves
-every start of the same loss. The default optimiser is
-L-BFGS with a zoom line search (a handful of parameters, a smooth loss); any optax
-gradient transformation can be passed instead. :func:`record_loss` builds the usual loss,
+space), or lo (hi / lo)^sigmoid(theta) inside ``bounds``; one compiled value-and-grad
+serves every start of the same loss. The default optimiser is BFGS with a backtracking
+line search (a handful of parameters, a smooth loss); any optax gradient transformation
+can be passed instead. :func:`record_loss` builds the usual loss,
 the relative mean-square misfit of a simulated sensor record against a target.
 """
 
@@ -17,7 +17,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from . import params as params_mod
 
@@ -81,92 +80,113 @@ def _transform(bounds, log_space):
     return value, theta
 
 
-_LBFGS = optax.lbfgs()
-
-
 @functools.lru_cache(maxsize=16)
-def _iteration(loss, params_tree, names, transforms, optimizer):
-    """The compiled iteration theta, state -> (theta, state, loss, gradient)."""
+def _compiled(loss, names, transforms):
+    """theta, params -> (loss, d loss / d theta), compiled once per loss and names (every
+    start and every line-search trial reuses it)."""
     def objective(theta, params):
         p = params
         for k, n in enumerate(names):
             p = params_mod.replace(p, n, transforms[k](theta[k]))
         return loss(p)
 
-    value_and_grad = optax.value_and_grad_from_state(objective)
-
-    @jax.jit
-    def iterate(theta, state, params):
-        value, grad = value_and_grad(theta, params, state=state)
-        updates, state = optimizer.update(grad, state, theta, value=value, grad=grad,
-                                          value_fn=lambda t: objective(t, params))
-        return optax.apply_updates(theta, updates), state, value, grad
-
-    return iterate, jax.jit(objective)
+    return jax.jit(jax.value_and_grad(objective))
 
 
 def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict | None = None,
               bounds: dict | None = None, log_space: bool | dict = True, optimizer=None,
               max_iterations: int = 50, loss_tol: float = 1e-12, step_tol: float = 1e-7,
-              callback: Callable | None = None) -> Calibration:
+              max_step: float = 0.5, callback: Callable | None = None) -> Calibration:
     """Fit the leaves ``names`` ("solid.E", "c0"; a solid scene's "E") of ``params`` by
     minimising ``loss(params)``.
 
     start: initial values by name (default the values in ``params``); bounds: (lo, hi)
     by name; log_space: optimise log(value) (all, or a dict by name; needs positive
-    values). Stops when the loss falls to ``loss_tol``, when an iteration moves no theta
-    by more than ``step_tol`` (a relative change of the value, in log space), or after
-    ``max_iterations``. ``callback(entry)`` sees each history entry.
+    values). ``optimizer``: None for BFGS with an Armijo backtracking line search on the
+    host (the first step at most ``max_step`` in theta: a factor e^0.5 in log space), or
+    any optax gradient transformation (Adam, ...) applied as it stands. Either way one
+    compiled value-and-grad serves every evaluation (compiling a line search into the
+    update would compile the run's gradient again inside it). Stops when the loss falls to
+    ``loss_tol``, when an iteration moves no theta by more than ``step_tol``, when the line
+    search finds no decrease, or after ``max_iterations``. ``callback(entry)`` sees each
+    history entry.
     """
     names = (names,) if isinstance(names, str) else tuple(names)
     for name in names:
         params_mod.get(params, name)  # unknown names raise here
     start = {n: float(np.asarray(params_mod.get(params, n)).reshape(-1)[0]) for n in names} | (start or {})
-    bounds = bounds or {}
+    bounds = {n: tuple(float(b) for b in v) for n, v in (bounds or {}).items()}
     logs = {n: log_space if isinstance(log_space, bool) else log_space.get(n, True) for n in names}
-    bounds = {n: tuple(float(b) for b in v) for n, v in bounds.items()}
     maps = {n: _transform(bounds.get(n), logs[n]) for n in names}
     for n in names:
         low, high = bounds.get(n, (0.0 if logs[n] else -math.inf, math.inf))
         if not low < start[n] < high:
             raise ValueError(f"the start of {n}, {start[n]}, must lie in ({low}, {high})")
-    optimizer = _LBFGS if optimizer is None else optimizer
-    iterate, objective = _iteration(loss, jax.tree.structure(params), names,
-                                    tuple(maps[n][0] for n in names), optimizer)
-    dtype = jnp.result_type(float)
-    theta = jnp.asarray([maps[n][1](start[n]) for n in names], dtype)
-    state = optimizer.init(theta)
+    value_and_grad = _compiled(loss, names, tuple(maps[n][0] for n in names))
+
+    def evaluate(theta):
+        value, grad = value_and_grad(jnp.asarray(theta, jnp.result_type(float)), params)
+        return float(value), np.asarray(grad, np.float64)
 
     def values_of(theta):
         return {n: float(maps[n][0](theta[k])) for k, n in enumerate(names)}
 
+    theta = np.asarray([maps[n][1](start[n]) for n in names], np.float64)
+    value, grad = evaluate(theta)
+    if optimizer is not None:
+        update = jax.jit(optimizer.update)
+        state = optimizer.init(jnp.asarray(theta))
+    inverse_hessian = None
     history, reason = [], "max_iterations"
-    for k in range(max_iterations + 1):
-        if k == max_iterations:
-            value, grad = objective(theta, params), jnp.full_like(theta, jnp.nan)
-        else:
-            new, state, value, grad = iterate(theta, state, params)
-        value = float(value)
-        if not np.isfinite(value) or (k < max_iterations and not np.all(np.isfinite(np.asarray(grad)))):
-            raise FloatingPointError(f"calibration: non-finite loss or gradient at iteration {k} "
-                                     f"(values {values_of(theta)})")
+
+    def record(k, theta, value, grad):
         entry = {"iteration": k, "loss": value, "values": values_of(theta),
-                 "grad_norm": float(jnp.linalg.norm(grad))}
+                 "grad_norm": float(np.linalg.norm(grad))}
         history.append(entry)
         if callback is not None:
             callback(entry)
+
+    for k in range(max_iterations + 1):
+        if not (np.isfinite(value) and np.all(np.isfinite(grad))):
+            raise FloatingPointError(f"calibration: non-finite loss or gradient at iteration {k} "
+                                     f"(values {values_of(theta)})")
+        record(k, theta, value, grad)
         if value <= loss_tol:
             reason = "loss_tol"
             break
         if k == max_iterations:
             break
-        step = float(jnp.max(jnp.abs(new - theta)))
-        theta = new
-        if step <= step_tol:
+        if optimizer is None:
+            if inverse_hessian is None:
+                direction = -grad * min(1.0, max_step / max(float(np.max(np.abs(grad))), 1e-300))
+            else:
+                direction = -inverse_hessian @ grad
+            alpha, slope = 1.0, float(grad @ direction)
+            for _ in range(30):  # Armijo: a sufficient decrease, halving the step
+                new_value, new_grad = evaluate(theta + alpha * direction)
+                if np.isfinite(new_value) and new_value <= value + 1e-4 * alpha * slope:
+                    break
+                alpha *= 0.5
+            else:
+                reason = "line_search"
+                break
+            step = alpha * direction
+            change = new_grad - grad
+            curvature = float(step @ change)
+            if curvature > 1e-12 * float(np.linalg.norm(step) * np.linalg.norm(change)):
+                if inverse_hessian is None:  # scaled first guess (Nocedal & Wright eq. 6.20)
+                    inverse_hessian = curvature / float(change @ change) * np.eye(len(theta))
+                rho, eye = 1.0 / curvature, np.eye(len(theta))
+                left = eye - rho * np.outer(step, change)
+                inverse_hessian = left @ inverse_hessian @ left.T + rho * np.outer(step, step)
+        else:
+            updates, state = update(jnp.asarray(grad), state, jnp.asarray(theta))
+            step = np.asarray(updates, np.float64)
+            new_value, new_grad = evaluate(theta + step)
+        theta, value, grad = theta + step, new_value, new_grad
+        if float(np.max(np.abs(step))) <= step_tol:
             reason = "step_tol"
-            value = float(objective(theta, params))
-            history.append({"iteration": k + 1, "loss": value, "values": values_of(theta),
-                            "grad_norm": float("nan")})
+            record(k + 1, theta, value, grad)
             break
     fitted = params
     for n in names:

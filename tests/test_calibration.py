@@ -39,3 +39,16 @@ def test_unknown_case_and_parameter_are_refused():
     beam = scenes.cantilever(mesh_size=0.05)
     with pytest.raises(ValueError, match="no 'c0'"):
         calibrate(lambda p: 0.0, beam.params, "c0")
+
+
+def test_an_optax_optimizer_drives_the_same_compiled_loss():
+    import optax
+
+    from jaxfsi.calibrate import calibrate
+
+    case, scene, _, truth, _, _, loss = cases.problem("cantilever")
+    fit = calibrate(loss, scene.params, "E", start={"E": 0.5 * truth}, optimizer=optax.adam(0.05),
+                    max_iterations=15)
+    losses = [h["loss"] for h in fit.history]
+    assert losses[-1] < 0.1 * losses[0]
+    assert abs(fit.final["E"] - truth) < abs(fit.initial["E"] - truth)
