@@ -162,3 +162,12 @@ def check_matches(reference, params) -> None:
         if jnp.shape(a) != jnp.shape(b) or jnp.result_type(a) != jnp.result_type(b):
             raise ValueError(f"parameter {name} has shape {jnp.shape(b)} and dtype {jnp.result_type(b)}; "
                              f"the scene's has {jnp.shape(a)} and {jnp.result_type(a)}")
+
+
+def checked(default, params):
+    """The parameters a run uses: the scene's ``default`` when ``params`` is None, else
+    ``params`` checked against it (:func:`check_matches`) and validated (:func:`validate`)."""
+    if params is None:
+        return default
+    check_matches(default, params)
+    return validate(params)

@@ -369,7 +369,7 @@ def rollout(scene: Scene | SolidScene, params: Params | None, n_steps: int, stat
     if isinstance(scene, SolidScene):
         return nmm_run.rollout(scene, params, n_steps, state, chunk=chunk, record_every=record_every,
                                checkpoint=checkpoint)
-    params = _checked(scene, params)
+    params = params_mod.checked(scene.params, params)
     S = scene.structure
     dt = jnp.asarray(scene.dt if dt is None else dt, scene.fluid_x.dtype)
     solid, iface, prebuilt = _solid_args(scene, params, dt)
@@ -377,15 +377,6 @@ def rollout(scene: Scene | SolidScene, params: Params | None, n_steps: int, stat
     return checkpointed_scan(
         lambda s: step(S, scene.fluid_volume, params, s, dt, solid, iface, prebuilt), state, n_steps,
         chunk=chunk, record_every=record_every, checkpoint=checkpoint)
-
-
-def _checked(scene, params):
-    """The scene's parameters (None: its defaults), their tree checked against the
-    scene's and their values validated (:func:`jaxfsi.params.validate`)."""
-    if params is None:
-        return scene.params
-    params_mod.check_matches(scene.params, params)
-    return params_mod.validate(params)
 
 
 @functools.lru_cache(maxsize=32)
@@ -472,7 +463,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     if isinstance(scene, SolidScene):
         return nmm_run.simulate(scene, t_end=t_end, n_steps=n_steps, params=params, progress=progress)
     S = scene.structure
-    params = _checked(scene, params)
+    params = params_mod.checked(scene.params, params)
     if n_steps is None:
         t_end = scene.t_end if t_end is None else t_end
         if not t_end > 0:

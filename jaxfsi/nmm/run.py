@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import params as params_mod
 from ..scan import checkpointed_scan
 from . import cg, coarse, dynamics, elastic, geometry, recycle
 from .cover import Cover
@@ -330,7 +331,7 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
     :class:`Record` stacked on axis 0; reverse mode keeps one state per checkpointed
     ``chunk`` (:func:`jaxfsi.scan.checkpointed_scan`). ``params``: a :class:`Material`
     matching the scene's (None: its own), validated."""
-    params = _checked(scene, params)
+    params = params_mod.checked(scene.params, params)
     if scene.structure.scheme is None:
         state, record = static(scene, params)
         return state, jax.tree.map(lambda r: r[None], record)
@@ -339,15 +340,6 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
     prebuilt = prebuilt_system(scene, params, dt)
     return checkpointed_scan(lambda s: step(scene, params, s, dt, prebuilt), state, n_steps, chunk=chunk,
                              record_every=record_every, checkpoint=checkpoint)
-
-
-def _checked(scene: SolidScene, params):
-    from .. import params as params_mod
-
-    if params is None:
-        return scene.params
-    params_mod.check_matches(scene.params, params)
-    return params_mod.validate(params)
 
 
 @functools.lru_cache(maxsize=16)
@@ -393,7 +385,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
     from ..simulate import Result
 
     S = scene.structure
-    params = _checked(scene, params)
+    params = params_mod.checked(scene.params, params)
     t0 = time.perf_counter()
     if S.scheme is None:
         fn = jax.jit(static)
