@@ -40,7 +40,9 @@ def record_loss(scene, n_steps: int, sensor: Callable, target, *, record_every: 
                 chunk: int | None = None) -> Callable:
     """``loss(params)``: mean (sensor - target)^2 / mean target^2 of ``sensor(final,
     records)`` from :func:`jaxfsi.rollout` of ``n_steps`` steps against ``target`` (the same
-    shape). Pure and jit-able."""
+    shape); +inf where the run blew up (a fluid or coupled run's non-finite or runaway
+    status, or a neighbour capacity overflow), so that a line search rejects the step and
+    a start that blows up is an error, not a huge finite misfit. Pure and jit-able."""
     from .simulate import rollout
 
     target = jnp.asarray(target)
@@ -49,7 +51,11 @@ def record_loss(scene, n_steps: int, sensor: Callable, target, *, record_every: 
     def loss(params):
         final, records = rollout(scene, params, n_steps, record_every=record_every, chunk=chunk)
         misfit = sensor(final, records) - target
-        return jnp.mean(misfit ** 2) / scale
+        value = jnp.mean(misfit ** 2) / scale
+        if hasattr(final, "status"):  # a solid run's blow-up shows as a non-finite record
+            failed = (final.status.nonfinite != 0) | (final.neighbors.error != 0)
+            value = jnp.where(failed, jnp.inf, value)
+        return value
 
     return loss
 

@@ -52,3 +52,25 @@ def test_an_optax_optimizer_drives_the_same_compiled_loss():
     losses = [h["loss"] for h in fit.history]
     assert losses[-1] < 0.1 * losses[0]
     assert abs(fit.final["E"] - truth) < abs(fit.initial["E"] - truth)
+
+
+def test_a_run_that_blows_up_is_an_infinite_loss_not_a_huge_finite_one():
+    """A coupled run flung apart (the plate at E = 1 Pa) flags its status; the loss is +inf
+    there, so a calibration starting from it stops with an error naming the values."""
+    import jax
+    import numpy as np
+
+    from jaxfsi import params, scenes
+    from jaxfsi.calibrate import calibrate, record_loss
+
+    plate = scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland")
+
+    def midspan(final, records):
+        return records["solid_probes"][:, 0, 1]
+
+    loss = record_loss(plate, 40, midspan, np.full(40, -4e-5))
+    assert np.isfinite(float(jax.jit(loss)(plate.params)))
+    soft = params.replace(plate.params, "solid.E", 1.0)
+    assert float(jax.jit(loss)(soft)) == np.inf
+    with pytest.raises(FloatingPointError, match="solid.E"):
+        calibrate(loss, plate.params, "solid.E", start={"solid.E": 1.0})
