@@ -13,9 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .nmm.elastic import Material
-
-_FIELDS = ("rho0", "c0", "alpha", "nu", "delta", "gravity", "solid")
+from .nmm.elastic import MATERIAL_RULES, Material
 
 
 class Params(eqx.Module):
@@ -71,19 +69,13 @@ _RULES = {
     "delta": (lambda v: v >= 0, "non-negative"),
     "gravity": (lambda v: jnp.isfinite(v), "finite"),
 }
-_MATERIAL_RULES = {
-    "E": (lambda v: v > 0, "positive (Young's modulus [Pa])"),
-    "nu": (lambda v: (v >= 0) & (v < 0.5), "in [0, 0.5) (Poisson's ratio)"),
-    "rho": (lambda v: v > 0, "positive (density [kg/m^3])"),
-    "gravity": (lambda v: jnp.isfinite(v), "finite"),
-}
 
 
 def names(params) -> tuple[str, ...]:
     """The dotted names of every leaf of ``params`` (a :class:`Params` or a ``Material``)."""
     if isinstance(params, Material):
-        return tuple(_MATERIAL_RULES)
-    solid = () if params.solid is None else tuple(f"solid.{n}" for n in _MATERIAL_RULES)
+        return tuple(MATERIAL_RULES)
+    solid = () if params.solid is None else tuple(f"solid.{n}" for n in MATERIAL_RULES)
     return tuple(_RULES) + solid
 
 
@@ -108,9 +100,10 @@ def replace(params, name: str, value):
     and shape, so a compiled run is reused); traced values pass through (for grad)."""
     old = get(params, name)
     value = jnp.broadcast_to(jnp.asarray(value, old.dtype), old.shape)
+    path = _path(params, name)
 
     def where(p):
-        for part in name.split("."):
+        for part in path:
             p = getattr(p, part)
         return p
 
@@ -128,11 +121,10 @@ def validate(params):
     """``params`` with every leaf checked against its range: a ``ValueError`` naming the
     leaf when its value is concrete, an ``eqx.error_if`` guard (raised when the compiled
     run executes) when it is traced. Returns the (possibly guarded) parameters."""
-    rules = _MATERIAL_RULES if isinstance(params, Material) else _RULES
-    prefix = ""
-    trees = [(params, rules, prefix)]
+    rules = MATERIAL_RULES if isinstance(params, Material) else _RULES
+    trees = [(params, rules, "")]
     if isinstance(params, Params) and params.solid is not None:
-        trees.append((params.solid, _MATERIAL_RULES, "solid."))
+        trees.append((params.solid, MATERIAL_RULES, "solid."))
     for tree, table, prefix in trees:
         for name, (test, what) in table.items():
             value = getattr(tree, name)

@@ -117,20 +117,21 @@ def test_central_difference_error_against_its_step(column):
 
 @pytest.mark.parametrize("dynamic", [False, True], ids=["static", "dynamic"])
 def test_cantilever_gradient_matches_central_differences(dynamic):
-    """Tip deflection w.r.t. E, nu, rho: one static solve, and 200 Newmark steps of the beam
-    swinging under a load applied at t = 0 (4 periods)."""
+    """Tip deflection w.r.t. E, nu, rho and the damping rate: one static solve, and 200
+    Newmark steps of the beam swinging under a load applied at t = 0 (4 periods), damped at
+    a rate of a tenth of its first mode's angular frequency."""
     scene = jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=dynamic, from_rest=True, periods=4,
-                                     steps_per_period=50)
+                                     steps_per_period=50, damping=50.0)
 
     def mean_tip(params):  # [um]
         return 1e6 * jnp.mean(jaxfsi.rollout(scene, params, N_STEPS)[1].probes[:, 0, 1])
 
     steps = {("E", 0): 1e-4, ("nu", 0): 1e-3}
     if dynamic:
-        steps["rho", 0] = 1e-5
+        steps["rho", 0] = steps["damping", 0] = 1e-5
     grad = _checked_gradient(Compiled(mean_tip), scene.params, steps)
-    if not dynamic:  # a static solve without gravity does not depend on the density: an exact zero
-        assert float(grad.rho[0]) == 0.0
+    if not dynamic:  # a static solve without gravity depends on neither density nor damping: exact zeros
+        assert float(grad.rho[0]) == 0.0 and float(grad.damping[0]) == 0.0
 
 
 def test_coupled_plate_gradient_matches_central_differences():

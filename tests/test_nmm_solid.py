@@ -11,7 +11,7 @@ import pytest
 from jaxfsi.nmm import cg, dynamics, elastic
 from jaxfsi.nmm import run as nmm_run
 from jaxfsi.scenes._beam import clamped_beam
-from jaxfsi.scenes.cantilever import cantilever
+from jaxfsi.scenes.cantilever import cantilever, euler_bernoulli_period
 from jaxfsi.scenes.oscillating_plate import oscillating_plate
 
 E, NU = 7.0e10, 0.3
@@ -311,19 +311,22 @@ def test_linear_cover_coarse_space_needs_its_linear_gradient_modes():
 
 @pytest.mark.parametrize("order", [0, 1])
 def test_element_matrix_forces_equal_the_quadrature_forces(order):
+    import dataclasses
+
     scene = cantilever(mesh_size=0.05, order=order)
-    m, p, Q, el = scene.structure.model, scene.params, scene.quadrature, scene.elements
+    m = dataclasses.replace(scene.structure.model, damping=True)
+    p, Q, el = scene.params.replace(damping=3.0), scene.quadrature, scene.elements
     u, v = jax.random.normal(jax.random.key(0), (2,) + scene.u0.shape) * 1e-4
     f = nmm_run.external_force(scene, p)
 
     @jax.jit
     def both(u, v):
         S = dynamics.system(m, p, Q, el, scene.free, scene.u0, 1e6, keep_parts=True)
-        f_int, m_times = dynamics.forces(m, p, Q, el, None, S)
+        f_int, m_times, c_times = dynamics.forces(m, p, Q, el, None, S)
         state = dynamics.SolidState(u, v, jnp.zeros_like(u))
-        return ((f_int(u), m_times(v), dynamics.energy(m, p, Q, state, f, None, el, S)),
+        return ((f_int(u), m_times(v), c_times(v), dynamics.energy(m, p, Q, state, f, None, el, S)),
                 (elastic.internal_force(m, p, Q, u), elastic.mass_times(m, p, Q, v),
-                 dynamics.energy(m, p, Q, state, f)))
+                 3.0 * elastic.mass_times(m, p, Q, v), dynamics.energy(m, p, Q, state, f)))
 
     by_matrices, by_quadrature = both(u, v)
     for a, b in zip(by_matrices, by_quadrature):
@@ -366,3 +369,41 @@ def test_guesses_change_the_cost_not_the_answer_nor_its_gradient(guess):
     h = 1e-4 * E0
     fd = (float(tip(E0 + h)) - float(tip(E0 - h))) / (2 * h)
     assert float(g_fast) == pytest.approx(fd, rel=1e-4)
+
+
+def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_energy():
+    """C = a M damps every mode as exp(-a t / 2): the damped beam's swing over the undamped
+    one's at each of three troughs, against that envelope (to 1 %: average acceleration
+    errs by (omega dt)^2 / 4 = 0.4 % at 50 steps a period); and average acceleration's
+    discrete balance E_n = E_0 - sum du . C (v0 + v1) / 2, to round-off."""
+    period = euler_bernoulli_period(1.0, 0.1, 2.0e11, 7850.0)
+    rate = 0.05 * 2 * np.pi / period  # [1/s]
+    runs = {}
+    for damping in (None, rate):
+        scene = cantilever(mesh_size=0.05, dynamic=True, steps_per_period=50, periods=3, damping=damping)
+        p = scene.params
+        prebuilt = nmm_run.prebuilt_system(scene, p, scene.dt)
+        _, _, c_times = dynamics.forces(scene.structure.model, p, scene.quadrature, scene.elements, None,
+                                        prebuilt)
+
+        def body(state, _, scene=scene, p=p, prebuilt=prebuilt, c_times=c_times):
+            new, rec = nmm_run.step(scene, p, state, scene.dt, prebuilt)
+            old, now = state.solid, new.solid
+            lost = 0.0 if c_times is None else jnp.sum((now.u - old.u) * c_times(0.5 * (old.v + now.v)))
+            return new, (rec.probes[0, 1], rec.energy, lost)
+
+        state = nmm_run.initial_state(scene, p)
+        zero = jnp.zeros_like(scene.u0)
+        e0 = dynamics.energy(scene.structure.model, p, scene.quadrature, state.solid, zero)
+        runs[damping] = (e0, *jax.jit(lambda s, body=body: jax.lax.scan(body, s, None, 150)[1])(state))
+    _, free_tip, _, _ = runs[None]
+    e0, tip, energy, lost = runs[rate]
+    t = period / 50 * np.arange(1, 151)
+    for k in (1, 2, 3):  # the troughs near t = k T
+        window = slice(50 * k - 12, 50 * k + 12)
+        ratio = np.min(np.asarray(tip)[window]) / np.min(np.asarray(free_tip)[window])
+        t_k = t[window][np.argmin(np.asarray(tip)[window])]
+        assert ratio == pytest.approx(np.exp(-0.5 * rate * t_k), rel=0.01)
+    balance = np.asarray(energy) + np.cumsum(np.asarray(lost))
+    assert float(energy[-1]) < 0.5 * float(e0)
+    np.testing.assert_allclose(balance, float(e0), rtol=1e-8)

@@ -36,7 +36,7 @@ def test_dotted_names_get_and_replace_leaves_and_keep_dtypes():
 
 
 @pytest.mark.parametrize("name, value", [("c0", -1.0), ("rho0", 0.0), ("alpha", np.nan), ("solid.nu", 0.5),
-                                         ("solid.E", -1.0)])
+                                         ("solid.E", -1.0), ("solid.damping", -1.0)])
 def test_out_of_range_parameters_are_refused_naming_them(name, value):
     plate = jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0)
     bad = P.replace(plate.params, name, value)

@@ -1,7 +1,8 @@
 """Implicit NMM dynamics and statics on masked DOFs, solved by matrix-free PCG.
 
 Newmark's family (beta, gamma): average acceleration (1/4, 1/2) conserves the energy of a
-linear system; Shi's DDA scheme (1/2, 1) is the classic NMM/DDA integrator, numerically
+linear system (with damping C = a M, ``SolidModel.damping``, it loses exactly
+du . C (v0 + v1) / 2 a step); Shi's DDA scheme (1/2, 1) is the classic NMM/DDA integrator, numerically
 dissipative, and with ``velocity_factor`` = 0 (velocities reset each step) it marches to
 the static solution. Each step solves (M / (beta dt^2) + K_T) du = -R by Newton with a
 fixed, static number of iterations (one is exact for linear elasticity), CG warm-started
@@ -104,12 +105,12 @@ def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
 
 
 class System(NamedTuple):
-    """The Newton matrix K_T + mass_coef M as element matrices A (ne, 3k, 3k) plus a
-    diagonal part (a lumped mass times mass_coef, or None), the inverse of its patch
+    """The Newton matrix K_T + mass_coef M + damping_coef C as element matrices A (ne, 3k,
+    3k) plus a diagonal part (lumped mass and damping, or None), the inverse of its patch
     blocks (constrained rows made identity) and, optionally, the coarse space of the
     two-level preconditioner (:mod:`.coarse`). A linear system also keeps its parts, the
-    element stiffness K and consistent mass M (None when lumped), so that a step's forces
-    and energies are element-matrix products instead of quadrature sums; a small one,
+    element stiffness K, consistent mass M and damping C (None when lumped or undamped),
+    so that a step's forces and energies are element-matrix products instead of quadrature sums; a small one,
     optionally, the dense inverse (n_dof, n_dof) of its matrix on the free DOFs; with a
     pattern, its assembled block rows (``elastic.assemble_blocks``) for the products."""
 
@@ -119,32 +120,50 @@ class System(NamedTuple):
     coarse: coarse_mod.CoarseSpace | None
     K: jax.Array | None = None
     M: jax.Array | None = None
+    C: jax.Array | None = None
     inverse: jax.Array | None = None
     blocks: jax.Array | None = None
     neighbors: jax.Array | None = None
 
 
+def _lumped_damping(model, material, Q, lumped):
+    """The lumped damping C = damping M (n_patches, k) [kg/(m s)] beside a lumped mass, or
+    None (consistent mass, or no damping)."""
+    if lumped is None or not model.damping:
+        return None
+    return elastic.lumped_mass(model, material.damping_material(), Q, lumped.shape[0])
+
+
 def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
            keep_parts=False, stiffness_coef=1.0, added=None, dense_max_dofs=0,
-           pattern: elastic.Pattern | None = None) -> System:
-    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) at u (for
+           pattern: elastic.Pattern | None = None, damping_coef=0.0) -> System:
+    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) +
+    damping_coef C at u (C = damping M where the model is damped; for
     linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
     ``added``: element matrices of an added mass M_a (a fluid's, :mod:`jaxfsi.coupling`),
     kept out of the parts; with ``aggregates``, the coarse space too; with at most
     ``dense_max_dofs`` DOFs, the dense inverse too."""
     n_patches, k = u.shape
     ne = elements.shape[0]
-    K = M = None
+    K = M = C = None
+    consistent = lumped is None
+    if consistent and model.damping:
+        C = elastic.element_matrices(model, material.damping_material(), Q, u, ne, 0.0, 1.0)
     if keep_parts:
         K = elastic.element_matrices(model, material, Q, u, ne, stiffness_coef, 0.0)
-        M = None if lumped is not None else elastic.element_matrices(model, material, Q, u, ne, 0.0, 1.0)
+        M = elastic.element_matrices(model, material, Q, u, ne, 0.0, 1.0) if consistent else None
         A = K if M is None else K + mass_coef * M
     else:
         A = elastic.element_matrices(model, material, Q, u, ne, stiffness_coef,
-                                     mass_coef if lumped is None else 0.0)
+                                     mass_coef if consistent else 0.0)
+    if C is not None:
+        A = A + damping_coef * C
     if added is not None:
         A = A + mass_coef * added
-    diagonal = None if lumped is None else mass_coef * lumped
+    diagonal = None if consistent else mass_coef * lumped
+    lumped_c = _lumped_damping(model, material, Q, lumped)
+    if lumped_c is not None:
+        diagonal = diagonal + damping_coef * lumped_c
     blocks = elastic.patch_blocks(A, elements, n_patches, k)
     if diagonal is not None:
         blocks = blocks + jax.vmap(jnp.diag)(diagonal)
@@ -157,8 +176,8 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
         inverse = _dense_inverse(jax.lax.stop_gradient(elastic.assemble(A, elements, n_patches, k, diagonal)),
                                  free.reshape(-1))
     rows = None if pattern is None else elastic.assemble_blocks(A, elements, pattern, k)
-    return System(A, diagonal, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse, K, M, inverse, rows,
-                  None if pattern is None else pattern.neighbors)
+    return System(A, diagonal, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse, K, M,
+                  C if keep_parts else None, inverse, rows, None if pattern is None else pattern.neighbors)
 
 
 def _dense_inverse(D, free):
@@ -193,9 +212,11 @@ def operator(S: System, elements, free):
 
 
 def forces(model, material, Q, elements, lumped=None, S: System | None = None):
-    """The pair (u -> f_int(u), v -> M v) [N/m]: element-matrix products for a linear
-    :class:`System` with its parts, otherwise quadrature sums (autodiff of the energies)."""
-    if S is not None and S.K is not None:
+    """The triple (u -> f_int(u), v -> M v, v -> C v or None undamped) [N/m]:
+    element-matrix products for a linear :class:`System` with its parts, otherwise
+    quadrature sums (autodiff of the energies)."""
+    parts = S is not None and S.K is not None
+    if parts:
         def f_int(u):
             return elastic.apply_elements(S.K, elements, u)
 
@@ -207,13 +228,22 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 
         def m_times(v):
             return elastic.mass_times(model, material, Q, v, lumped)
-    return f_int, m_times
+    c_times = None
+    if model.damping:
+        lumped_c = _lumped_damping(model, material, Q, lumped)
+
+        def c_times(v):
+            if parts and S.C is not None:
+                return elastic.apply_elements(S.C, elements, v)
+            return elastic.mass_times(model, material.damping_material(), Q, v, lumped_c)
+    return f_int, m_times, c_times
 
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
             force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
-            added=None, pattern=None):
-    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M,
+            added=None, pattern=None, damping_coef=0.0):
+    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
+    damping_coef C),
     applied element by element. Each correction is solved to rtol times the larger of its
     right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
     not polished to a relative 1e-10 of its own tiny residual. With ``basis`` (a constant
@@ -224,7 +254,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     for i in range(options.newton_iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates, added=added,
-                                                         pattern=pattern)
+                                                         pattern=pattern, damping_coef=damping_coef)
         matvec, precondition = operator(S, elements, free)
         b = -free * residual(u)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
@@ -277,7 +307,8 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
                  options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
                  added=None, pattern=None):
-    """One implicit step: M a1 + f_int(u1) = f_ext with Newmark's relations. Returns
+    """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
+    where the model is damped). Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
     (linear elasticity, fixed dt), built with the same ``added``. ``added``: element
     matrices of an added mass M_a for a load f_ext that lags a step behind the solid's
@@ -293,22 +324,29 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     def accel(u1):
         return c * (u1 - pred)
 
-    f_int, m_times = forces(model, material, Q, elements, lumped, prebuilt)
+    def velocity(a1):
+        return v0 + dt * ((1 - gamma) * a0 + gamma * a1)
+
+    f_int, m_times, c_times = forces(model, material, Q, elements, lumped, prebuilt)
 
     def residual(u1):
         r = m_times(accel(u1)) + f_int(u1) - f_ext
+        if c_times is not None:
+            r = r + c_times(velocity(accel(u1)))
         if added is not None:
             r = r + elastic.apply_elements(added, elements, accel(u1) - a0)
         return r
 
     guess = pred + beta * dt * dt * a0
     scale = _norm(free * f_ext) + _norm(free * f_int(state.u)) + _norm(free * m_times(a0))
+    if c_times is not None:
+        scale = scale + _norm(free * c_times(v0))
     basis = state.basis if prebuilt is not None else None
     u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
-                                   pattern)
+                                   pattern, damping_coef=gamma * dt * c)
     a1 = free * accel(u1)
-    v1 = free * (v0 + dt * ((1 - gamma) * a0 + gamma * a1))
+    v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis
     return SolidState(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
 
@@ -319,5 +357,5 @@ def energy(model, material, Q, state: SolidState, f_ext, lumped=None, elements=N
     if S is None or S.K is None:
         return (elastic.kinetic_energy(model, material, Q, state.v, lumped)
                 + elastic.strain_energy(model, material, Q, state.u) - jnp.sum(f_ext * state.u))
-    f_int, m_times = forces(model, material, Q, elements, lumped, S)
+    f_int, m_times, _ = forces(model, material, Q, elements, lumped, S)
     return jnp.sum(0.5 * state.v * m_times(state.v) + (0.5 * f_int(state.u) - f_ext) * state.u)

@@ -21,31 +21,42 @@ import numpy as np
 
 from .cover import Cover
 
+#: name -> (test on the value, what the value must be): the ranges of a :class:`Material`'s
+#: leaves, checked on construction and by :func:`jaxfsi.params.validate`
+MATERIAL_RULES = {
+    "E": (lambda v: v > 0, "positive (Young's modulus [Pa])"),
+    "nu": (lambda v: (v >= 0) & (v < 0.5), "in [0, 0.5) (Poisson's ratio)"),
+    "rho": (lambda v: v > 0, "positive (density [kg/m^3])"),
+    "damping": (lambda v: v >= 0, "non-negative (mass-proportional damping rate [1/s])"),
+    "gravity": (lambda v: v == v, "finite"),
+}
+
 
 class Material(eqx.Module):
     """Differentiable solid parameters, one entry per material: E (n,) [Pa], nu (n,)
-    Poisson's ratio [-], rho (n,) [kg/m^3]; gravity (2,) [m/s^2]."""
+    Poisson's ratio [-], rho (n,) [kg/m^3], damping (n,) [1/s]: the rate a of Rayleigh
+    mass-proportional damping C = a M (each mode's amplitude decays as exp(-a t / 2);
+    used where the model has ``damping=True``); gravity (2,) [m/s^2]."""
 
     E: jax.Array
     nu: jax.Array
     rho: jax.Array
+    damping: jax.Array
     gravity: jax.Array
 
-    def __init__(self, *, E, nu, rho, gravity=(0.0, 0.0), dtype=None):
+    def __init__(self, *, E, nu, rho, damping=0.0, gravity=(0.0, 0.0), dtype=None):
         dtype = dtype or jnp.result_type(float)
         E, nu, rho = (np.atleast_1d(np.asarray(v, np.float64)) for v in (E, nu, rho))
+        damping = np.broadcast_to(np.asarray(damping, np.float64), E.shape)
         if not (E.shape == nu.shape == rho.shape):
             raise ValueError("E, nu and rho need one value per material")
-        if np.any(~np.isfinite(E)) or np.any(E <= 0):
-            raise ValueError(f"Young's modulus E must be positive, got {E.tolist()}")
-        if np.any(~(nu >= 0)) or np.any(nu >= 0.5):
-            raise ValueError(f"Poisson's ratio nu must be in [0, 0.5), got {nu.tolist()}")
-        if np.any(~np.isfinite(rho)) or np.any(rho <= 0):
-            raise ValueError(f"density rho must be positive, got {rho.tolist()}")
-        self.E = jnp.asarray(E, dtype)
-        self.nu = jnp.asarray(nu, dtype)
-        self.rho = jnp.asarray(rho, dtype)
-        self.gravity = jnp.asarray(gravity, dtype)
+        values = {"E": E, "nu": nu, "rho": rho, "damping": damping,
+                  "gravity": np.asarray(gravity, np.float64)}
+        for name, (test, what) in MATERIAL_RULES.items():
+            if not np.all(test(values[name]) & np.isfinite(values[name])):
+                raise ValueError(f"{name} must be finite and {what}, got {values[name].tolist()}")
+        for name, value in values.items():
+            setattr(self, name, jnp.asarray(value, dtype))
 
     def replace(self, **values) -> "Material":
         """A copy with some fields set, e.g. ``material.replace(E=1e7)`` (cast to the
@@ -69,18 +80,26 @@ class Material(eqx.Module):
             raise ValueError(f"plane must be 'strain' or 'stress', got {plane!r}")
         return lam, mu
 
+    def damping_material(self) -> "Material":
+        """The material whose mass matrix is the damping matrix C = damping M (density
+        rho * damping [kg/(m^3 s)])."""
+        return eqx.tree_at(lambda m: m.rho, self, self.rho * self.damping)
+
 
 @dataclasses.dataclass(frozen=True)
 class SolidModel:
     """Static choices: ``order`` of the cover functions (0 constant, 1 linear),
     ``plane`` ('strain' or 'stress'), ``kinematics`` ('linear' small strain or 'svk',
     total-Lagrangian St. Venant-Kirchhoff for large rotations), ``mass`` ('consistent'
-    or 'lumped', lumped only with constant covers)."""
+    or 'lumped', lumped only with constant covers), ``damping``: whether a dynamic step
+    has the damping force C v (``Material.damping``; False leaves it out of the step, and
+    that leaf's gradient is then an exact zero)."""
 
     order: int = 0
     plane: str = "stress"
     kinematics: str = "linear"
     mass: str = "consistent"
+    damping: bool = False
 
     def __post_init__(self):
         if self.order not in (0, 1):

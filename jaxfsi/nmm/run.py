@@ -256,7 +256,7 @@ def _record(scene, params, state, f_ext, lumped, info, prebuilt=None):
 
 def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> State:
     """Initial displacement and velocity; the acceleration from (M + M_a) a0 = f_ext -
-    f_int(u0), f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads),
+    f_int(u0) - C v0, f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads),
     M_a the element matrices ``added`` (the fluid's added mass, or None)."""
     S = scene.structure
     zero = jnp.zeros_like(scene.u0)
@@ -267,6 +267,9 @@ def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> St
     if extra_force is not None:
         f_ext = f_ext + extra_force
     rhs = scene.free * (f_ext - elastic.internal_force(S.model, params, scene.quadrature, scene.u0))
+    _, _, c_times = dynamics.forces(S.model, params, scene.quadrature, scene.elements, lumped)
+    if c_times is not None:
+        rhs = rhs - scene.free * c_times(scene.v0)
     a0 = zero
     if lumped is not None and added is None:
         a0 = scene.free * rhs / lumped
@@ -293,7 +296,8 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None):
     c = 1.0 / (S.scheme.beta * dt * dt)
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
                            _lumped(S, scene, params), scene.aggregates, keep_parts=True, added=added,
-                           dense_max_dofs=S.options.dense_max_dofs, pattern=scene.pattern)
+                           dense_max_dofs=S.options.dense_max_dofs, pattern=scene.pattern,
+                           damping_coef=S.scheme.gamma * dt * c)
 
 
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):

@@ -35,7 +35,7 @@ def euler_bernoulli_period(length, height, E, rho, nu=0.0, plane="stress"):
 
 def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3, mesh_size=None,
                conforming=True, dynamic=False, *, order=1, plane="stress", periods=10,
-               steps_per_period=100, rtol=None, from_rest=False):
+               steps_per_period=100, rtol=None, from_rest=False, damping=None):
     """Steel-like cantilever ``length`` x ``height`` [m] clamped at x = 0, a parabolic shear
     traction of resultant ``load`` [N/m] (downward) at the free end.
 
@@ -47,11 +47,12 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     ``energy_drift_rel``. ``from_rest=True`` (dynamic): instead, the beam starts at rest
     and undeformed under the load applied at t = 0, so that it swings about the static
     deflection (the tip history then depends on E and rho separately, not on E / rho
-    alone: what a calibration of both needs).
+    alone: what a calibration of both needs). ``damping`` [1/s]: a mass-proportional
+    damping rate (None: undamped, no damping term in the step).
     """
     mesh_size = height / 4 if mesh_size is None else mesh_size
-    model = elastic.SolidModel(order=order, plane=plane)
-    material = elastic.Material(E=E, nu=nu, rho=rho)
+    model = elastic.SolidModel(order=order, plane=plane, damping=damping is not None)
+    material = elastic.Material(E=E, nu=nu, rho=rho, damping=damping or 0.0)
     cover, fixed = _beam.clamped_beam(length, height, mesh_size, conforming, model)
 
     def traction(s):

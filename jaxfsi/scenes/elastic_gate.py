@@ -25,7 +25,7 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
                  alpha=0.05, t_end=0.4, dt=None, force_dt=False, shepard_every=30, delta_sph=True,
                  kernel="gaussian", wall_model="dummy", load_model="reaction", mesh_size=None, order=1,
                  newton_iterations=2, newmark_gamma=0.9, max_neighbors=None, cell_capacity=None, skin=None,
-                 load_relaxation=1.0):
+                 load_relaxation=1.0, damping=None):
     """Water ``width`` x ``water`` [m] behind a rubber gate ``thickness`` x ``gate`` [m]
     (E [Pa], nu, rho_s [kg/m^3]: :data:`RUBBER`), the gate's top clamped to a rigid wall
     that holds the water above it, its lower end free just above the floor, which runs
@@ -38,7 +38,8 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
     ``newton_iterations`` a step, :func:`~jaxfsi.nmm.dynamics.dissipative` Newmark) loaded
     through boundary particles on both faces and its free end (``wall_model``,
     ``load_model`` as for the tank; ``load_relaxation`` as in :func:`jaxfsi.make_scene`:
-    at c0 = 20 sqrt(g water), 0.5 runs at dx 5 mm but not at 2.5 mm, see the README).
+    at c0 = 20 sqrt(g water), 0.5 runs at dx 5 mm but not at 2.5 mm, see the README);
+    ``damping`` [1/s]: the rubber's mass-proportional damping rate (None: none).
     Metrics: the free end's peak horizontal and vertical
     displacement and their times, and the r.m.s. error of both curves over [0, 0.36] s
     against Antoci et al.'s measurement.
@@ -55,9 +56,9 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
     kernel, h_factor = kernel_choice(kernel)
     top = water + 0.02
     x1 = width + thickness
-    material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g))
+    material = elastic.Material(E=E, nu=nu, rho=rho_s, damping=damping or 0.0, gravity=(0.0, -g))
     solid = _gate(width, gate, thickness, mesh_size or thickness / 2, order, newton_iterations,
-                  dynamics.dissipative(newmark_gamma), material)
+                  dynamics.dissipative(newmark_gamma), material, damping is not None)
     walls = [np.array([[0.0, top], [0.0, 0.0], [x1 + floor, 0.0]]),  # back wall and floor
              np.array([[width, gate], [width, top]])]  # the rigid wall above the clamp
     margin = 4 * dx
@@ -76,7 +77,7 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
     )
 
 
-def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, material):
+def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, material, damped):
     """The gate [width, width + thickness] x [0, gate], clamped along its top edge; probe at
     the middle of its free end."""
     cells = max(int(round(thickness / mesh_size)), 1)
@@ -84,7 +85,7 @@ def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, m
     # mesh lines through the clamped top edge; the free end need not lie on one
     mesh = nmm_cover.structured_mesh((width, 0.0), (width + thickness, gate), size, origin=(width, gate))
     cover = nmm_cover.build_cover(mesh, rectangle(width, 0.0, width + thickness, gate))
-    model = elastic.SolidModel(order=order, plane="strain", kinematics="svk")
+    model = elastic.SolidModel(order=order, plane="strain", kinematics="svk", damping=damped)
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     fixed[nmm_run.patches_on(cover, (width - size, gate), (width + thickness + size, gate))] = True
     if not fixed.any():
