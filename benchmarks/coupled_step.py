@@ -9,14 +9,9 @@ and ``ratio`` (the issue's bound: at most 1.5).
 """
 
 import argparse
-import datetime
-import json
-import os
-import platform
 import time
-from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+import _results
 
 
 def _runner(scene, n_steps):
@@ -67,10 +62,7 @@ def main():
     coupled = scenes["coupled"]
     result = {
         "benchmark": "coupled_step",
-        "date": datetime.datetime.now().isoformat(timespec="seconds"),
-        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                   f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
-        "jax_version": jax.__version__,
+        **_results.provenance(),
         "quick": args.quick,
         "precision": "float64" if jax.config.jax_enable_x64 else "float32",
         "case": f"dam break H/{per_h}",
@@ -83,8 +75,6 @@ def main():
         "ratio": coupled_step_s / rigid_step_s,
         "compile_s": {name: c for name, (_, c) in runners.items()},
     }
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "coupled_step.json").write_text(json.dumps(result, indent=2))
     lines = [
         "# Coupled step against rigid-wall step: dam break, concrete NMM walls",
         "",
@@ -98,7 +88,7 @@ def main():
         "",
         f"Best of {repeats} alternating repeats of {n_steps} steps from the column at rest, one process.",
     ]
-    (RESULTS / "coupled_step.md").write_text("\n".join(lines) + "\n")
+    _results.save("coupled_step", result, lines)
     print("\n".join(lines))
 
 

@@ -10,15 +10,12 @@ process). Writes ``benchmarks/results/fluid_throughput.{json,md}``.
 """
 
 import argparse
-import datetime
 import json
 import os
-import platform
 import subprocess
 import sys
-from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+import _results
 
 
 def measure(precision, cases, n_steps, repeats):
@@ -87,20 +84,14 @@ def main():
         cmd = [sys.executable, __file__, "--child", precision] + (["--quick"] if args.quick else [])
         out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=os.environ)
         rows += json.loads(out.stdout.strip().splitlines()[-1])
-    import jax
 
     result = {
         "benchmark": "fluid_throughput",
-        "date": datetime.datetime.now().isoformat(timespec="seconds"),
-        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                   f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
-        "jax_version": jax.__version__,
+        **_results.provenance(),
         "quick": args.quick,
         "precision": "float32 and float64 (per row)",
         "rows": rows,
     }
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "fluid_throughput.json").write_text(json.dumps(result, indent=2))
     f32 = {r["case"]: r["particle_steps_per_s"] for r in rows if r["precision"] == "float32"}
     lines = [
         "# Fluid throughput: dam break (rigid walls), particle-steps per second",
@@ -127,7 +118,7 @@ def main():
                       f"{precision}: {by['dam-break H/50'] / every:.2f}x the throughput."]
     lines += ["", "Particle-steps count fluid particles only; the steps start from the column at rest "
               "(the collapse), one process per precision."]
-    (RESULTS / "fluid_throughput.md").write_text("\n".join(lines) + "\n")
+    _results.save("fluid_throughput", result, lines)
     print("\n".join(lines))
 
 

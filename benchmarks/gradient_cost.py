@@ -14,13 +14,9 @@ memory ~ T^p fitted per scene. Then the gradient's size against T for the dam br
 """
 
 import argparse
-import datetime
-import json
-import os
-import platform
 import time
-from pathlib import Path
 
+import _results
 import jax
 
 jax.config.update("jax_enable_x64", True)
@@ -29,8 +25,6 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxfsi  # noqa: E402
-
-RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def _column():
@@ -131,16 +125,11 @@ def main():
     growth = gradient_growth(growth_lengths)
     result = {
         "benchmark": "gradient_cost",
-        "date": datetime.datetime.now().isoformat(timespec="seconds"),
-        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cpus, "
-                   f"{jax.devices()[0].platform}",
-        "jax_version": jax.__version__, "precision": "float64", "quick": args.quick,
+        **_results.provenance(), "precision": "float64", "quick": args.quick,
         "rows": rows, "memory_exponent": {k: v["checkpointed"] for k, v in exponents.items()},
         "memory_exponent_without_checkpointing": {k: v["plain"] for k, v in exponents.items()},
         "gradient_growth": growth,
     }
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "gradient_cost.json").write_text(json.dumps(result, indent=2))
     lines = [
         "# Gradient cost and memory against rollout length",
         "",
@@ -163,7 +152,7 @@ def main():
               for g in growth]
     lines += ["", "Peak memory: XLA's buffer assignment of the compiled value-and-grad (arguments + outputs "
               "+ temporaries), the CPU backend's `memory_analysis()`."]
-    (RESULTS / "gradient_cost.md").write_text("\n".join(lines) + "\n")
+    _results.save("gradient_cost", result, lines)
     _figure(rows, growth)
     print("\n".join(lines))
 
@@ -190,7 +179,7 @@ def _figure(rows, growth):
     ax2.set_ylabel("|d q / d log p|")
     ax2.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(RESULTS / "gradient_cost.png", dpi=120)
+    fig.savefig(_results.RESULTS / "gradient_cost.png", dpi=120)
     plt.close(fig)
 
 

@@ -7,20 +7,14 @@ water's weight, with each run's time. Writes ``benchmarks/results/plate_converge
 """
 
 import argparse
-import datetime
-import json
-import os
-import platform
 import time
-from pathlib import Path
 
+import _results
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
 import jaxfsi  # noqa: E402
-
-RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def main():
@@ -40,12 +34,8 @@ def main():
                      "rel_error": m["midspan_deflection_rel_error"], "solid_alone_m": alone,
                      "vs_solid_alone": m["midspan_deflection_m"] / alone - 1.0,
                      "ringing_m": m["midspan_ringing_m"], "run_s": s["run_s"], "wall_s": wall_s})
-    result = {"benchmark": "plate_convergence", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-              "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                         f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
-              "jax_version": jax.__version__, "precision": "float64", "quick": args.quick, "rows": rows}
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "plate_convergence.json").write_text(json.dumps(result, indent=2))
+    result = {"benchmark": "plate_convergence", **_results.provenance(), "precision": "float64",
+              "quick": args.quick, "rows": rows}
     lines = ["# Hydrostatic plate: mid-span deflection against fluid resolution", "",
              f"{result['date']}, {result['machine']}, jax {result['jax_version']}, float64"
              + (" (--quick)" if args.quick else ""), "",
@@ -61,7 +51,7 @@ def main():
               f"(0.025 m linear covers, plane strain) under the same load: {rows[0]['solid_alone_m']:.4e} m "
               "(shear and the clamps' patch width make a 0.05 m thick plate ~2 % softer than thin-plate "
               "theory). Dummy boundary particles, reaction loads, dissipative Newmark (gamma = 0.6)."]
-    (RESULTS / "plate_convergence.md").write_text("\n".join(lines) + "\n")
+    _results.save("plate_convergence", result, lines)
     print("\n".join(lines))
 
 

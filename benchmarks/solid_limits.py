@@ -11,12 +11,9 @@ of constant covers as nu -> 1/2 shows here, not hidden. Writes
 """
 
 import argparse
-import datetime
-import json
-import platform
 import warnings
-from pathlib import Path
 
+import _results
 import jax
 
 jax.config.update("jax_enable_x64", True)
@@ -25,8 +22,6 @@ import numpy as np  # noqa: E402
 
 from jaxfsi.nmm import run as nmm_run  # noqa: E402
 from jaxfsi.scenes.cantilever import cantilever  # noqa: E402
-
-RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def main():
@@ -52,13 +47,9 @@ def main():
                     "rel_error": m["tip_deflection_rel_error"], "run_s": s["run_s"],
                 })
                 print(rows[-1], flush=True)
-    result = {"benchmark": "solid_limits", "date": datetime.datetime.now().isoformat(timespec="seconds"),
-              "machine": f"{platform.node()} {platform.machine()}, {jax.devices()[0].platform}",
-              "precision": "float64", "jax_version": jax.__version__,
+    result = {"benchmark": "solid_limits", **_results.provenance(), "precision": "float64",
               "case": "cantilever 1 m x 0.1 m, plane strain, tip shear load E * 1e-8 N/m, H/4 cover",
               "rows": rows}
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "solid_limits.json").write_text(json.dumps(result, indent=2))
     lines = [f"# Solid limits: {result['case']}", "", f"{result['date']}, {result['machine']}, float64, "
              f"jax {result['jax_version']}", "",
              "| E [Pa] | nu | cover | DOFs | CG met | CG iterations | residual | tip / Timoshenko | error |",
@@ -70,7 +61,7 @@ def main():
                      f"{100 * r['rel_error']:.2f} % |")
     lines += ["", "The deflection scales exactly as 1/E (same rows at every E); constant covers lock as "
               "nu -> 1/2 (the tip / Timoshenko ratio falls), linear covers much less."]
-    (RESULTS / "solid_limits.md").write_text("\n".join(lines) + "\n")
+    _results.save("solid_limits", result, lines)
 
 
 if __name__ == "__main__":

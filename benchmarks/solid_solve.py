@@ -22,18 +22,14 @@ and the relative difference of the CG and spsolve static solutions. float64 thro
 """
 
 import argparse
-import datetime
 import hashlib
-import json
-import os
-import platform
 import subprocess
 import sys
 import time
 import warnings
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+import _results
 
 # (label, cover order, beam length [m], height [m], cells across the height): the mesh
 # size is height / cells, so the mesh lines follow the top, bottom and free end. The
@@ -318,7 +314,7 @@ def write_markdown(result, rows):
         "patch; order 1: linear covers, 6 DOF a patch. 1e3 and 1e4 DOFs: beam 1 m x 0.1 m; "
         "1e5 DOFs: 2 m x 0.5 m.",
     ]
-    (RESULTS / "solid_solve.md").write_text("\n".join(lines) + "\n")
+    _results.save("solid_solve", result, lines)
     return lines
 
 
@@ -366,10 +362,7 @@ def main():
     cases = [c for c in CASES if not args.quick or c[0] == "1e3"]
     result = {
         "benchmark": "solid_solve",
-        "date": datetime.datetime.now().isoformat(timespec="seconds"),
-        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                   f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
-        "jax_version": jax.__version__,
+        **_results.provenance(),
         "scipy_version": scipy.__version__,
         "quick": args.quick,
         "precision": "float64",
@@ -382,12 +375,10 @@ def main():
         "complete": False,
         "rows": [],
     }
-    RESULTS.mkdir(exist_ok=True)
     for case in cases:
         result["rows"].append(measure_case(*case, repeats=repeats))
         result["complete"] = len(result["rows"]) == len(cases)
         # Written after every case: a long run that is stopped keeps what it measured.
-        (RESULTS / "solid_solve.json").write_text(json.dumps(result, indent=2))
         lines = write_markdown(result, result["rows"])
     print("\n".join(lines))
 

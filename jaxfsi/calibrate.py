@@ -36,26 +36,37 @@ class Calibration(NamedTuple):
     reason: str
 
 
-def record_loss(scene, n_steps: int, sensor: Callable, target, *, record_every: int = 1,
-                chunk: int | None = None) -> Callable:
-    """``loss(params)``: mean (sensor - target)^2 / mean target^2 of ``sensor(final,
-    records)`` from :func:`jaxfsi.rollout` of ``n_steps`` steps against ``target`` (the same
-    shape); +inf where the run blew up (a fluid or coupled run's non-finite or runaway
-    status, or a neighbour capacity overflow), so that a line search rejects the step and
-    a start that blows up is an error, not a huge finite misfit. Pure and jit-able."""
+def sensor_record(scene, n_steps: int, sensor: Callable, *, record_every: int = 1,
+                  chunk: int | None = None) -> Callable:
+    """``record(params) -> (values, failed)``: ``sensor(final, records)`` of
+    :func:`jaxfsi.rollout` over ``n_steps`` steps, and whether the run blew up (a fluid or
+    coupled run's non-finite or runaway status, or a neighbour capacity overflow; a solid
+    run's blow-up shows as a non-finite record). Pure and jit-able."""
     from .simulate import rollout
 
+    def record(params):
+        final, records = rollout(scene, params, n_steps, record_every=record_every, chunk=chunk)
+        failed = jnp.zeros((), bool)
+        if hasattr(final, "status"):
+            failed = (final.status.nonfinite != 0) | (final.neighbors.error != 0)
+        return sensor(final, records), failed
+
+    return record
+
+
+def record_loss(scene, n_steps: int, sensor: Callable, target, *, record_every: int = 1,
+                chunk: int | None = None) -> Callable:
+    """``loss(params)``: mean (sensor - target)^2 / mean target^2 of the
+    :func:`sensor_record` against ``target`` (the same shape); +inf where the run blew up,
+    so that a line search rejects the step and a start that blows up is an error, not a
+    huge finite misfit. Pure and jit-able."""
+    record = sensor_record(scene, n_steps, sensor, record_every=record_every, chunk=chunk)
     target = jnp.asarray(target)
     scale = jnp.maximum(jnp.mean(target ** 2), jnp.finfo(target.dtype).tiny)
 
     def loss(params):
-        final, records = rollout(scene, params, n_steps, record_every=record_every, chunk=chunk)
-        misfit = sensor(final, records) - target
-        value = jnp.mean(misfit ** 2) / scale
-        if hasattr(final, "status"):  # a solid run's blow-up shows as a non-finite record
-            failed = (final.status.nonfinite != 0) | (final.neighbors.error != 0)
-            value = jnp.where(failed, jnp.inf, value)
-        return value
+        values, failed = record(params)
+        return jnp.where(failed, jnp.inf, jnp.mean((values - target) ** 2) / scale)
 
     return loss
 

@@ -14,8 +14,7 @@ import numpy as np
 
 from . import params as params_mod
 from . import reference, scenes
-from .calibrate import calibrate, record_loss
-from .simulate import rollout
+from .calibrate import calibrate, record_loss, sensor_record
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,21 +72,23 @@ CASES = {
         "elastic-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20,
         description="the gate tip's displacement over its first 0.05 s (dx 5 mm)"),
     "dam-break": Case(
-        "dam-break", lambda: scenes.dam_break(dx=0.03, t_end=1.0, kernel="wendland"), "c0", 0, _p1,
-        record_every=10, description="the P1 pressure history of a dam break at H/20 over 1 s"),
+        "dam-break", lambda: scenes.dam_break(H=0.3, L=0.3, tank_length=0.45, tank_height=0.6, dx=0.015,
+                                              t_end=0.5, kernel="wendland"), "c0", 0, _p1,
+        record_every=10, description="the P1 pressure history over 0.5 s of a short dam break: a 0.3 m "
+                                     "square column 0.15 m from the wall, H/20"),
     "antoci-gate": Case(
         "antoci-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20, measured=_antoci_record,
         description="the gate tip's displacement over [0, 0.2] s against Antoci et al.'s measurement"),
 }
 #: end times [s] of the cases whose step count follows from their scene's dt
-_WINDOWS = {"elastic-gate": 0.05, "dam-break": 1.0, "antoci-gate": 0.2}
+_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.2}
 
 
 @functools.lru_cache(maxsize=8)
 def problem(name: str):
-    """The case's scene, step count, scene value of its parameter, record times, compiled
-    record and loss, built once a process (a second start reuses the compiled
-    iteration)."""
+    """``(case, scene, step count, the scene's value of the parameter, compiled record
+    (params -> sensor values), target record, loss)``, built once a process (a second
+    start reuses the compiled iteration)."""
     if name not in CASES:
         raise ValueError(f"unknown case {name!r}; the cases are: {', '.join(CASES)}")
     case = CASES[name]
@@ -96,7 +97,8 @@ def problem(name: str):
     n_steps = case.n_steps or int(math.ceil(_WINDOWS[name] / scene.dt / every)) * every
     value = float(np.asarray(params_mod.get(scene.params, case.parameter)).reshape(-1)[0])
     times = scene.dt * every * np.arange(1, n_steps // every + 1)
-    simulated = jax.jit(lambda p: case.sensor(*rollout(scene, p, n_steps, record_every=every)))
+    record = sensor_record(scene, n_steps, case.sensor, record_every=every)
+    simulated = jax.jit(lambda p: record(p)[0])
     if case.measured is None:
         target = simulated(scene.params)
     else:
