@@ -78,10 +78,11 @@ CASES = {
                                      "square column 0.15 m from the wall, H/20"),
     "antoci-gate": Case(
         "antoci-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20, measured=_antoci_record,
-        description="the gate tip's displacement over [0, 0.2] s against Antoci et al.'s measurement"),
+        description="the gate tip's displacement over its opening, [0, 0.1] s, against Antoci et al.'s "
+                    "measurement (dx 5 mm)"),
 }
 #: end times [s] of the cases whose step count follows from their scene's dt
-_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.2}
+_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.1}
 
 
 @functools.lru_cache(maxsize=8)

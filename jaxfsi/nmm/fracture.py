@@ -1,0 +1,107 @@
+"""Where and which way a crack grows: the Mohr-Coulomb criterion with a tension cut-off
+(Wu & Wong 2012, the paper's ref. 49, used for the Koyna dam, section 5.3).
+
+Stresses are tension-positive, (..., 2, 2) [Pa]. With principal stresses s1 >= s2 (s1 along
+the unit vector n1), centre c = (s1 + s2) / 2 and radius R = (s1 - s2) / 2 of Mohr's
+circle:
+
+- tension: s1 >= t0; the crack opens normal to n1 (it runs along n2);
+- shear: R >= C cos(phi) - c sin(phi), the circle touching the Mohr-Coulomb line
+  tau = C - sigma_n tan(phi); the crack runs along one of the two conjugate planes at
+  +-(45 deg + phi / 2) from n1 (the one nearer a preferred direction).
+
+Tension is checked first (the cut-off bounds the envelope on the tension side). Every
+function is branch-free and keeps finite gradients at a hydrostatic state (R = 0), where
+the principal directions are undefined.
+"""
+
+import math
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+#: failure modes (recorded per crack segment)
+INTACT, TENSION, SHEAR = 0, 1, 2
+
+
+class Strength(NamedTuple):
+    """Tensile strength t0 [Pa], cohesion C [Pa], friction angle phi [rad]."""
+
+    t0: object
+    cohesion: object
+    phi: object
+
+
+def check_strength(t0, cohesion, phi_deg) -> Strength:
+    """A :class:`Strength` from concrete values (phi in degrees), refused with a clear error
+    when t0 or C is not positive and finite or phi is outside [0, 90) degrees."""
+    for name, value in (("tensile strength t0", t0), ("cohesion C", cohesion)):
+        v = np.asarray(value, np.float64)
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise ValueError(f"the {name} must be positive and finite [Pa], got {v.tolist()}")
+    phi = np.asarray(phi_deg, np.float64)
+    if not np.all(np.isfinite(phi) & (phi >= 0) & (phi < 90)):
+        raise ValueError(f"the friction angle phi must be in [0, 90) degrees, got {phi.tolist()}")
+    return Strength(t0, cohesion, np.deg2rad(phi))
+
+
+def principal(stress):
+    """``(s1, s2, n1)``: principal stresses s1 >= s2 [Pa] and the unit vector (..., 2) of
+    s1; at R = 0 (any direction is principal) n1 = (1, 0), with zero gradient."""
+    sxx, syy, sxy = stress[..., 0, 0], stress[..., 1, 1], stress[..., 0, 1]
+    c, d = 0.5 * (sxx + syy), 0.5 * (sxx - syy)
+    r2 = d * d + sxy * sxy
+    round_off = r2 > 1e-30 * (c * c + r2)
+    r = jnp.sqrt(jnp.where(round_off, r2, 1.0)) * round_off
+    # n1 = (cos t, sin t) with tan 2t = sxy / d: the half-angle of the unit vector (d, sxy) / R
+    safe_r = jnp.where(round_off, r, 1.0)
+    cos2, sin2 = jnp.where(round_off, d / safe_r, 1.0), jnp.where(round_off, sxy / safe_r, 0.0)
+    # half angles, t in (-90, 90] deg: sin t takes the sign of sin 2t; each root guarded
+    # where its argument is 0 (its derivative is infinite there)
+    cos1 = jnp.sqrt(jnp.where(cos2 > -1.0, 0.5 * (1.0 + cos2), 1.0)) * (cos2 > -1.0)
+    sin1 = (jnp.where(sin2 < 0, -1.0, 1.0) * (cos2 < 1.0)
+            * jnp.sqrt(jnp.where(cos2 < 1.0, 0.5 * (1.0 - cos2), 1.0)))
+    return c + r, c - r, jnp.stack([cos1, sin1], axis=-1)
+
+
+class Failure(NamedTuple):
+    """``mode`` (INTACT, TENSION or SHEAR), the crack's unit ``direction`` (..., 2) and the
+    ``utilisation`` [-]: the larger of s1 / t0 and R / (C cos phi - c sin phi) (>= 1: fails;
+    inf where the Mohr-Coulomb line lies below the circle's centre)."""
+
+    mode: object
+    direction: object
+    utilisation: object
+
+
+def _rotate(v, angle):
+    ca, sa = jnp.cos(angle), jnp.sin(angle)
+    return jnp.stack([ca * v[..., 0] - sa * v[..., 1], sa * v[..., 0] + ca * v[..., 1]], axis=-1)
+
+
+def _toward(v, prefer):
+    """v or -v, whichever points along ``prefer`` (v where they are orthogonal)."""
+    sign = jnp.where(jnp.sum(v * prefer, axis=-1) < 0, -1.0, 1.0)
+    return v * sign[..., None]
+
+
+def criterion(stress, strength: Strength, prefer):
+    """The :class:`Failure` of a stress state (..., 2, 2) [Pa]: ``prefer`` (..., 2) picks the
+    sense of the direction, and of the two conjugate shear planes the one nearer it (the
+    tip's current direction, so a crack runs on rather than turning back)."""
+    s1, s2, n1 = principal(stress)
+    c, r = 0.5 * (s1 + s2), 0.5 * (s1 - s2)
+    t0, cohesion, phi = strength
+    tension = s1 / t0
+    capacity = cohesion * jnp.cos(phi) - c * jnp.sin(phi)
+    shear = jnp.where(capacity > 0, r / jnp.where(capacity > 0, capacity, 1.0), jnp.inf)
+    n2 = jnp.stack([-n1[..., 1], n1[..., 0]], axis=-1)
+    angle = 0.25 * math.pi + 0.5 * phi
+    plus, minus = _rotate(n1, angle), _rotate(n1, -angle)
+    nearer_plus = jnp.abs(jnp.sum(plus * prefer, axis=-1)) >= jnp.abs(jnp.sum(minus * prefer, axis=-1))
+    plane = jnp.where(nearer_plus[..., None], plus, minus)
+    tensile = tension >= 1
+    mode = jnp.where(tensile, TENSION, jnp.where(shear >= 1, SHEAR, INTACT))
+    direction = _toward(jnp.where(tensile[..., None], n2, plane), prefer)
+    return Failure(mode, direction, jnp.maximum(tension, shear))

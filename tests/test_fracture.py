@@ -1,0 +1,97 @@
+"""The Mohr-Coulomb criterion with a tension cut-off (issue 6): principal stresses against
+an eigen-solver, the failure loads of uniaxial tension, uniaxial compression and pure
+shear against their closed forms, the crack directions, finite gradients at a hydrostatic
+state, and bad strengths refused."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxfsi.nmm import fracture
+
+# the paper's Koyna concrete: t0 = 3 MPa, C = 10 MPa, phi = 50 deg
+KOYNA = fracture.check_strength(3e6, 10e6, 50.0)
+
+
+def _stress(sxx, syy, sxy):
+    return jnp.array([[sxx, sxy], [sxy, syy]], jnp.float64)
+
+
+def _angle_deg(v):
+    """Angle of a direction in [0, 180) degrees (a line, not an arrow)."""
+    return math.degrees(math.atan2(float(v[1]), float(v[0]))) % 180.0
+
+
+def test_principal_stresses_match_an_eigen_solver():
+    rng = np.random.default_rng(0)
+    sym = rng.normal(size=(64, 2, 2))
+    sym = sym + np.swapaxes(sym, 1, 2)
+    s1, s2, n1 = fracture.principal(jnp.asarray(sym))
+    values, vectors = np.linalg.eigh(sym)
+    np.testing.assert_allclose(s1, values[:, 1], rtol=1e-12)
+    np.testing.assert_allclose(s2, values[:, 0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(np.asarray(n1) * vectors[:, :, 1], axis=1)), 1.0, rtol=1e-10)
+
+
+def test_uniaxial_tension_fails_at_t0_and_opens_normal_to_the_load():
+    up = jnp.array([0.0, 1.0])
+    below = fracture.criterion(_stress(0.9 * 3e6, 0.0, 0.0), KOYNA, up)
+    above = fracture.criterion(_stress(1.1 * 3e6, 0.0, 0.0), KOYNA, up)
+    assert int(below.mode) == fracture.INTACT and float(below.utilisation) == pytest.approx(0.9)
+    assert int(above.mode) == fracture.TENSION
+    np.testing.assert_allclose(above.direction, [0.0, 1.0], atol=1e-12)  # across the load, toward prefer
+
+
+def test_uniaxial_compression_fails_in_shear_at_the_mohr_coulomb_load_on_its_plane():
+    """q_c = 2 C cos(phi) / (1 - sin(phi)), the plane at 45 deg + phi / 2 from the least
+    compressive direction (here x): 20 deg off the load axis for phi = 50 deg."""
+    phi = math.radians(50.0)
+    q_c = 2 * 10e6 * math.cos(phi) / (1 - math.sin(phi))
+    prefer = jnp.array([1.0, 1.0])
+    below = fracture.criterion(_stress(0.0, -0.99 * q_c, 0.0), KOYNA, prefer)
+    above = fracture.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, prefer)
+    at = fracture.criterion(_stress(0.0, -q_c, 0.0), KOYNA, prefer)
+    assert float(at.utilisation) == pytest.approx(1.0, rel=1e-12)
+    assert int(below.mode) == fracture.INTACT and int(above.mode) == fracture.SHEAR
+    assert _angle_deg(above.direction) == pytest.approx(45.0 + 25.0, abs=1e-9)  # the plane nearer prefer
+    other = fracture.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, jnp.array([-1.0, 1.0]))
+    assert _angle_deg(other.direction) == pytest.approx(180.0 - 70.0, abs=1e-9)  # its conjugate
+
+
+def test_pure_shear_reaches_the_tension_cut_off_first():
+    """tau on x-y: s1 = tau along 45 deg; tension at tau = t0 (3 MPa) before Mohr-Coulomb's
+    tau = C cos(phi) (6.4 MPa); the crack runs at 135 deg, across s1."""
+    at = fracture.criterion(_stress(0.0, 0.0, 1.01 * 3e6), KOYNA, jnp.array([-1.0, 1.0]))
+    assert int(at.mode) == fracture.TENSION
+    assert _angle_deg(at.direction) == pytest.approx(135.0, abs=1e-9)
+    no_cut_off = fracture.check_strength(1e9, 10e6, 50.0)  # shear then governs
+    tau_c = 10e6 * math.cos(math.radians(50.0))
+    modes = [int(fracture.criterion(_stress(0.0, 0.0, f * tau_c), no_cut_off, jnp.ones(2)).mode)
+             for f in (0.99, 1.01)]
+    assert modes == [fracture.INTACT, fracture.SHEAR]
+
+
+def test_a_hydrostatic_state_has_finite_gradients_and_fails_only_in_tension():
+    def utilisation(p):
+        return fracture.criterion(_stress(p, p, 0.0), KOYNA, jnp.array([1.0, 0.0])).utilisation
+
+    for p in (-5e6, 0.0, 4e6):
+        g = jax.grad(utilisation)(jnp.float64(p))
+        assert np.isfinite(float(g))
+    assert int(fracture.criterion(_stress(-5e7, -5e7, 0.0), KOYNA, jnp.ones(2)).mode) == fracture.INTACT
+    assert int(fracture.criterion(_stress(4e6, 4e6, 0.0), KOYNA, jnp.ones(2)).mode) == fracture.TENSION
+    def direction(s):
+        return fracture.criterion(s, KOYNA, jnp.ones(2)).direction
+
+    assert np.all(np.isfinite(np.asarray(jax.jacobian(direction)(_stress(4e6, 4e6, 0.0)))))
+
+
+@pytest.mark.parametrize("t0, cohesion, phi, match", [
+    (0.0, 1e7, 50.0, "t0"), (3e6, -1.0, 50.0, "cohesion"), (3e6, 1e7, 90.0, "friction"),
+    (3e6, 1e7, -1.0, "friction"), (np.inf, 1e7, 50.0, "t0")])
+def test_bad_strengths_are_refused(t0, cohesion, phi, match):
+    with pytest.raises(ValueError, match=match):
+        fracture.check_strength(t0, cohesion, phi)
