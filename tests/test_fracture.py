@@ -95,3 +95,27 @@ def test_a_hydrostatic_state_has_finite_gradients_and_fails_only_in_tension():
 def test_bad_strengths_are_refused(t0, cohesion, phi, match):
     with pytest.raises(ValueError, match=match):
         fracture.check_strength(t0, cohesion, phi)
+
+
+def test_a_growth_step_crosses_one_triangle_to_its_far_edge():
+    """A tip on the left edge of a structured mesh (right triangles of side 1, split along
+    the rising diagonal): eastward at y = 0.25 it crosses the lower triangle of the first
+    square and leaves it on the diagonal at x = 0.25; at 45 deg through a vertex it leaves at
+    the vertex; westward it leaves the mesh."""
+    from jaxfsi.nmm import cover
+
+    mesh = cover.structured_mesh((0.0, 0.0), (3.0, 2.0), 1.0)
+    nodes, tri = jnp.asarray(mesh.nodes), jnp.asarray(mesh.triangles)
+    east = fracture.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([1.0, 0.0]), 1e-9)
+    assert bool(east.found)
+    np.testing.assert_allclose(east.point, [0.25, 0.25], atol=1e-12)
+    corners = np.asarray(mesh.nodes)[np.asarray(mesh.triangles)[int(east.triangle)]]
+    assert np.all(corners[:, 0] <= 1.0) and np.all(corners[:, 1] <= 1.0)  # the first square's
+    again = fracture.exit_point(nodes, tri, east.point, jnp.array([1.0, 0.0]), 1e-9)
+    np.testing.assert_allclose(again.point, [1.0, 0.25], atol=1e-12)  # the next one: to the square's edge
+    rising = jnp.array([1.0, 1.0]) / math.sqrt(2)
+    diagonal = fracture.exit_point(nodes, tri, jnp.array([1.0, 0.0]), rising, 1e-9)
+    assert bool(diagonal.found)
+    np.testing.assert_allclose(diagonal.point, [2.0, 1.0], atol=1e-12)  # along an edge, to its vertex
+    west = fracture.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([-1.0, 0.0]), 1e-9)
+    assert not bool(west.found)

@@ -105,3 +105,45 @@ def criterion(stress, strength: Strength, prefer):
     mode = jnp.where(tensile, TENSION, jnp.where(shear >= 1, SHEAR, INTACT))
     direction = _toward(jnp.where(tensile[..., None], n2, plane), prefer)
     return Failure(mode, direction, jnp.maximum(tension, shear))
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+class Exit(NamedTuple):
+    """Where a crack segment from a tip leaves the triangle it enters: the ``point`` (2,)
+    [m] on the triangle's boundary, the ``triangle`` index, and ``found`` (False where the
+    ray leaves the mesh: no triangle lies ahead of the tip)."""
+
+    point: object
+    triangle: object
+    found: object
+
+
+def exit_point(nodes, triangles, x, direction, tol):
+    """The one-element growth step (the paper keeps tips on manifold-element boundaries,
+    section 5.3): from the tip ``x`` (2,) [m] along the unit ``direction`` (2,), the
+    triangle of the mathematical cover (``nodes`` (n, 2), counter-clockwise ``triangles``
+    (m, 3)) just ahead of the tip (the one holding x + tol direction) and the point where
+    the ray leaves it. Branch-free over all triangles (no host loop); ``tol`` [m], a small
+    fraction of the element size, steps off the edge the tip sits on."""
+    xy = nodes[triangles]  # (m, 3, 2)
+    edge = jnp.roll(xy, -1, axis=1) - xy  # (m, 3, 2): edge k from vertex k to k + 1
+    ahead = x + tol * direction
+    # inside (counter-clockwise): ahead is left of (or on) every edge, to round-off
+    scale = jnp.sum(edge * edge, axis=-1)
+    side = _cross(edge, ahead - xy)
+    inside = jnp.all(side >= -1e-12 * scale, axis=1)
+    triangle = jnp.argmax(inside)
+    found = inside[triangle]
+    a, e = xy[triangle], edge[triangle]  # (3, 2)
+    denom = _cross(direction, e)  # x + s d = a + t e
+    parallel = jnp.abs(denom) <= 1e-14 * jnp.sqrt(scale[triangle])
+    safe = jnp.where(parallel, 1.0, denom)
+    s = _cross(a - x, e) / safe
+    t = _cross(a - x, direction) / safe
+    hits = ~parallel & (t >= -1e-12) & (t <= 1 + 1e-12) & (s > tol)
+    s = jnp.min(jnp.where(hits, s, jnp.inf))
+    point = x + jnp.where(jnp.isfinite(s), s, 0.0) * direction
+    return Exit(point, triangle, found & jnp.isfinite(s))
