@@ -54,10 +54,12 @@ class SolverOptions:
     """Newton iterations per step (static) and the CG tolerances; ``rtol`` None means
     1e-10 in float64 and 1e-5 in float32 (where 1e-10 is below round-off); ``recycle``:
     past corrections a linear dynamic run projects each step's guess on (0: none);
-    ``dense_max_dofs``: a linear dynamic run with at most this many DOFs keeps the exact
-    inverse of its (constant) system and takes one dense product a step as CG's guess,
-    which then meets the tolerance as it stands (0: never; the 1e3-DOF cantilever's step
-    1.9 -> 0.6 ms)."""
+    ``dense_max_dofs``: a dynamic step's system with at most this many DOFs is factorised
+    (dense Cholesky), and the factor is CG's guess and preconditioner, so that CG meets
+    the tolerance in an iteration or two, forward and in the adjoint: a linear run
+    factorises once and keeps the inverse (one product a step; the 1e3-DOF cantilever's
+    step 1.9 -> 0.6 ms), St. Venant-Kirchhoff every Newton iteration (0: never; static
+    solves always use the matrix-free PCG)."""
 
     newton_iterations: int = 1
     rtol: float | None = None
@@ -110,9 +112,11 @@ class System(NamedTuple):
     blocks (constrained rows made identity) and, optionally, the coarse space of the
     two-level preconditioner (:mod:`.coarse`). A linear system also keeps its parts, the
     element stiffness K, consistent mass M and damping C (None when lumped or undamped),
-    so that a step's forces and energies are element-matrix products instead of quadrature sums; a small one,
-    optionally, the dense inverse (n_dof, n_dof) of its matrix on the free DOFs; with a
-    pattern, its assembled block rows (``elastic.assemble_blocks``) for the products."""
+    so that a step's forces and energies are element-matrix products instead of
+    quadrature sums. A small one, optionally, the dense Cholesky factor (n_dof, n_dof,
+    lower) of its matrix on the free DOFs (constrained rows identity) and, kept with its
+    parts, the inverse; with a pattern, its assembled block rows
+    (``elastic.assemble_blocks``) for the products."""
 
     A: jax.Array
     diagonal: jax.Array | None
@@ -124,6 +128,7 @@ class System(NamedTuple):
     inverse: jax.Array | None = None
     blocks: jax.Array | None = None
     neighbors: jax.Array | None = None
+    factor: jax.Array | None = None
 
 
 def _lumped_damping(model, material, Q, lumped):
@@ -142,7 +147,8 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
     ``added``: element matrices of an added mass M_a (a fluid's, :mod:`jaxfsi.coupling`),
     kept out of the parts; with ``aggregates``, the coarse space too; with at most
-    ``dense_max_dofs`` DOFs, the dense inverse too."""
+    ``dense_max_dofs`` DOFs, its dense Cholesky factor (and, with ``keep_parts``, the
+    inverse) instead of the coarse space."""
     n_patches, k = u.shape
     ne = elements.shape[0]
     K = M = C = None
@@ -169,29 +175,41 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
         blocks = blocks + jax.vmap(jnp.diag)(diagonal)
     pair = free[:, :, None] * free[:, None, :]
     blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
-    coarse = inverse = None
-    if aggregates is not None:
-        coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
+    coarse = inverse = factor = None
     if 0 < n_patches * k <= dense_max_dofs:
-        inverse = _dense_inverse(jax.lax.stop_gradient(elastic.assemble(A, elements, n_patches, k, diagonal)),
-                                 free.reshape(-1))
+        factor = _dense_factor(jax.lax.stop_gradient(elastic.assemble(A, elements, n_patches, k, diagonal)),
+                               free.reshape(-1))
+        if keep_parts:  # built once a run: a product a step instead of two triangular solves
+            inverse = jax.scipy.linalg.cho_solve((factor, True), jnp.eye(factor.shape[0], dtype=factor.dtype))
+    elif aggregates is not None:
+        coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
     rows = None if pattern is None else elastic.assemble_blocks(A, elements, pattern, k)
     return System(A, diagonal, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse, K, M,
-                  C if keep_parts else None, inverse, rows, None if pattern is None else pattern.neighbors)
+                  C if keep_parts else None, inverse, rows, None if pattern is None else pattern.neighbors,
+                  factor)
 
 
-def _dense_inverse(D, free):
-    """The inverse of free D free + (1 - free) I (SPD), by Cholesky."""
+def _dense_factor(D, free):
+    """The lower Cholesky factor of free D free + (1 - free) I (SPD)."""
     D = free[:, None] * D * free[None, :] + jnp.diag(1 - free)
-    factor = jax.scipy.linalg.cho_factor(D, lower=True)
-    return jax.scipy.linalg.cho_solve(factor, jnp.eye(D.shape[0], dtype=D.dtype))
+    return jax.scipy.linalg.cho_factor(D, lower=True)[0]
+
+
+def _dense_solve(S: System, r):
+    """The dense system's answer to r (n_patches, k): its inverse's product, or two
+    triangular solves with its factor."""
+    flat = r.reshape(-1)
+    if S.inverse is not None:
+        return (S.inverse @ flat).reshape(r.shape)
+    return jax.scipy.linalg.cho_solve((S.factor, True), flat).reshape(r.shape)
 
 
 def operator(S: System, elements, free):
     """``(matvec, precondition)`` of the system on the free DOFs, for :func:`cg.solve`:
     w -> free A (free w) + (1 - free) w (identity on the constrained DOFs, so SPD and
     consistent for any right-hand side, the cotangents of reverse mode included), and the
-    two-level preconditioner (patch blocks plus the coarse correction)."""
+    preconditioner: the dense system's exact solve where it has one, else two-level
+    (patch blocks plus the coarse correction)."""
     def matvec(w):
         v = free * w
         if S.blocks is not None:
@@ -203,6 +221,8 @@ def operator(S: System, elements, free):
         return free * out + (1 - free) * w
 
     def precondition(r):
+        if S.factor is not None:
+            return _dense_solve(S, r)
         z = jnp.einsum("nij,nj->ni", S.inverse_blocks, r)
         if S.coarse is not None:
             z = z + free * coarse_mod.correction(S.coarse, free * r)
@@ -241,32 +261,34 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
             force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
-            added=None, pattern=None, damping_coef=0.0):
+            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
     damping_coef C),
     applied element by element. Each correction is solved to rtol times the larger of its
     right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
     not polished to a relative 1e-10 of its own tiny residual. With ``basis`` (a constant
     ``prebuilt`` system only) the first correction starts from its projection onto the
-    past corrections (:mod:`.recycle`) and joins them. Returns ``(u, info, residual
+    past corrections (:mod:`.recycle`) and joins them. A system built here with at most
+    ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
     norm, basis)``."""
     info = None
     for i in range(options.newton_iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates, added=added,
-                                                         pattern=pattern, damping_coef=damping_coef)
+                                                         pattern=pattern, damping_coef=damping_coef,
+                                                         dense_max_dofs=dense_max_dofs)
         matvec, precondition = operator(S, elements, free)
         b = -free * residual(u)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
         # with or without the basis; a b already within it gets no correction.
         reference = jnp.maximum(force_scale, _norm(b))
         atol = options.atol + options.rtol * reference
-        dense = S.inverse is not None
+        dense = S.factor is not None
         recycled = basis is not None and i == 0 and not dense
         x0 = jnp.zeros_like(b)
-        if dense:  # the exact inverse's answer (none where b is within the tolerance already
+        if dense:  # the exact solve's answer (none where b is within the tolerance already
             # or a singular system left it non-finite); CG only checks it
-            guess = (S.inverse @ b.reshape(-1)).reshape(b.shape)
+            guess = _dense_solve(S, b)
             use = (_norm(b) > atol) & jnp.all(jnp.isfinite(guess))
             x0 = jax.lax.stop_gradient(jnp.where(use, guess, x0))
         if recycled:  # the guess carries no gradient; the true residual b - A x0 carries A's
@@ -344,7 +366,8 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     basis = state.basis if prebuilt is not None else None
     u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
-                                   pattern, damping_coef=gamma * dt * c)
+                                   pattern, damping_coef=gamma * dt * c,
+                                   dense_max_dofs=options.dense_max_dofs)
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis
