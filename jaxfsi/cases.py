@@ -77,12 +77,13 @@ CASES = {
         record_every=10, description="the P1 pressure history over 0.5 s of a short dam break: a 0.3 m "
                                      "square column 0.15 m from the wall, H/20"),
     "antoci-gate": Case(
-        "antoci-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20, measured=_antoci_record,
-        description="the gate tip's displacement over its opening, [0, 0.1] s, against Antoci et al.'s "
-                    "measurement (dx 5 mm)"),
+        "antoci-gate", lambda: _gate_scene(dx=0.0025), "solid.E", 0, _solid_probe, record_every=20,
+        measured=_antoci_record,
+        description="the gate tip's displacement over its opening, [0, 0.13] s (the measurement's first "
+                    "four points), against Antoci et al.'s measurement (dx 2.5 mm)"),
 }
 #: end times [s] of the cases whose step count follows from their scene's dt
-_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.1}
+_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.13}
 
 
 @functools.lru_cache(maxsize=8)

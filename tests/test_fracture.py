@@ -119,3 +119,29 @@ def test_a_growth_step_crosses_one_triangle_to_its_far_edge():
     np.testing.assert_allclose(diagonal.point, [2.0, 1.0], atol=1e-12)  # along an edge, to its vertex
     west = fracture.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([-1.0, 0.0]), 1e-9)
     assert not bool(west.found)
+
+
+def test_a_crack_grows_in_its_fixed_capacity_and_reports_an_overflow():
+    from jaxfsi.nmm import crack
+    from jaxfsi.sph.neighbors import CapacityError
+
+    cracks = crack.from_polylines([[(0.0, 0.5), (0.25, 0.5)]], capacity=3)
+    step = jax.jit(crack.grow)
+    cracks = step(cracks, 0, jnp.array([0.5, 0.5]), fracture.TENSION)
+    cracks = step(cracks, 0, jnp.array([0.5, 0.75]), fracture.SHEAR)
+    assert int(cracks.count) == 3 and not bool(cracks.overflow)
+    np.testing.assert_allclose(cracks.tip[0], [0.5, 0.75])
+    np.testing.assert_allclose(cracks.heading[0], [0.0, 1.0])
+    total, tension = crack.lengths(cracks)
+    assert float(total) == pytest.approx(0.75) and float(tension) == pytest.approx(0.5)
+    held = step(cracks, 0, jnp.array([0.5, 1.0]), fracture.TENSION, False)  # no event: no overflow
+    assert not bool(held.overflow)
+    full = step(cracks, 0, jnp.array([0.5, 1.0]), fracture.TENSION)
+    assert bool(full.overflow) and int(full.count) == 3
+    np.testing.assert_allclose(full.tip[0], [0.5, 0.75])  # unchanged
+    with pytest.raises(CapacityError, match="crack_capacity=3"):
+        crack.check(full)
+    with pytest.raises(ValueError, match="capacity"):
+        crack.from_polylines([[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]], capacity=1)
+    with pytest.raises(ValueError, match="zero-length"):
+        crack.from_polylines([[(0.0, 0.0), (0.0, 0.0)]], capacity=4)

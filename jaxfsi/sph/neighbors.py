@@ -199,4 +199,4 @@ def check(spec: NeighborSpec, neighbors: NeighborList) -> None:
 
 
 class CapacityError(RuntimeError):
-    """A fixed capacity of the neighbour search was exceeded during a run."""
+    """A fixed capacity was exceeded during a run (the neighbour search's, a crack's)."""
