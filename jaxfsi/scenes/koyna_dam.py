@@ -1,0 +1,59 @@
+"""The Koyna gravity dam (paper section 5.3): the standard non-overflow section, its
+concrete, and the short initial crack on its upstream face at the downstream slope's
+change of angle (66.5 m), where the crack of the 1967 earthquake ran.
+
+So far the solid alone under hydrostatic water and its own weight (``koyna_dam_static``):
+the check that the hydrostatic load alone leaves the neck far below the concrete's
+tensile strength, which is why the full scene (issue 6, growing the crack) must drive it
+with an overload or a ground motion.
+"""
+
+import numpy as np
+
+from ..nmm import cover as nmm_cover
+from ..nmm import dynamics, elastic
+from ..nmm import run as nmm_run
+
+#: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
+#: the downstream slope changing at 66.5 m (Chopra & Chakrabarti 1973; some sources give a
+#: 71 m base)
+VERTICES = np.array([(0.0, 0.0), (70.0, 0.0), (19.25, 66.5), (14.8, 103.0), (0.0, 103.0)])
+NECK = 66.5
+#: the paper's concrete (E, nu, strengths) with Chopra & Chakrabarti's density (165 lb/ft^3)
+CONCRETE = {"E": 35.0e9, "nu": 0.25, "rho": 2643.0, "t0": 3.0e6, "cohesion": 10.0e6, "phi_deg": 50.0}
+
+
+def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=1000.0, g=9.81, order=0,
+                     E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"]):
+    """The dam (plane strain, a cover of about ``mesh_size`` [m], adjusted so that mesh
+    lines run along the base and the neck,
+    ``order`` 0 or 1 covers) fixed on its base, under its weight and the hydrostatic
+    pressure rho_w g (water - y) of ``water`` [m] on the upstream face, with a horizontal
+    crack ``crack_length`` [m] (default one cell) into the upstream face at the neck; one
+    static solve. Probe: the crack's tip."""
+    if not (mesh_size > 0 and 0 < water <= VERTICES[:, 1].max()):
+        raise ValueError(f"mesh_size must be positive and the water between 0 and the crest, got "
+                         f"{mesh_size}, {water}")
+    mesh_size = NECK / max(round(NECK / mesh_size), 1)  # mesh lines on the base and at the neck
+    crack_length = mesh_size if crack_length is None else crack_length
+    width = float(np.interp(NECK, [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]]))
+    if not 0 < crack_length < width:
+        raise ValueError(f"the crack must be shorter than the neck ({width} m), got {crack_length}")
+    mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), mesh_size,
+                                     origin=(0.0, NECK))
+    tip = (crack_length, NECK)
+    cover = nmm_cover.build_cover(mesh, VERTICES, cracks=[np.array([(0.0, NECK), tip])])
+    model = elastic.SolidModel(order=order, plane="strain")
+    material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    fixed[nmm_run.patches_on(cover, (-mesh_size, 0.0), (VERTICES[1, 0] + mesh_size, 0.0))] = True
+
+    def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
+        depth = water * (1.0 - s)
+        return np.stack([rho_w * g * depth, 0.0 * s], axis=1)
+
+    load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
+    return nmm_run.make_solid_scene(
+        "koyna-dam-static", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
+        probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width},
+        options=dynamics.SolverOptions())
