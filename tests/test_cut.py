@@ -1,0 +1,44 @@
+"""A triangle cut in two inside the compiled step (issue 6): each piece's quadrature
+integrates 1, x, y, x^2, xy, y^2 exactly (against the host's Green's-theorem moments of
+the clipped polygons), through vertices and edges as well as across."""
+
+import jax
+import numpy as np
+import pytest
+
+from jaxfsi.nmm import cut, geometry
+
+TRI = np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 1.5]])
+
+
+def _moments_by_quadrature(sub):
+    x, w = cut.sub_triangle_points(sub, 2)
+    x, w = np.asarray(x).reshape(-1, 2), np.asarray(w).reshape(-1)
+    basis = np.stack([np.ones(len(x)), x[:, 0], x[:, 1], x[:, 0] ** 2, x[:, 0] * x[:, 1], x[:, 1] ** 2])
+    return basis @ w
+
+
+@pytest.mark.parametrize("p, q", [((0.0, 0.5), (1.5, 0.5)),     # across two edges
+                                  ((1.0, -0.2), (1.0, 2.0)),     # across, through the base
+                                  ((0.0, 0.0), (1.25, 0.75)),    # from a vertex to the far edge
+                                  ((-1.0, 0.3), (3.0, 0.35))])   # nearly along the base
+def test_the_two_pieces_integrate_like_the_clipped_polygons(p, q):
+    p, q = np.asarray(p), np.asarray(q)
+    pieces = jax.jit(cut.split_triangle)(TRI, p, q)
+    d = q - p
+    left = np.array([-d[1], d[0]])
+    for k, normal in enumerate((left, -left)):
+        exact = geometry.moments(geometry.clip_halfplane(TRI, p, normal))
+        got = _moments_by_quadrature(pieces[k])
+        np.testing.assert_allclose(got, exact, rtol=1e-12, atol=1e-12)
+    # the pieces make up the triangle, and each lies on its own side of the line
+    total = sum(_moments_by_quadrature(pieces[k]) for k in range(2))
+    np.testing.assert_allclose(total, geometry.moments(TRI), rtol=1e-12, atol=1e-12)
+    side = (np.asarray(pieces).reshape(2, -1, 2) - p) @ left
+    assert np.all(side[0] >= -1e-12) and np.all(side[1] <= 1e-12)
+
+
+def test_a_line_missing_the_triangle_leaves_it_whole_on_one_side():
+    pieces = cut.split_triangle(TRI, np.array([0.0, 3.0]), np.array([1.0, 3.0]))  # above: TRI is right of it
+    np.testing.assert_allclose(_moments_by_quadrature(pieces[0]), 0.0, atol=1e-14)
+    np.testing.assert_allclose(_moments_by_quadrature(pieces[1]), geometry.moments(TRI), rtol=1e-12)
