@@ -163,6 +163,18 @@ def points(cover: Cover, x, element, weight=None) -> Points:
                   jnp.asarray(cover.element_material[element], jnp.int32), jnp.asarray(element, jnp.int32))
 
 
+def points_in_triangle(weights, corners, patches, material, element, x, weight) -> Points:
+    """:class:`Points` at x (n, 2) [m] in one manifold element of the triangle with weight
+    functions ``weights`` (3, 3) (w_k = weights[k] . (1, x, y)) and corner nodes
+    ``corners`` (3, 2): traced, for pieces made in the step (a crack's cut); ``patches``
+    (3,), ``material``, ``element`` its indices, ``weight`` (n,) [m^2]."""
+    n = x.shape[0]
+    w = weights[None, :, 0] + jnp.einsum("kc,nc->nk", weights[:, 1:], x)
+    return Points(jnp.broadcast_to(patches, (n, 3)).astype(jnp.int32), w,
+                  jnp.broadcast_to(weights[:, 1:], (n, 3, 2)), x[:, None, :] - corners[None],
+                  weight, jnp.full(n, material, jnp.int32), jnp.full(n, element, jnp.int32))
+
+
 def quadrature_points(cover: Cover, model: SolidModel) -> Points:
     """The simplex quadrature of every manifold element, exact for the mass integrand."""
     x, weight, element = cover.quadrature(model.degree)
