@@ -60,3 +60,40 @@ def test_points_made_in_the_step_equal_the_hosts():
                                                  body.element_material[e], e, x, np.array([0.1, 0.2]))
     for a, b in zip(jax.tree.leaves(host), jax.tree.leaves(traced)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-14)
+
+
+def test_star_components_split_the_patches_a_crack_crosses_like_the_host_cover():
+    """A crack into a 4 x 2 strip at y = 0.5, its tip inside a triangle (which stays whole):
+    with the triangles the host cuts cut in the step by the same line, the pieces of every
+    node's star, labelled in the step, give each node as many physical patches as the
+    host's cover builder (union-find over its pieces) finds — two where the crack crosses
+    the whole star, one at the tip's nodes."""
+    from jaxfsi.nmm import cover
+
+    mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
+    strip = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])
+    line = np.array([[-0.5, 0.5], [1.8, 0.5]])
+    host = cover.build_cover(mesh, strip, cracks=[line])
+    triangles, counts = np.unique(host.element_triangle, return_counts=True)
+    crossed = set(triangles[counts > 1].tolist())
+    assert len(crossed) == 3
+    element_triangle, element_piece = [], []
+    for t in range(len(mesh.triangles)):
+        for piece in ((0, 1) if t in crossed else (-1,)):
+            element_triangle.append(t)
+            element_piece.append(piece)
+    element_line = np.broadcast_to(line, (len(element_triangle), 2, 2))
+    args = (jnp_(mesh.nodes), jnp_(mesh.triangles), jnp_(element_triangle), jnp_(element_line),
+            jnp_(element_piece))
+    components = jax.jit(cut.star_components, static_argnums=6)
+    split = 0
+    for node in range(len(mesh.nodes)):
+        members, label = components(node, *args, 16)
+        found = len(set(np.asarray(label)[np.asarray(members) >= 0].tolist()))
+        assert found == int(np.sum(host.patch_node == node)), (node, mesh.nodes[node])
+        split += found == 2
+    assert split == 3  # (0, 0), (0, 1), (1, 1); the tip's (1, 0) and (2, *) stay whole
+
+
+def jnp_(a):
+    return jax.numpy.asarray(np.asarray(a))

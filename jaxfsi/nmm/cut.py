@@ -8,6 +8,7 @@ of :mod:`.geometry` integrate exactly, so the pieces' quadrature is rebuilt in t
 without a host round trip.
 """
 
+import jax
 import jax.numpy as jnp
 
 from .geometry import RULES
@@ -64,3 +65,69 @@ def sub_triangle_points(sub, degree):
     x = jnp.einsum("qk,...kc->...qc", bary, sub)
     area = 0.5 * _cross(sub[..., 1, :] - sub[..., 0, :], sub[..., 2, :] - sub[..., 0, :])
     return x, area[..., None] * weights
+
+
+def _side(line, x):
+    """> 0 left of the line p -> q (line (..., 2, 2)), < 0 right."""
+    p, q = line[..., 0, :], line[..., 1, :]
+    return _cross(q - p, x - p)
+
+
+def _crossing(line, a, b):
+    """Where the line (2, 2) crosses the segment a-b: the fraction t in (0, 1), or -1."""
+    p, q = line[0], line[1]
+    d, e = q - p, b - a
+    denom = _cross(d, e)
+    t = _cross(p - a, d) / jnp.where(denom == 0, 1.0, denom)
+    return jnp.where((denom != 0) & (t > 1e-12) & (t < 1 - 1e-12), t, -1.0)
+
+
+def star_components(node, nodes, triangles, element_triangle, element_line, element_piece, max_pieces):
+    """The connected pieces of node ``node``'s star, its physical patches after cuts.
+
+    Manifold elements: ``element_triangle`` (E,) (-1: an unused slot), ``element_piece``
+    (E,) -1 for a whole triangle, else 0 / 1 for the piece left / right of its cut line
+    ``element_line`` (E, 2, 2). Two pieces of the star are connected when their triangles
+    share an edge at the node and a part of that edge off the cut (its part on either side
+    of a crossing, tested at its midpoint) borders both: the pieces of one cut triangle
+    are not, so a patch is split only where a crack crosses its whole star, and a tip's
+    patch stays whole. Returns ``(members (max_pieces,), label (max_pieces,))``: the
+    elements of the star (-1 padding) and, for each, the smallest member index of its
+    component."""
+    tri_nodes = jnp.where(element_triangle[:, None] >= 0, triangles[jnp.maximum(element_triangle, 0)], -1)
+    in_star = jnp.any(tri_nodes == node, axis=1)
+    members = jnp.nonzero(in_star, size=max_pieces, fill_value=-1)[0]
+    valid = members >= 0
+    m = jnp.maximum(members, 0)
+    corners = tri_nodes[m]  # (K, 3)
+    line, piece = element_line[m], element_piece[m]
+    # the other node shared by each pair's triangles (an edge at the node), or -1
+    shared = (corners[:, None, :, None] == corners[None, :, None, :]) & (corners[:, None, :, None] != node)
+    has_edge = jnp.any(shared, axis=(2, 3))
+    other = jnp.max(jnp.where(jnp.any(shared, axis=3), corners[:, None, :], -1), axis=2)  # (K, K)
+    a, b = nodes[node], nodes[jnp.maximum(other, 0)]  # the edge node -> other
+    t_i = jax.vmap(jax.vmap(_crossing, (None, None, 0)), (0, None, 0))(line, a, b)
+    t_j = jnp.swapaxes(t_i, 0, 1)
+    cut_i, cut_j = piece[:, None] >= 0, piece[None, :] >= 0
+    t = jnp.where(cut_i & (t_i > 0), t_i, jnp.where(cut_j & (t_j > 0), t_j, 0.5))
+    mids = jnp.stack([0.5 * t, 0.5 * (1 + t)], axis=-1)  # (K, K, 2): the parts' midpoints
+    x = a + mids[..., None] * (b - a)[:, :, None, :]  # (K, K, 2, 2)
+
+    def borders(line, piece, x):  # does the piece border the edge part around x?
+        s = _side(line[:, None, None], x)
+        return jnp.where(piece[:, None, None] < 0, True,
+                         jnp.where(piece[:, None, None] == 0, s >= 0, s <= 0))
+
+    bi = borders(line, piece, x)
+    bj = jnp.swapaxes(borders(line, piece, jnp.swapaxes(x, 0, 1)), 0, 1)
+    different = element_triangle[m][:, None] != element_triangle[m][None, :]
+    adjacent = valid[:, None] & valid[None, :] & different & has_edge & jnp.any(bi & bj, axis=-1)
+    index = jnp.arange(max_pieces)
+    label = jnp.where(valid, index, max_pieces)
+
+    def sweep(label, _):
+        neighbour = jnp.min(jnp.where(adjacent, label[None, :], max_pieces), axis=1)
+        return jnp.minimum(label, neighbour), None
+
+    label, _ = jax.lax.scan(sweep, label, None, length=max_pieces)
+    return members, label
