@@ -97,3 +97,59 @@ def test_star_components_split_the_patches_a_crack_crosses_like_the_host_cover()
 
 def jnp_(a):
     return jax.numpy.asarray(np.asarray(a))
+
+
+def test_cuts_made_in_the_step_rebuild_the_hosts_cracked_cover():
+    """The strip cut in the step, triangle by triangle along the crack, has the host's
+    cracked cover: the same patches (the same partition of element corners, up to their
+    numbering), the same pieces' integrals, and each new patch's DOFs start from the patch
+    it split from."""
+    from jaxfsi.nmm import cover, topology
+
+    mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
+    strip = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])
+    line = np.array([[-0.5, 0.5], [1.8, 0.5]])
+    host = cover.build_cover(mesh, strip, cracks=[line])
+    topo = topology.from_cover(cover.build_cover(mesh, strip), 2, spare_elements=4, spare_patches=4)
+    triangles, counts = np.unique(host.element_triangle, return_counts=True)
+    step = jax.jit(topology.apply_cut)
+    for t in triangles[counts > 1]:
+        e = int(np.nonzero(np.asarray(topo.element_triangle) == t)[0][0])
+        topo, source = step(topo, e, jnp_(line[0]), jnp_(line[1]))
+        source, node_of = np.asarray(source), np.asarray(topo.patch_node)
+        new = np.nonzero(source != np.arange(len(source)))[0]
+        assert np.all(node_of[new] == node_of[source[new]])  # a split copies its own node's patch
+    assert not bool(topo.overflow) and not bool(topo.unsupported)
+    assert int(topo.n_patches) == host.n_patches and int(topo.n_elements) == host.n_elements
+
+    def corners_by_piece(tri_of, patches, centroid_side):
+        out = {}
+        for e in range(len(tri_of)):
+            for k in range(3):
+                out[(int(tri_of[e]), bool(centroid_side[e]), k)] = int(patches[e, k])
+        return out
+
+    def side(x_of_element):
+        return geometry.cross(line[1] - line[0], x_of_element - line[0]) > 0
+
+    hx, hw, he = host.quadrature(2)
+    host_c = np.array([np.sum(hx[he == e] * hw[he == e, None], axis=0) / np.sum(hw[he == e])
+                       for e in range(host.n_elements)])
+    n = int(topo.n_elements)
+    slot = np.asarray(topo.points.element)
+    first = np.asarray(topo.nodes)[np.asarray(topo.triangles)[np.asarray(topo.element_triangle)[slot], 0]]
+    x, w = np.asarray(topo.points.rel[:, 0]) + first, np.asarray(topo.points.weight)
+    mine_c = np.array([np.sum(x[slot == e] * w[slot == e, None], axis=0) / np.sum(w[slot == e])
+                       for e in range(n)])
+    a = corners_by_piece(host.element_triangle, host.element_patches, side(host_c))
+    b = corners_by_piece(np.asarray(topo.element_triangle)[:n], np.asarray(topo.element_patches)[:n],
+                         side(mine_c))
+    assert a.keys() == b.keys()
+    pairs = {(a[key], b[key]) for key in a}
+    assert len(pairs) == host.n_patches  # a bijection of patch numbers
+    # each piece's area as the host's
+    for e in range(n):
+        key_host = [h for h in range(host.n_elements) if host.element_triangle[h] == topo.element_triangle[e]
+                    and side(host_c[h]) == side(mine_c[e])]
+        assert len(key_host) == 1
+        assert np.sum(w[slot == e]) == pytest.approx(host.element_area()[key_host[0]], rel=1e-12)

@@ -1,0 +1,178 @@
+"""The cover's topology as arrays a crack can change inside the compiled step.
+
+A :class:`Topology` holds, with fixed capacities, what a growth event rewrites: for each
+manifold-element slot its mathematical triangle, its piece (``WHOLE`` a whole triangle,
+``CLIPPED`` a host piece a crack may not cut, 0 / 1 the piece left / right of its cut
+line), its physical patches and material, its quadrature points (``per_slot`` points a
+slot, two sub-triangles' worth at least, so that a cut rewrites them in place); for each
+patch its node. :func:`apply_cut` cuts a whole triangle's element in two (the second piece
+in a spare slot) and splits the patches the cut separates (:func:`jaxfsi.nmm.cut.star_components`),
+returning, for every patch, the patch its DOFs start from (the field is continuous at the
+moment of splitting).
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import cut, elastic, geometry
+from .cover import Cover
+
+WHOLE, CLIPPED = -1, -2
+
+
+class Topology(eqx.Module):
+    """Element slots (E): ``element_triangle`` (-1 unused), ``element_piece``,
+    ``element_line`` (E, 2, 2) [m], ``element_patches`` (E, 3), ``element_material``;
+    ``patch_node`` (P,) (-1 unused); ``points`` (E * per_slot quadrature points, slot e's
+    at [e per_slot, (e + 1) per_slot)); the counts in use; ``overflow`` (a cut found no
+    spare element or patch) and ``unsupported`` (a cut of an element that is not a whole
+    triangle); the mesh (``nodes``, ``triangles``, ``weights``) the cuts need."""
+
+    element_triangle: jax.Array
+    element_piece: jax.Array
+    element_line: jax.Array
+    element_patches: jax.Array
+    element_material: jax.Array
+    patch_node: jax.Array
+    points: elastic.Points
+    n_elements: jax.Array
+    n_patches: jax.Array
+    overflow: jax.Array
+    unsupported: jax.Array
+    nodes: jax.Array
+    triangles: jax.Array
+    weights: jax.Array
+    per_slot: int = eqx.field(static=True)
+    degree: int = eqx.field(static=True)
+
+
+def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: int) -> Topology:
+    """The host cover's topology with room for ``spare_elements`` and ``spare_patches``,
+    its quadrature exact to ``degree`` laid out ``per_slot`` points a slot."""
+    rule = len(geometry.RULES[degree][1])
+    pieces = [[geometry.fan_quadrature(ring, degree) for ring in rings] for rings in cover.element_rings]
+    per_slot = max(2 * rule, max(sum(len(w) for _, w in p) for p in pieces))
+    n_el, E = cover.n_elements, cover.n_elements + spare_elements
+    x = np.zeros((E, per_slot, 2))
+    w = np.zeros((E, per_slot))
+    for e, parts in enumerate(pieces):
+        xs = np.concatenate([p for p, _ in parts])
+        ws = np.concatenate([q for _, q in parts])
+        x[e, :len(ws)], w[e, :len(ws)] = xs, ws
+    triangle = np.concatenate([cover.element_triangle, -np.ones(spare_elements, np.int64)])
+    element = np.repeat(np.arange(E), per_slot)
+    tri = np.maximum(triangle, 0)
+    patches = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), np.int64)])
+    material = np.concatenate([cover.element_material, np.zeros(spare_elements, np.int64)])
+    W = cover.weights[tri[element]]
+    xf = x.reshape(-1, 2)
+    dtype = jnp.result_type(float)
+    points = elastic.Points(
+        jnp.asarray(patches[element], jnp.int32),
+        jnp.asarray(W[:, :, 0] + np.einsum("nkc,nc->nk", W[:, :, 1:], xf), dtype),
+        jnp.asarray(W[:, :, 1:], dtype),
+        jnp.asarray(xf[:, None, :] - cover.mesh.nodes[cover.mesh.triangles[tri[element]]], dtype),
+        jnp.asarray(w.reshape(-1), dtype), jnp.asarray(material[element], jnp.int32),
+        jnp.asarray(element, jnp.int32))
+    corners = cover.mesh.nodes[cover.mesh.triangles[cover.element_triangle]]  # (ne, 3, 2)
+    full = 0.5 * np.abs(geometry.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+    whole = np.abs(cover.element_area() - full) <= 1e-12 * full
+    counts = np.bincount(cover.element_triangle, minlength=len(cover.mesh.triangles))
+    whole &= counts[cover.element_triangle] == 1
+    piece = np.concatenate([np.where(whole, WHOLE, CLIPPED), np.full(spare_elements, WHOLE)])
+    patch_node = np.concatenate([cover.patch_node, -np.ones(spare_patches, np.int64)])
+    return Topology(
+        jnp.asarray(triangle, jnp.int32), jnp.asarray(piece, jnp.int32), jnp.zeros((E, 2, 2), dtype),
+        jnp.asarray(patches, jnp.int32), jnp.asarray(material, jnp.int32), jnp.asarray(patch_node, jnp.int32),
+        points, jnp.int32(n_el), jnp.int32(cover.n_patches), jnp.zeros((), bool), jnp.zeros((), bool),
+        jnp.asarray(cover.mesh.nodes, dtype), jnp.asarray(cover.mesh.triangles, jnp.int32),
+        jnp.asarray(cover.weights, dtype), per_slot, degree)
+
+
+def _slot_points(topo: Topology, triangle, sub, patches, material, element):
+    """The ``per_slot`` points of one piece (two sub-triangles (2, 3, 2)) of ``triangle``."""
+    x, w = cut.sub_triangle_points(sub, topo.degree)
+    x, w = x.reshape(-1, 2), w.reshape(-1)
+    pad = topo.per_slot - w.shape[0]
+    x = jnp.concatenate([x, jnp.zeros((pad, 2), x.dtype)])
+    w = jnp.concatenate([w, jnp.zeros((pad,), w.dtype)])
+    corners = topo.nodes[topo.triangles[triangle]]
+    return elastic.points_in_triangle(topo.weights[triangle], corners, patches, material, element, x, w)
+
+
+def _write_slot(points: elastic.Points, slot_points: elastic.Points, slot, per_slot, do):
+    start = slot * per_slot
+
+    def write(a, b):
+        old = jax.lax.dynamic_slice_in_dim(a, start, per_slot)
+        return jax.lax.dynamic_update_slice_in_dim(a, jnp.where(do, b.astype(a.dtype), old), start, 0)
+
+    return jax.tree.map(write, points, slot_points)
+
+
+def apply_cut(topo: Topology, element, p, q, max_pieces: int = 16):
+    """Cut ``element`` (a whole triangle's) along the line p -> q (2,) [m] that crosses it:
+    piece 0 (left) stays in its slot, piece 1 takes the next spare one, and each of the
+    triangle's nodes whose star the cut separates gets a patch from the spare capacity
+    for the pieces away from its first element. Returns ``(topology, source)``: source
+    (P,) the patch each patch's DOFs start from (itself, or the patch it split from)."""
+    E = topo.element_triangle.shape[0]
+    P = topo.patch_node.shape[0]
+    t = topo.element_triangle[element]
+    cuttable = (topo.element_piece[element] == WHOLE) & (t >= 0)
+    second = topo.n_elements
+    do = cuttable & (second < E)
+    slot2 = jnp.where(do, second, E)  # out of range: dropped
+    line = jnp.stack([p, q])
+    patches, material = topo.element_patches[element], topo.element_material[element]
+    piece = topo.element_piece.at[element].set(jnp.where(do, 0, topo.element_piece[element]))
+    piece = piece.at[slot2].set(1, mode="drop")
+    lines = topo.element_line.at[element].set(jnp.where(do, line, topo.element_line[element]))
+    lines = lines.at[slot2].set(line, mode="drop")
+    triangle = topo.element_triangle.at[slot2].set(t, mode="drop")
+    element_patches = topo.element_patches.at[slot2].set(patches, mode="drop")
+    element_material = topo.element_material.at[slot2].set(material, mode="drop")
+    subs = cut.split_triangle(topo.nodes[topo.triangles[t]], p, q)
+    points = _write_slot(topo.points, _slot_points(topo, t, subs[0], patches, material, element), element,
+                         topo.per_slot, do)
+    last = jnp.minimum(second, E - 1)
+    points = _write_slot(points, _slot_points(topo, t, subs[1], patches, material, last), last, topo.per_slot,
+                         do)
+    n_patches = topo.n_patches
+    source = jnp.arange(P, dtype=jnp.int32)
+    patch_node = topo.patch_node
+    overflow = topo.overflow | (cuttable & (second >= E))
+    for k in range(3):  # the triangle's nodes, in order (deterministic)
+        node = topo.triangles[t, k]
+        members, label = cut.star_components(node, topo.nodes, topo.triangles, triangle, lines, piece,
+                                             max_pieces)
+        valid = members >= 0
+        m = jnp.maximum(members, 0)
+        corner = jnp.argmax(topo.triangles[triangle[m]] == node, axis=1)
+        current = element_patches[m, corner]  # (K,)
+        root = valid & (label == jnp.arange(max_pieces))
+        # a component needs a new patch where an earlier component holds the same one
+        earlier = jnp.arange(max_pieces)[None, :] < jnp.arange(max_pieces)[:, None]
+        collide = root & jnp.any(earlier & root[None, :] & (current[None, :] == current[:, None]), axis=1)
+        rank = jnp.cumsum(collide) - 1
+        new_id = jnp.where(collide, n_patches + rank, current).astype(jnp.int32)  # per root
+        room = n_patches + jnp.sum(collide) <= P
+        give = do & room
+        overflow = overflow | (do & ~room)
+        mine = new_id[jnp.minimum(label, max_pieces - 1)]  # each member's component's patch
+        changed = give & valid & collide[jnp.minimum(label, max_pieces - 1)]
+        rows = jnp.where(changed, m, E)
+        element_patches = element_patches.at[rows, corner].set(mine, mode="drop")
+        targets = jnp.where(give & collide, new_id, P)
+        source = source.at[targets].set(current, mode="drop")
+        patch_node = patch_node.at[targets].set(node, mode="drop")
+        n_patches = n_patches + jnp.where(give, jnp.sum(collide), 0).astype(n_patches.dtype)
+    # the quadrature's patch indices follow the elements'
+    slot_of_point = topo.points.element
+    points = eqx.tree_at(lambda P_: P_.patches, points, element_patches[slot_of_point])
+    return Topology(triangle, piece, lines, element_patches, element_material, patch_node, points,
+                    topo.n_elements + do.astype(topo.n_elements.dtype), n_patches, overflow,
+                    topo.unsupported | (~cuttable & (t >= 0)), topo.nodes, topo.triangles, topo.weights,
+                    topo.per_slot, topo.degree), source
