@@ -145,3 +145,34 @@ def test_a_crack_grows_in_its_fixed_capacity_and_reports_an_overflow():
         crack.from_polylines([[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]], capacity=1)
     with pytest.raises(ValueError, match="zero-length"):
         crack.from_polylines([[(0.0, 0.0), (0.0, 0.0)]], capacity=4)
+
+
+def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead():
+    """A crack into a strip at y = 0.5 (cut in the step), a uniform strain e_yy (constant
+    covers, nu = 0: sigma_yy = E e_yy): at 0.9 t0 nothing grows; at 1.1 t0 each call
+    moves the tip across one element along y = 0.5, in tension, onto the next edge."""
+    from jaxfsi.nmm import cover, crack, elastic, growth, topology
+
+    mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
+    body = cover.build_cover(mesh, np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]))
+    model = elastic.SolidModel(order=0, plane="stress")
+    material = elastic.Material(E=1.0, nu=0.0, rho=1.0)
+    strength = fracture.check_strength(1.0, 10.0, 30.0)
+    topo = topology.from_cover(body, model.degree, spare_elements=8, spare_patches=8)
+    mouth, tip = jnp.array([-0.5, 0.5]), jnp.array([0.5, 0.5])
+    first = int(np.nonzero(np.all(np.isin(mesh.triangles[body.element_triangle],
+                                          [0, 6, 5]), axis=1))[0][0])  # (0, 0), (1, 1), (0, 1)
+    topo, _ = topology.apply_cut(topo, first, mouth, tip)
+    cracks = crack.from_polylines([np.array([mouth, tip])], capacity=8)
+    nodes_of = np.asarray(topo.patch_node)
+    node_y = np.where(nodes_of >= 0, mesh.nodes[np.maximum(nodes_of, 0), 1], 0.0)
+    step = jax.jit(lambda topo, cracks, u: growth.grow(model, material, strength, topo, cracks, u, 1e-9))
+    for factor, expect in ((0.9, [[0.5, 0.5]]), (1.1, [[1.0, 0.5], [1.5, 0.5], [2.0, 0.5]])):
+        u = jnp.stack([0 * node_y, factor * node_y], axis=1)
+        t, c = topo, cracks
+        for point in expect:
+            t, c, u, grew = step(t, c, u)
+            np.testing.assert_allclose(c.tip[0], point if factor > 1 else expect[0], atol=1e-12)
+        assert bool(grew[0]) == (factor > 1)
+    assert not bool(t.overflow) and not bool(t.unsupported) and int(c.count) == 4
+    assert np.all(np.asarray(c.mode)[1:4] == fracture.TENSION)

@@ -86,8 +86,8 @@ def grow(cracks: Cracks, crack, point, mode, grows=True) -> Cracks:
     heading = jnp.where(length > 0, step / jnp.where(length > 0, length, 1.0), cracks.heading[crack])
     return Cracks(
         cracks.segments.at[slot].set(jnp.stack([start, point]), mode="drop"),
-        cracks.owner.at[slot].set(crack, mode="drop"),
-        cracks.mode.at[slot].set(mode, mode="drop"),
+        cracks.owner.at[slot].set(jnp.asarray(crack, cracks.owner.dtype), mode="drop"),
+        cracks.mode.at[slot].set(jnp.asarray(mode, cracks.mode.dtype), mode="drop"),
         cracks.count + write.astype(cracks.count.dtype),
         cracks.tip.at[crack].set(jnp.where(write, point, start)),
         cracks.heading.at[crack].set(jnp.where(write, heading, cracks.heading[crack])),

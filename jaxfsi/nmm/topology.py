@@ -112,18 +112,20 @@ def _write_slot(points: elastic.Points, slot_points: elastic.Points, slot, per_s
     return jax.tree.map(write, points, slot_points)
 
 
-def apply_cut(topo: Topology, element, p, q, max_pieces: int = 16):
+def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
     """Cut ``element`` (a whole triangle's) along the line p -> q (2,) [m] that crosses it:
     piece 0 (left) stays in its slot, piece 1 takes the next spare one, and each of the
     triangle's nodes whose star the cut separates gets a patch from the spare capacity
-    for the pieces away from its first element. Returns ``(topology, source)``: source
-    (P,) the patch each patch's DOFs start from (itself, or the patch it split from)."""
+    for the pieces away from its first element; nothing where ``when`` is False (traced).
+    Returns ``(topology, source)``: source (P,) the patch each patch's DOFs start from
+    (itself, or the patch it split from)."""
     E = topo.element_triangle.shape[0]
     P = topo.patch_node.shape[0]
     t = topo.element_triangle[element]
+    when = jnp.asarray(when)
     cuttable = (topo.element_piece[element] == WHOLE) & (t >= 0)
     second = topo.n_elements
-    do = cuttable & (second < E)
+    do = when & cuttable & (second < E)
     slot2 = jnp.where(do, second, E)  # out of range: dropped
     line = jnp.stack([p, q])
     patches, material = topo.element_patches[element], topo.element_material[element]
@@ -143,7 +145,7 @@ def apply_cut(topo: Topology, element, p, q, max_pieces: int = 16):
     n_patches = topo.n_patches
     source = jnp.arange(P, dtype=jnp.int32)
     patch_node = topo.patch_node
-    overflow = topo.overflow | (cuttable & (second >= E))
+    overflow = topo.overflow | (when & cuttable & (second >= E))
     for k in range(3):  # the triangle's nodes, in order (deterministic)
         node = topo.triangles[t, k]
         members, label = cut.star_components(node, topo.nodes, topo.triangles, triangle, lines, piece,
@@ -174,5 +176,5 @@ def apply_cut(topo: Topology, element, p, q, max_pieces: int = 16):
     points = eqx.tree_at(lambda P_: P_.patches, points, element_patches[slot_of_point])
     return Topology(triangle, piece, lines, element_patches, element_material, patch_node, points,
                     topo.n_elements + do.astype(topo.n_elements.dtype), n_patches, overflow,
-                    topo.unsupported | (~cuttable & (t >= 0)), topo.nodes, topo.triangles, topo.weights,
+                    topo.unsupported | (when & ~cuttable), topo.nodes, topo.triangles, topo.weights,
                     topo.per_slot, topo.degree), source
