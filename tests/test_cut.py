@@ -88,7 +88,8 @@ def test_star_components_split_the_patches_a_crack_crosses_like_the_host_cover()
     components = jax.jit(cut.star_components, static_argnums=6)
     split = 0
     for node in range(len(mesh.nodes)):
-        members, label = components(node, *args, 16)
+        members, label, fits = components(node, *args, 16)
+        assert bool(fits)
         found = len(set(np.asarray(label)[np.asarray(members) >= 0].tolist()))
         assert found == int(np.sum(host.patch_node == node)), (node, mesh.nodes[node])
         split += found == 2

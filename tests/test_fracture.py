@@ -166,12 +166,15 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     cracks = crack.from_polylines([np.array([mouth, tip])], capacity=8)
     nodes_of = np.asarray(topo.patch_node)
     node_y = np.where(nodes_of >= 0, mesh.nodes[np.maximum(nodes_of, 0), 1], 0.0)
-    step = jax.jit(lambda topo, cracks, u: growth.grow(model, material, strength, topo, cracks, u, 1e-9))
+    def grow(topo, cracks, u):
+        return growth.grow(model, material, strength, topo, cracks, u, 1e-9, 0.75)
+
+    step = jax.jit(grow)
     for factor, expect in ((0.9, [[0.5, 0.5]]), (1.1, [[1.0, 0.5], [1.5, 0.5], [2.0, 0.5]])):
         u = jnp.stack([0 * node_y, factor * node_y], axis=1)
         t, c = topo, cracks
         for point in expect:
-            t, c, u, grew = step(t, c, u)
+            t, c, u, _, grew = step(t, c, u)
             np.testing.assert_allclose(c.tip[0], point if factor > 1 else expect[0], atol=1e-12)
         assert bool(grew[0]) == (factor > 1)
     assert not bool(t.overflow) and not bool(t.unsupported) and int(c.count) == 4

@@ -91,12 +91,14 @@ def star_components(node, nodes, triangles, element_triangle, element_line, elem
     share an edge at the node and a part of that edge off the cut (its part on either side
     of a crossing, tested at its midpoint) borders both: the pieces of one cut triangle
     are not, so a patch is split only where a crack crosses its whole star, and a tip's
-    patch stays whole. Returns ``(members (max_pieces,), label (max_pieces,))``: the
-    elements of the star (-1 padding) and, for each, the smallest member index of its
-    component."""
+    patch stays whole. Returns ``(members (max_pieces,), label (max_pieces,), fits)``: the
+    elements of the star (-1 padding), for each the smallest member index of its
+    component, and whether the star had at most ``max_pieces`` pieces (else the answer is
+    wrong and the caller must report it)."""
     tri_nodes = jnp.where(element_triangle[:, None] >= 0, triangles[jnp.maximum(element_triangle, 0)], -1)
     in_star = jnp.any(tri_nodes == node, axis=1)
     members = jnp.nonzero(in_star, size=max_pieces, fill_value=-1)[0]
+    fits = jnp.sum(in_star) <= max_pieces
     valid = members >= 0
     m = jnp.maximum(members, 0)
     corners = tri_nodes[m]  # (K, 3)
@@ -130,4 +132,4 @@ def star_components(node, nodes, triangles, element_triangle, element_line, elem
         return jnp.minimum(label, neighbour), None
 
     label, _ = jax.lax.scan(sweep, label, None, length=max_pieces)
-    return members, label
+    return members, label, fits

@@ -1,5 +1,5 @@
-"""Crack growth events inside the compiled step: at each tip, the stress of the manifold
-element ahead against the Mohr-Coulomb criterion (:mod:`.fracture`); where it fails, the
+"""Crack growth events inside the compiled step: at each tip, the stress ahead of it
+(:func:`tip_stress`) against the Mohr-Coulomb criterion (:mod:`.fracture`); where it fails, the
 tip crosses that element to its far edge (:func:`.fracture.exit_point`), the element is
 cut and the patches it separates split (:func:`.topology.apply_cut`), and the crack gets
 the segment (:func:`.crack.grow`). Tips are visited in order (deterministic); one event a
@@ -18,26 +18,34 @@ def _element_ahead(topo: topology.Topology, triangle):
     return jnp.argmax(match), jnp.any(match)
 
 
-def element_stress(model, material, topo: topology.Topology, u, element):
-    """The area-weighted mean Cauchy stress (2, 2) [Pa] of one element slot."""
-    P = jax.tree.map(lambda a: jax.lax.dynamic_slice_in_dim(a, element * topo.per_slot, topo.per_slot),
-                     topo.points)
+def tip_stress(model, material, topo: topology.Topology, u, tip, heading, radius):
+    """The mean Cauchy stress (2, 2) [Pa] over the body ahead of a tip: the quadrature
+    points within ``radius`` [m] of it on the side its ``heading`` points to, weighted by
+    their weights (one element's stress alone swings with the mesh's asymmetry and turns
+    a mode-I crack off its line)."""
+    P = topo.points
+    corner = topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
+    x = P.rel[:, 0] + corner
+    d = x - tip
+    near = (jnp.sum(d * d, axis=1) <= radius * radius) & (d @ heading >= 0)
+    w = jnp.where(near, P.weight, 0.0)
     s = elastic.stress(model, material, P, u)
-    w = P.weight
     return jnp.sum(w[:, None, None] * s, axis=0) / jnp.maximum(jnp.sum(w), jnp.finfo(w.dtype).tiny)
 
 
 def grow(model, material, strength: fracture.Strength, topo: topology.Topology, cracks: crack.Cracks, u,
-         tol):
-    """One growth event at most per tip. ``u`` (P, k): patch DOFs, copied to the patches a
-    cut splits off; ``tol`` [m] a small fraction of the element size. Returns
-    ``(topology, cracks, u, grew (T,))``."""
+         tol, radius):
+    """One growth event at most per tip, judged on :func:`tip_stress` within ``radius``
+    [m]. ``u`` (P, k): patch DOFs, copied to the patches a cut splits off; ``tol`` [m] a
+    small fraction of the element size. Returns
+    ``(topology, cracks, u, source, grew (T,))``: ``source`` (P,) maps any other per-patch
+    array the same way (``free = free[source]``)."""
     def visit(carry, i):
-        topo, cracks, u = carry
+        topo, cracks, u, composed = carry
         x, heading = cracks.tip[i], cracks.heading[i]
         ahead = fracture.exit_point(topo.nodes, topo.triangles, x, heading, tol)
-        element, whole = _element_ahead(topo, ahead.triangle)
-        stress = element_stress(model, material, topo, u, element)
+        _, whole = _element_ahead(topo, ahead.triangle)
+        stress = tip_stress(model, material, topo, u, x, heading, radius)
         failure = fracture.criterion(stress, strength, heading)
         path = fracture.exit_point(topo.nodes, topo.triangles, x, failure.direction, tol)
         target, whole_target = _element_ahead(topo, path.triangle)
@@ -46,7 +54,8 @@ def grow(model, material, strength: fracture.Strength, topo: topology.Topology, 
         topo, source = topology.apply_cut(topo, target, x, path.point, grows)
         u = u[source]
         cracks = crack.grow(cracks, i, path.point, failure.mode, grows)
-        return (topo, cracks, u), grows
+        return (topo, cracks, u, composed[source]), grows
 
-    (topo, cracks, u), grew = jax.lax.scan(visit, (topo, cracks, u), jnp.arange(cracks.tip.shape[0]))
-    return topo, cracks, u, grew
+    start = (topo, cracks, u, jnp.arange(u.shape[0], dtype=jnp.int32))
+    (topo, cracks, u, source), grew = jax.lax.scan(visit, start, jnp.arange(cracks.tip.shape[0]))
+    return topo, cracks, u, source, grew

@@ -148,8 +148,9 @@ def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
     overflow = topo.overflow | (when & cuttable & (second >= E))
     for k in range(3):  # the triangle's nodes, in order (deterministic)
         node = topo.triangles[t, k]
-        members, label = cut.star_components(node, topo.nodes, topo.triangles, triangle, lines, piece,
-                                             max_pieces)
+        members, label, fits = cut.star_components(node, topo.nodes, topo.triangles, triangle, lines, piece,
+                                                   max_pieces)
+        overflow = overflow | (do & ~fits)
         valid = members >= 0
         m = jnp.maximum(members, 0)
         corner = jnp.argmax(topo.triangles[triangle[m]] == node, axis=1)
