@@ -74,6 +74,7 @@ def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
     @jax.jit
     def grow(topo, cracks, u):
         return growth.grow(model, material, strength, topo, cracks, u, 1e-9, RADIUS)
+
     u, ok = solve(topo, free, 1.0)
     assert bool(ok)
     stress = growth.tip_stress(model, material, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
@@ -97,3 +98,49 @@ def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
             assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
     assert not bool(t.overflow) and not bool(t.unsupported)
     assert solve._cache_size() == 1 and grow._cache_size() == 1
+    _pieces_move_apart_as_rigid_bodies(model, material, t, c, load, factor * critical * forces, P)
+
+
+def _pieces_move_apart_as_rigid_bodies(model, material, topo, cracks, load, forces, P):
+    """The cracked plate, released from its supports under the same pull (Newmark): each
+    piece's momentum grows by exactly its load times the elapsed time (none passes across
+    the crack), so the two pieces move apart as free bodies."""
+    used = np.asarray(topo.patch_node) >= 0
+    free = jnp.asarray(np.repeat(used[:, None], 2, axis=1), float)
+    points = eqx.tree_at(lambda p: p.patches, load, topo.element_patches[load.element])
+    f = elastic.nodal_force(model, points, forces, P)
+    dt = 1e-5
+    scheme = dynamics.AVERAGE_ACCELERATION
+
+    @jax.jit
+    def run(state):
+        def step(state, _):
+            state, info = dynamics.newmark_step(model, scheme, material, topo.points, topo.element_patches,
+                                                free, f, state, dt, dynamics.SolverOptions(), None)
+            return state, (state.v, info.converged)
+
+        return jax.lax.scan(step, state, None, length=20)[1]
+
+    zero = jnp.zeros((P, 2))
+    v, ok = run(dynamics.SolidState(zero, zero, zero))
+    assert bool(np.all(np.asarray(ok)))
+    # each element's side of the crack path, by its points' mean position
+    Q = topo.points
+    corner = np.asarray(topo.nodes)[np.asarray(topo.triangles)[np.maximum(np.asarray(topo.element_triangle)[
+        np.asarray(Q.element)], 0), 0]]
+    x = np.asarray(Q.rel[:, 0]) + corner
+    w = np.asarray(Q.weight)
+    path = np.asarray(cracks.segments)[:int(cracks.count)].reshape(-1, 2)
+    order = np.argsort(path[:, 0])
+    slot = np.asarray(Q.element)
+    centre = np.stack([np.bincount(slot, w * x[:, k], minlength=int(slot.max()) + 1) for k in range(2)], 1)
+    area = np.bincount(slot, w, minlength=int(slot.max()) + 1)
+    y_path = np.interp(centre[:, 0] / np.maximum(area, 1e-300), path[order, 0], path[order, 1])
+    above = (centre[:, 1] / np.maximum(area, 1e-300) > y_path)[slot]
+    velocity = np.asarray(jax.vmap(lambda vv: elastic.displacement(model, Q, vv))(v))  # (steps, n, 2)
+    momentum = {side: np.sum((w * material.rho[0] * (above == side))[None, :, None] * velocity, axis=1)
+                for side in (True, False)}
+    pull = float(np.sum(np.abs(np.asarray(forces)[:, 1]))) / 2  # each end's load [N/m]
+    for side, sign in ((True, 1.0), (False, -1.0)):
+        gained = momentum[side][-1] - momentum[side][0]  # over 19 steps
+        np.testing.assert_allclose(gained, [0.0, sign * pull * 19 * dt], rtol=1e-6, atol=1e-9 * pull * dt)
