@@ -167,7 +167,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     nodes_of = np.asarray(topo.patch_node)
     node_y = np.where(nodes_of >= 0, mesh.nodes[np.maximum(nodes_of, 0), 1], 0.0)
     def grow(topo, cracks, u):
-        return growth.grow(model, material, strength, topo, cracks, u, 1e-9, 0.75)
+        return growth.grow(model, material, strength, topo, cracks, u, 1e-9, 0.75, 0.75)
 
     step = jax.jit(grow)
     for factor, expect in ((0.9, [[0.5, 0.5]]), (1.1, [[1.0, 0.5], [1.5, 0.5], [2.0, 0.5]])):

@@ -86,25 +86,31 @@ def _toward(v, prefer):
     return v * sign[..., None]
 
 
+def crack_direction(stress, strength: Strength, mode, prefer):
+    """The unit direction (..., 2) a crack of ``mode`` runs in under ``stress``: normal to
+    s1 in tension, else along the conjugate Mohr-Coulomb plane nearer ``prefer``; its sense
+    along ``prefer``."""
+    _, _, n1 = principal(stress)
+    n2 = jnp.stack([-n1[..., 1], n1[..., 0]], axis=-1)
+    angle = 0.25 * math.pi + 0.5 * strength.phi
+    plus, minus = _rotate(n1, angle), _rotate(n1, -angle)
+    nearer_plus = jnp.abs(jnp.sum(plus * prefer, axis=-1)) >= jnp.abs(jnp.sum(minus * prefer, axis=-1))
+    plane = jnp.where(nearer_plus[..., None], plus, minus)
+    return _toward(jnp.where((mode == TENSION)[..., None], n2, plane), prefer)
+
+
 def criterion(stress, strength: Strength, prefer):
     """The :class:`Failure` of a stress state (..., 2, 2) [Pa]: ``prefer`` (..., 2) picks the
     sense of the direction, and of the two conjugate shear planes the one nearer it (the
     tip's current direction, so a crack runs on rather than turning back)."""
-    s1, s2, n1 = principal(stress)
+    s1, s2, _ = principal(stress)
     c, r = 0.5 * (s1 + s2), 0.5 * (s1 - s2)
     t0, cohesion, phi = strength
     tension = s1 / t0
     capacity = cohesion * jnp.cos(phi) - c * jnp.sin(phi)
     shear = jnp.where(capacity > 0, r / jnp.where(capacity > 0, capacity, 1.0), jnp.inf)
-    n2 = jnp.stack([-n1[..., 1], n1[..., 0]], axis=-1)
-    angle = 0.25 * math.pi + 0.5 * phi
-    plus, minus = _rotate(n1, angle), _rotate(n1, -angle)
-    nearer_plus = jnp.abs(jnp.sum(plus * prefer, axis=-1)) >= jnp.abs(jnp.sum(minus * prefer, axis=-1))
-    plane = jnp.where(nearer_plus[..., None], plus, minus)
-    tensile = tension >= 1
-    mode = jnp.where(tensile, TENSION, jnp.where(shear >= 1, SHEAR, INTACT))
-    direction = _toward(jnp.where(tensile[..., None], n2, plane), prefer)
-    return Failure(mode, direction, jnp.maximum(tension, shear))
+    mode = jnp.where(tension >= 1, TENSION, jnp.where(shear >= 1, SHEAR, INTACT))
+    return Failure(mode, crack_direction(stress, strength, mode, prefer), jnp.maximum(tension, shear))
 
 
 def _cross(a, b):

@@ -19,10 +19,8 @@ def _element_ahead(topo: topology.Topology, triangle):
 
 
 def tip_stress(model, material, topo: topology.Topology, u, tip, heading, radius):
-    """The mean Cauchy stress (2, 2) [Pa] over the body ahead of a tip: the quadrature
-    points within ``radius`` [m] of it on the side its ``heading`` points to, weighted by
-    their weights (one element's stress alone swings with the mesh's asymmetry and turns
-    a mode-I crack off its line)."""
+    """The mean Cauchy stress (2, 2) [Pa] ahead of a tip: over the quadrature points within
+    ``radius`` [m] of it on the side its ``heading`` points to, weighted by their weights."""
     P = topo.points
     corner = topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
     x = P.rel[:, 0] + corner
@@ -34,10 +32,14 @@ def tip_stress(model, material, topo: topology.Topology, u, tip, heading, radius
 
 
 def grow(model, material, strength: fracture.Strength, topo: topology.Topology, cracks: crack.Cracks, u,
-         tol, radius):
-    """One growth event at most per tip, judged on :func:`tip_stress` within ``radius``
-    [m]. ``u`` (P, k): patch DOFs, copied to the patches a cut splits off; ``tol`` [m] a
-    small fraction of the element size. Returns
+         tol, radius, direction_radius):
+    """One growth event at most per tip: whether and in which mode from :func:`tip_stress`
+    within ``radius`` [m] (the stress at the tip, a small radius), the direction from it
+    within ``direction_radius`` (a wider, non-local mean, as Wells & Sluys 2001 take the
+    direction: one element's stress swings with the mesh's asymmetry and turns a mode-I
+    crack off its line, while a wide mean for the check reaches into a bending
+    specimen's compressed side and arrests it). ``u`` (P, k): patch DOFs, copied to the
+    patches a cut splits off; ``tol`` [m] a small fraction of the element size. Returns
     ``(topology, cracks, u, source, grew (T,))``: ``source`` (P,) maps any other per-patch
     array the same way (``free = free[source]``)."""
     def visit(carry, i):
@@ -45,9 +47,11 @@ def grow(model, material, strength: fracture.Strength, topo: topology.Topology, 
         x, heading = cracks.tip[i], cracks.heading[i]
         ahead = fracture.exit_point(topo.nodes, topo.triangles, x, heading, tol)
         _, whole = _element_ahead(topo, ahead.triangle)
-        stress = tip_stress(model, material, topo, u, x, heading, radius)
-        failure = fracture.criterion(stress, strength, heading)
-        path = fracture.exit_point(topo.nodes, topo.triangles, x, failure.direction, tol)
+        failure = fracture.criterion(tip_stress(model, material, topo, u, x, heading, radius), strength,
+                                     heading)
+        wide = tip_stress(model, material, topo, u, x, heading, direction_radius)
+        direction = fracture.crack_direction(wide, strength, failure.mode, heading)
+        path = fracture.exit_point(topo.nodes, topo.triangles, x, direction, tol)
         target, whole_target = _element_ahead(topo, path.triangle)
         grows = (cracks.active[i] & (failure.mode != fracture.INTACT) & ahead.found & whole & path.found
                  & whole_target)

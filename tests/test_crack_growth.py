@@ -1,0 +1,195 @@
+"""Cracks growing in the NMM solid, quasi-static (issue 6): static solves on the topology
+in arrays under a fixed load, a growth call between them, until the crack stops or runs
+through; the critical load is the one at which the stress ahead of the notch reaches t0
+(by linearity from one solve). A notched plate in uniaxial tension: nothing grows at 0.9
+of it; at 1.1 the crack runs straight across, within one element of the notch's line, in
+tension, the solve and the growth step compiling once whatever the crack does; released,
+its two pieces move apart as free bodies. A notched beam in three-point bending: the
+crack runs from the notch toward the load point."""
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxfsi.nmm import cover, crack, dynamics, elastic, fracture, growth, topology
+from jaxfsi.nmm import run as nmm_run
+
+H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
+# the tip stress's radii: the check on the mean within 1.5 H; the direction on the mean within
+# 4 H (at 2 H and 3 H the plate's path drifts two elements off its line by the far edge: the
+# mesh's diagonals bias each step, and an edge crack's straight path is unstable in tension)
+RADIUS, DIRECTION_RADIUS = 1.5 * H, 4 * H
+STRENGTH = fracture.check_strength(1.0e6, 1.0e8, 30.0)  # shear far off: tension governs
+MODEL = elastic.SolidModel(order=0, plane="stress")
+MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0)
+
+
+class Specimen(NamedTuple):
+    body: cover.Cover
+    topo: topology.Topology
+    free: jax.Array
+    load: elastic.Points
+    forces: jax.Array
+    P: int
+
+
+def _specimen(width, height, supports, loads, spare=80):
+    """A ``width`` x ``height`` [m] body on an H cover; ``supports``: (point, axes) pinning the
+    patch of the node nearest each point; ``loads(body)``: pairs (points (n, 2), forces
+    (n, 2)) [N/m]."""
+    mesh = cover.structured_mesh((0.0, 0.0), (width, height), H)
+    body = cover.build_cover(mesh, np.array([[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]]))
+    topo = topology.from_cover(body, MODEL.degree, spare_elements=spare, spare_patches=spare)
+    P = body.n_patches + spare
+    node = body.mesh.nodes[body.patch_node]
+    fixed = np.zeros((P, 2), bool)
+    for point, axes in supports:
+        fixed[np.argmin(np.linalg.norm(node - np.asarray(point), axis=1)), list(axes)] = True
+    free = jnp.asarray(np.where(np.arange(P)[:, None] < body.n_patches, ~fixed, False), float)
+    pairs = loads(body)
+    x = np.concatenate([np.reshape(p, (-1, 2)) for p, _ in pairs])
+    f = np.concatenate([np.reshape(q, (-1, 2)) for _, q in pairs])
+    return Specimen(body, topo, free, elastic.probe(body, x), jnp.asarray(f), P)
+
+
+def _notch(spec: Specimen, mouth, tip, inside):
+    """The notch mouth -> tip, cut in the step through the triangles holding ``inside``."""
+    mouth, tip = jnp.asarray(mouth, float), jnp.asarray(tip, float)
+    topo = spec.topo
+    for e in spec.body.locate(np.asarray(inside)):
+        topo, _ = topology.apply_cut(topo, int(e), mouth, tip)
+    return topo, crack.from_polylines([np.array([mouth, tip])], capacity=64)
+
+
+def _solver(spec: Specimen):
+    options = dynamics.SolverOptions(rtol=1e-10)
+
+    @jax.jit
+    def solve(topo, free, scale):
+        points = eqx.tree_at(lambda p: p.patches, spec.load, topo.element_patches[spec.load.element])
+        f = elastic.nodal_force(MODEL, points, scale * spec.forces, spec.P)
+        u, info = dynamics.static_solve(MODEL, MATERIAL, topo.points, topo.element_patches, free, f,
+                                        jnp.zeros((spec.P, 2)), options)
+        return u, info.converged
+
+    @jax.jit
+    def grow(topo, cracks, u):
+        return growth.grow(MODEL, MATERIAL, STRENGTH, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
+
+    return solve, grow
+
+
+def _critical(solve, topo, free, cracks):
+    """The load factor at which the stress ahead of the tip reaches t0."""
+    u, ok = solve(topo, free, 1.0)
+    assert bool(ok)
+    stress = growth.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+    return STRENGTH.t0 / float(fracture.principal(stress)[0])
+
+
+def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, events=60):
+    """Solve and grow under a fixed load until no tip grows or ``done(tip)``."""
+    for _ in range(events):
+        u, ok = solve(topo, free, scale)
+        assert bool(ok)
+        topo, cracks, u, source, grew = grow(topo, cracks, u)
+        free = free[source]
+        if not bool(grew[0]) or done(np.asarray(cracks.tip[0])):
+            break
+    return topo, cracks
+
+
+def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
+    """Pulled at both ends, held against rigid motion only (at the far edge's nodes next to
+    the notch's line: the loads balance, so those supports carry nothing)."""
+    def pulls(body):
+        def traction(sign):
+            return lambda s: np.stack([0 * s, sign + 0 * s], axis=1)
+
+        ends = ((1.0, 1.0), (0.0, -1.0))  # (y, direction of the pull)
+        return [nmm_run.edge_load(body, (0.0, y), (2.0, y), traction(sign)) for y, sign in ends]
+
+    spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], pulls)
+    topo, cracks = _notch(spec, (-0.05, 0.5), (2 * H, 0.5), [[f * H, 0.5] for f in (0.25, 0.75, 1.25, 1.75)])
+    solve, grow = _solver(spec)
+    critical = _critical(solve, topo, spec.free, cracks)
+    for factor in (0.9, 1.1):
+        t, c = _load_until_it_stops(solve, grow, topo, spec.free, cracks, factor * critical,
+                                    lambda tip: tip[0] >= 2.0 - 1e-9)  # across: no static answer after
+        if factor < 1:
+            assert int(c.count) == int(cracks.count)
+    assert float(c.tip[0, 0]) == pytest.approx(2.0)  # across
+    grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
+    assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # within one element of the notch's line
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
+    assert not bool(t.overflow) and not bool(t.unsupported)
+    assert solve._cache_size() == 1 and grow._cache_size() == 1
+    _pieces_move_apart_as_free_bodies(t, c, spec.load, 1.1 * critical * spec.forces, spec.P)
+
+
+def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
+    """37 H long (the notch and the load at 18.5 H, between mesh lines), 1 m deep, on a pin
+    and a roller; the notch 2 H up from the bottom's middle."""
+    length, middle = 37 * H, 18.5 * H
+    spec = _specimen(length, 1.0, [((0.0, 0.0), (0, 1)), ((length, 0.0), (1,))],
+                     lambda body: [(np.array([[middle, 1.0]]), np.array([[0.0, -1.0]]))])
+    topo, cracks = _notch(spec, (middle, -0.05), (middle, 2 * H),
+                          [[middle + dx, f * H] for f in (0.5, 1.5) for dx in (-0.02, 0.02)])
+    solve, grow = _solver(spec)
+    critical = _critical(solve, topo, spec.free, cracks)
+    t, c = _load_until_it_stops(solve, grow, topo, spec.free, cracks, 1.1 * critical,
+                                lambda tip: tip[1] >= 1.0 - 1e-9)
+    grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
+    assert float(c.tip[0, 1]) >= 0.5  # up past mid-depth, toward the load
+    assert np.all(np.abs(grown[:, :, 0] - middle) <= H)  # on the line to the load point
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
+    assert not bool(t.overflow) and not bool(t.unsupported)
+
+
+def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
+    """The cracked plate, released from its supports under the same pull (Newmark): each
+    piece's momentum grows by exactly its load times the elapsed time (none passes across
+    the crack), so the two pieces move apart as free bodies."""
+    used = np.asarray(topo.patch_node) >= 0
+    free = jnp.asarray(np.repeat(used[:, None], 2, axis=1), float)
+    points = eqx.tree_at(lambda p: p.patches, load, topo.element_patches[load.element])
+    f = elastic.nodal_force(MODEL, points, forces, P)
+    dt = 1e-5
+    scheme = dynamics.AVERAGE_ACCELERATION
+
+    @jax.jit
+    def run(state):
+        def step(state, _):
+            state, info = dynamics.newmark_step(MODEL, scheme, MATERIAL, topo.points, topo.element_patches,
+                                                free, f, state, dt, dynamics.SolverOptions(), None)
+            return state, (state.v, info.converged)
+
+        return jax.lax.scan(step, state, None, length=20)[1]
+
+    zero = jnp.zeros((P, 2))
+    v, ok = run(dynamics.SolidState(zero, zero, zero))
+    assert bool(np.all(np.asarray(ok)))
+    # each element's side of the crack path, by its points' mean position
+    Q = topo.points
+    corner = np.asarray(topo.nodes)[np.asarray(topo.triangles)[np.maximum(np.asarray(topo.element_triangle)[
+        np.asarray(Q.element)], 0), 0]]
+    x = np.asarray(Q.rel[:, 0]) + corner
+    w = np.asarray(Q.weight)
+    path = np.asarray(cracks.segments)[:int(cracks.count)].reshape(-1, 2)
+    order = np.argsort(path[:, 0])
+    slot = np.asarray(Q.element)
+    centre = np.stack([np.bincount(slot, w * x[:, k], minlength=int(slot.max()) + 1) for k in range(2)], 1)
+    area = np.bincount(slot, w, minlength=int(slot.max()) + 1)
+    y_path = np.interp(centre[:, 0] / np.maximum(area, 1e-300), path[order, 0], path[order, 1])
+    above = (centre[:, 1] / np.maximum(area, 1e-300) > y_path)[slot]
+    velocity = np.asarray(jax.vmap(lambda vv: elastic.displacement(MODEL, Q, vv))(v))  # (steps, n, 2)
+    momentum = {side: np.sum((w * MATERIAL.rho[0] * (above == side))[None, :, None] * velocity, axis=1)
+                for side in (True, False)}
+    pull = float(np.sum(np.abs(np.asarray(forces)[:, 1]))) / 2  # each end's load [N/m]
+    for side, sign in ((True, 1.0), (False, -1.0)):
+        gained = momentum[side][-1] - momentum[side][0]  # over 19 steps
+        np.testing.assert_allclose(gained, [0.0, sign * pull * 19 * dt], rtol=1e-6, atol=1e-9 * pull * dt)
