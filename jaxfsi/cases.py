@@ -21,7 +21,8 @@ from .calibrate import calibrate, record_loss, sensor_record
 class Case:
     """``build()`` the scene; fit ``parameter`` to the record of ``sensor(final, records)``
     over ``n_steps`` steps (recorded every ``record_every``); ``measured(times)``: the
-    measured record at the record's times (None: synthetic)."""
+    measured record at the record's times (None: synthetic); ``bounds``: (lo, hi) the fit
+    stays inside (None: any positive value)."""
 
     name: str
     build: Callable
@@ -31,6 +32,7 @@ class Case:
     record_every: int = 1
     measured: Callable | None = None
     description: str = ""
+    bounds: tuple | None = None
 
 
 def _tip(final, records):
@@ -80,7 +82,10 @@ CASES = {
         "antoci-gate", lambda: _gate_scene(dx=0.0025), "solid.E", 0, _solid_probe, record_every=20,
         measured=_antoci_record,
         description="the gate tip's displacement over its opening, [0, 0.13] s (the measurement's first "
-                    "four points), against Antoci et al.'s measurement (dx 2.5 mm)"),
+                    "four points), against Antoci et al.'s measurement (dx 2.5 mm)",
+        # above 0.85 x 7.8 MPa (below it the coarse gate's coupling blows up), around the literature's
+        # 7.8-12 MPa: every trial of the line search runs
+        bounds=(0.85 * 7.8e6, 2.0 * 7.8e6)),
 }
 #: end times [s] of the cases whose step count follows from their scene's dt
 _WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.13}
@@ -115,14 +120,15 @@ def run(name: str, start_factor: float = 0.5, *, max_iterations: int = 30, callb
     if not start_factor > 0:
         raise ValueError(f"the start factor must be positive, got {start_factor}")
     case, scene, n_steps, truth, simulated, target, loss = problem(name)
+    bounds = None if case.bounds is None else {case.parameter: case.bounds}
     result = calibrate(loss, scene.params, case.parameter, start={case.parameter: start_factor * truth},
-                       max_iterations=max_iterations, callback=callback)
+                       bounds=bounds, max_iterations=max_iterations, callback=callback)
     final = result.final[case.parameter]
     out = {"case": name, "description": case.description, "parameter": case.parameter,
            "true": None if case.measured else truth, "initial": result.initial[case.parameter],
            "final": final, "rel_error": None if case.measured else abs(final - truth) / truth,
            "iterations": result.iterations, "stopped_by": result.reason, "n_steps": n_steps,
-           "dt_s": scene.dt, "record_every": case.record_every,
+           "dt_s": scene.dt, "record_every": case.record_every, "bounds": case.bounds,
            "history": [{"iteration": h["iteration"], "loss": h["loss"], "value": h["values"][case.parameter],
                         "grad_norm": h["grad_norm"]} for h in result.history]}
     if case.measured is not None:
