@@ -166,7 +166,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     elements = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), int)])
     return SolidScene(
         name=name, structure=structure, cover=cover,
-        quadrature=_spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
+        quadrature=spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
                                  spare_elements, 4 * len(geometry.RULES[model.degree][1])),
         elements=jnp.asarray(elements, jnp.int32),
         free=jnp.asarray(free, dtype), load_points=elastic.probe(cover, load_x),
@@ -179,7 +179,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     )
 
 
-def _spare_points(P: elastic.Points, n_elements, spare, per_element):
+def spare_points(P: elastic.Points, n_elements, spare, per_element):
     """``P`` followed by ``per_element`` zero-weight points for each spare element."""
     n = spare * per_element
     if n == 0:

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import cut, elastic, geometry
 from .cover import Cover
+from .run import spare_points
 
 WHOLE, CLIPPED = -1, -2
 
@@ -55,27 +56,18 @@ def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: in
     pieces = [[geometry.fan_quadrature(ring, degree) for ring in rings] for rings in cover.element_rings]
     per_slot = max(2 * rule, max(sum(len(w) for _, w in p) for p in pieces))
     n_el, E = cover.n_elements, cover.n_elements + spare_elements
-    x = np.zeros((E, per_slot, 2))
-    w = np.zeros((E, per_slot))
+    x = np.zeros((n_el, per_slot, 2))
+    w = np.zeros((n_el, per_slot))
     for e, parts in enumerate(pieces):
         xs = np.concatenate([p for p, _ in parts])
         ws = np.concatenate([q for _, q in parts])
         x[e, :len(ws)], w[e, :len(ws)] = xs, ws
     triangle = np.concatenate([cover.element_triangle, -np.ones(spare_elements, np.int64)])
-    element = np.repeat(np.arange(E), per_slot)
-    tri = np.maximum(triangle, 0)
     patches = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), np.int64)])
     material = np.concatenate([cover.element_material, np.zeros(spare_elements, np.int64)])
-    W = cover.weights[tri[element]]
-    xf = x.reshape(-1, 2)
-    dtype = jnp.result_type(float)
-    points = elastic.Points(
-        jnp.asarray(patches[element], jnp.int32),
-        jnp.asarray(W[:, :, 0] + np.einsum("nkc,nc->nk", W[:, :, 1:], xf), dtype),
-        jnp.asarray(W[:, :, 1:], dtype),
-        jnp.asarray(xf[:, None, :] - cover.mesh.nodes[cover.mesh.triangles[tri[element]]], dtype),
-        jnp.asarray(w.reshape(-1), dtype), jnp.asarray(material[element], jnp.int32),
-        jnp.asarray(element, jnp.int32))
+    real = elastic.points(cover, x[:n_el].reshape(-1, 2), np.repeat(np.arange(n_el), per_slot),
+                          w[:n_el].reshape(-1))
+    points = spare_points(real, n_el, spare_elements, per_slot)
     corners = cover.mesh.nodes[cover.mesh.triangles[cover.element_triangle]]  # (ne, 3, 2)
     full = 0.5 * np.abs(geometry.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
     whole = np.abs(cover.element_area() - full) <= 1e-12 * full
@@ -83,6 +75,7 @@ def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: in
     whole &= counts[cover.element_triangle] == 1
     piece = np.concatenate([np.where(whole, WHOLE, CLIPPED), np.full(spare_elements, WHOLE)])
     patch_node = np.concatenate([cover.patch_node, -np.ones(spare_patches, np.int64)])
+    dtype = jnp.result_type(float)
     return Topology(
         jnp.asarray(triangle, jnp.int32), jnp.asarray(piece, jnp.int32), jnp.zeros((E, 2, 2), dtype),
         jnp.asarray(patches, jnp.int32), jnp.asarray(material, jnp.int32), jnp.asarray(patch_node, jnp.int32),
