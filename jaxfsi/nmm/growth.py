@@ -18,17 +18,24 @@ def _element_ahead(topo: topology.Topology, triangle):
     return jnp.argmax(match), jnp.any(match)
 
 
+def _point_positions(topo: topology.Topology):
+    """Positions (n, 2) [m] of the topology's quadrature points."""
+    P = topo.points
+    return P.rel[:, 0] + topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
+
+
+def _mean_ahead(x, weight, stress, tip, heading, radius):
+    d = x - tip
+    near = (jnp.sum(d * d, axis=1) <= radius * radius) & (d @ heading >= 0)
+    w = jnp.where(near, weight, 0.0)
+    return jnp.sum(w[:, None, None] * stress, axis=0) / jnp.maximum(jnp.sum(w), jnp.finfo(w.dtype).tiny)
+
+
 def tip_stress(model, material, topo: topology.Topology, u, tip, heading, radius):
     """The mean Cauchy stress (2, 2) [Pa] ahead of a tip: over the quadrature points within
     ``radius`` [m] of it on the side its ``heading`` points to, weighted by their weights."""
-    P = topo.points
-    corner = topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
-    x = P.rel[:, 0] + corner
-    d = x - tip
-    near = (jnp.sum(d * d, axis=1) <= radius * radius) & (d @ heading >= 0)
-    w = jnp.where(near, P.weight, 0.0)
-    s = elastic.stress(model, material, P, u)
-    return jnp.sum(w[:, None, None] * s, axis=0) / jnp.maximum(jnp.sum(w), jnp.finfo(w.dtype).tiny)
+    stress = elastic.stress(model, material, topo.points, u)
+    return _mean_ahead(_point_positions(topo), topo.points.weight, stress, tip, heading, radius)
 
 
 def grow(model, material, strength: fracture.Strength, topo: topology.Topology, cracks: crack.Cracks, u,
@@ -47,9 +54,10 @@ def grow(model, material, strength: fracture.Strength, topo: topology.Topology, 
         x, heading = cracks.tip[i], cracks.heading[i]
         ahead = fracture.exit_point(topo.nodes, topo.triangles, x, heading, tol)
         _, whole = _element_ahead(topo, ahead.triangle)
-        failure = fracture.criterion(tip_stress(model, material, topo, u, x, heading, radius), strength,
-                                     heading)
-        wide = tip_stress(model, material, topo, u, x, heading, direction_radius)
+        points, stress = _point_positions(topo), elastic.stress(model, material, topo.points, u)
+        near = _mean_ahead(points, topo.points.weight, stress, x, heading, radius)
+        wide = _mean_ahead(points, topo.points.weight, stress, x, heading, direction_radius)
+        failure = fracture.criterion(near, strength, heading)
         direction = fracture.crack_direction(wide, strength, failure.mode, heading)
         path = fracture.exit_point(topo.nodes, topo.triangles, x, direction, tol)
         target, whole_target = _element_ahead(topo, path.triangle)
