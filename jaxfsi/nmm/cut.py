@@ -11,11 +11,7 @@ without a host round trip.
 import jax
 import jax.numpy as jnp
 
-from .geometry import RULES
-
-
-def _cross(a, b):
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+from .geometry import RULES, cross
 
 
 def _clip(tri, p, normal):
@@ -63,22 +59,22 @@ def sub_triangle_points(sub, degree):
     bary, weights = RULES[degree]
     bary, weights = jnp.asarray(bary, sub.dtype), jnp.asarray(weights, sub.dtype)
     x = jnp.einsum("qk,...kc->...qc", bary, sub)
-    area = 0.5 * _cross(sub[..., 1, :] - sub[..., 0, :], sub[..., 2, :] - sub[..., 0, :])
+    area = 0.5 * cross(sub[..., 1, :] - sub[..., 0, :], sub[..., 2, :] - sub[..., 0, :])
     return x, area[..., None] * weights
 
 
 def _side(line, x):
     """> 0 left of the line p -> q (line (..., 2, 2)), < 0 right."""
     p, q = line[..., 0, :], line[..., 1, :]
-    return _cross(q - p, x - p)
+    return cross(q - p, x - p)
 
 
 def _crossing(line, a, b):
     """Where the line (2, 2) crosses the segment a-b: the fraction t in (0, 1), or -1."""
     p, q = line[0], line[1]
     d, e = q - p, b - a
-    denom = _cross(d, e)
-    t = _cross(p - a, d) / jnp.where(denom == 0, 1.0, denom)
+    denom = cross(d, e)
+    t = cross(p - a, d) / jnp.where(denom == 0, 1.0, denom)
     return jnp.where((denom != 0) & (t > 1e-12) & (t < 1 - 1e-12), t, -1.0)
 
 

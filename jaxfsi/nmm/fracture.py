@@ -21,6 +21,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .geometry import cross
+
 #: failure modes (recorded per crack segment)
 INTACT, TENSION, SHEAR = 0, 1, 2
 
@@ -113,10 +115,6 @@ def criterion(stress, strength: Strength, prefer):
     return Failure(mode, crack_direction(stress, strength, mode, prefer), jnp.maximum(tension, shear))
 
 
-def _cross(a, b):
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
 class Exit(NamedTuple):
     """Where a crack segment from a tip leaves the triangle it enters: the ``point`` (2,)
     [m] on the triangle's boundary, the ``triangle`` index, and ``found`` (False where the
@@ -139,16 +137,16 @@ def exit_point(nodes, triangles, x, direction, tol):
     ahead = x + tol * direction
     # inside (counter-clockwise): ahead is left of (or on) every edge, to round-off
     scale = jnp.sum(edge * edge, axis=-1)
-    side = _cross(edge, ahead - xy)
+    side = cross(edge, ahead - xy)
     inside = jnp.all(side >= -1e-12 * scale, axis=1)
     triangle = jnp.argmax(inside)
     found = inside[triangle]
     a, e = xy[triangle], edge[triangle]  # (3, 2)
-    denom = _cross(direction, e)  # x + s d = a + t e
+    denom = cross(direction, e)  # x + s d = a + t e
     parallel = jnp.abs(denom) <= 1e-14 * jnp.sqrt(scale[triangle])
     safe = jnp.where(parallel, 1.0, denom)
-    s = _cross(a - x, e) / safe
-    t = _cross(a - x, direction) / safe
+    s = cross(a - x, e) / safe
+    t = cross(a - x, direction) / safe
     hits = ~parallel & (t >= -1e-12) & (t <= 1 + 1e-12) & (s > tol)
     s = jnp.min(jnp.where(hits, s, jnp.inf))
     point = x + jnp.where(jnp.isfinite(s), s, 0.0) * direction
