@@ -74,8 +74,8 @@ _RULES = {
 def names(params) -> tuple[str, ...]:
     """The dotted names of every leaf of ``params`` (a :class:`Params` or a ``Material``)."""
     if isinstance(params, Material):
-        return tuple(MATERIAL_RULES)
-    solid = () if params.solid is None else tuple(f"solid.{n}" for n in MATERIAL_RULES)
+        return params.names
+    solid = () if params.solid is None else tuple(f"solid.{n}" for n in params.solid.names)
     return tuple(_RULES) + solid
 
 
@@ -128,6 +128,8 @@ def validate(params):
     for tree, table, prefix in trees:
         for name, (test, what) in table.items():
             value = getattr(tree, name)
+            if value is None:  # a material without a strength
+                continue
             ok = test(value) & jnp.isfinite(value)
             message = f"parameter {prefix}{name} must be finite and {what}"
             concrete = _concrete(ok)

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import cover, crack, dynamics, elastic, fracture, growth, topology
+from jaxfsi.nmm import cover, crack, dynamics, elastic, fracture, fracturing, growth, topology
 from jaxfsi.nmm import run as nmm_run
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
@@ -23,9 +23,9 @@ H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
 # 4 H (at 2 H and 3 H the plate's path drifts two elements off its line by the far edge: the
 # mesh's diagonals bias each step, and an edge crack's straight path is unstable in tension)
 RADIUS, DIRECTION_RADIUS = 1.5 * H, 4 * H
-STRENGTH = fracture.check_strength(1.0e6, 1.0e8, 30.0)  # shear far off: tension governs
 MODEL = elastic.SolidModel(order=0, plane="stress")
-MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0)
+# shear far off: tension governs
+MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0, t0=1.0e6, cohesion=1.0e8, phi=np.radians(30.0))
 
 
 class Specimen(NamedTuple):
@@ -78,7 +78,7 @@ def _solver(spec: Specimen):
 
     @jax.jit
     def grow(topo, cracks, u):
-        return growth.grow(MODEL, MATERIAL, STRENGTH, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
+        return growth.grow(MODEL, MATERIAL, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
 
     return solve, grow
 
@@ -88,7 +88,7 @@ def _critical(solve, topo, free, cracks):
     u, ok = solve(topo, free, 1.0)
     assert bool(ok)
     stress = growth.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
-    return STRENGTH.t0 / float(fracture.principal(stress)[0])
+    return float(MATERIAL.t0[0]) / float(fracture.principal(stress)[0])
 
 
 def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, events=60):
@@ -103,20 +103,28 @@ def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, events=60
     return topo, cracks
 
 
-def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
-    """Pulled at both ends, held against rigid motion only (at the far edge's nodes next to
-    the notch's line: the loads balance, so those supports carry nothing)."""
-    def pulls(body):
-        def traction(sign):
-            return lambda s: np.stack([0 * s, sign + 0 * s], axis=1)
+def _pulls(body, traction=1.0):
+    """The plate's ends pulled apart by ``traction`` [Pa]."""
+    def along(sign):
+        return lambda s: np.stack([0 * s, sign * traction + 0 * s], axis=1)
 
-        ends = ((1.0, 1.0), (0.0, -1.0))  # (y, direction of the pull)
-        return [nmm_run.edge_load(body, (0.0, y), (2.0, y), traction(sign)) for y, sign in ends]
+    ends = ((1.0, 1.0), (0.0, -1.0))  # (y, direction of the pull)
+    return [nmm_run.edge_load(body, (0.0, y), (2.0, y), along(sign)) for y, sign in ends]
 
-    spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], pulls)
+
+def _notched_plate():
+    """The 2 m x 1 m plate with its notch (-0.05, 0.5) -> (2 H, 0.5), pulled at both ends by a
+    unit traction, held against rigid motion only (at the far edge's nodes next to the
+    notch's line: the loads balance, so those supports carry nothing); and its critical
+    traction [Pa]."""
+    spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], _pulls)
     topo, cracks = _notch(spec, (-0.05, 0.5), (2 * H, 0.5), [[f * H, 0.5] for f in (0.25, 0.75, 1.25, 1.75)])
     solve, grow = _solver(spec)
-    critical = _critical(solve, topo, spec.free, cracks)
+    return spec, topo, cracks, solve, grow, _critical(solve, topo, spec.free, cracks)
+
+
+def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
+    spec, topo, cracks, solve, grow, critical = _notched_plate()
     for factor in (0.9, 1.1):
         t, c = _load_until_it_stops(solve, grow, topo, spec.free, cracks, factor * critical,
                                     lambda tip: tip[0] >= 2.0 - 1e-9)  # across: no static answer after
@@ -148,6 +156,42 @@ def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
     assert np.all(np.abs(grown[:, :, 0] - middle) <= H)  # on the line to the load point
     assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
     assert not bool(t.overflow) and not bool(t.unsupported)
+
+
+def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
+    """The notched plate in a dynamic run (Newmark, rho 1000 kg/m^3: a wave crosses it in 1
+    ms) under a pull ramped from 2 % of the critical traction to it in 10 ms (slow beside the
+    plate's response, so nearly quasi-static), the crack growing inside the scan: no tip
+    grows before the load reaches the critical one, and the first grows by 1.1 of it (one
+    step's ramp is 1 %, and the response lags); the crack then runs across in tension within
+    one element of the notch's line, the whole run one compiled function with every solve
+    converged and the opening across the notch's mouth growing as the plate parts."""
+    spec, _, _, _, _, critical = _notched_plate()
+    body = spec.body
+    base, t_critical = 0.02 * critical, 0.01
+    rate = (critical / base - 1.0) / t_critical
+    scene = nmm_run.make_solid_scene(
+        "notched-plate", cover=body, model=MODEL, material=MATERIAL.replace(rho=1000.0),
+        fixed=np.asarray(spec.free[:body.n_patches]) == 0, loads=_pulls(body, base),
+        scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.018, spare_patches=80, spare_elements=80,
+        cracks=[np.array([[-0.05, 0.5], [2 * H, 0.5]])], load_ramp=rate,
+        growth_rule=fracturing.GrowthRule(RADIUS, DIRECTION_RADIUS, 1e-9))
+    run = jax.jit(lambda p: nmm_run.rollout(scene, p, 180))
+    state, record = run(scene.params)
+    fs = state.fracture
+    factor = (1.0 + rate * float(fs.first_growth)) * base / critical
+    assert 1.0 <= factor <= 1.1  # measured 1.039
+    given, c = int(scene.fracture.cracks.count), fs.cracks
+    grown = np.asarray(c.segments)[given:int(c.count)]
+    assert float(c.tip[0, 0]) == pytest.approx(2.0)  # across
+    assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # measured 0.83 H
+    assert np.all(np.asarray(c.mode)[given:int(c.count)] == fracture.TENSION)
+    assert bool(np.all(np.asarray(record.info.converged))) and not bool(fs.topology.overflow)
+    opening = np.asarray(record.crack.opening[:, 0])
+    first = int(np.argmax(np.asarray(record.crack.events) > 0))
+    # parted: measured 10.2 times the opening when the crack first grew
+    assert np.all(np.isfinite(opening)) and opening[-1] > 5 * opening[first]
+    assert run._cache_size() == 1
 
 
 def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):

@@ -10,10 +10,16 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import fracture
+from jaxfsi.nmm import elastic, fracture
+
+
+def _strength(t0, cohesion, phi_deg):
+    material = elastic.Material(E=1e9, nu=0.2, rho=1.0, t0=t0, cohesion=cohesion, phi=math.radians(phi_deg))
+    return fracture.strength(material)
+
 
 # the paper's Koyna concrete: t0 = 3 MPa, C = 10 MPa, phi = 50 deg
-KOYNA = fracture.check_strength(3e6, 10e6, 50.0)
+KOYNA = _strength(3e6, 10e6, 50.0)
 
 
 def _stress(sxx, syy, sxy):
@@ -67,7 +73,7 @@ def test_pure_shear_reaches_the_tension_cut_off_first():
     at = fracture.criterion(_stress(0.0, 0.0, 1.01 * 3e6), KOYNA, jnp.array([-1.0, 1.0]))
     assert int(at.mode) == fracture.TENSION
     assert _angle_deg(at.direction) == pytest.approx(135.0, abs=1e-9)
-    no_cut_off = fracture.check_strength(1e9, 10e6, 50.0)  # shear then governs
+    no_cut_off = _strength(1e9, 10e6, 50.0)  # shear then governs
     tau_c = 10e6 * math.cos(math.radians(50.0))
     modes = [int(fracture.criterion(_stress(0.0, 0.0, f * tau_c), no_cut_off, jnp.ones(2)).mode)
              for f in (0.99, 1.01)]
@@ -90,11 +96,11 @@ def test_a_hydrostatic_state_has_finite_gradients_and_fails_only_in_tension():
 
 
 @pytest.mark.parametrize("t0, cohesion, phi, match", [
-    (0.0, 1e7, 50.0, "t0"), (3e6, -1.0, 50.0, "cohesion"), (3e6, 1e7, 90.0, "friction"),
-    (3e6, 1e7, -1.0, "friction"), (np.inf, 1e7, 50.0, "t0")])
+    (0.0, 1e7, 50.0, "t0"), (3e6, -1.0, 50.0, "cohesion"), (3e6, 1e7, 90.0, "friction angle"),
+    (3e6, 1e7, -1.0, "friction angle"), (np.inf, 1e7, 50.0, "t0")])
 def test_bad_strengths_are_refused(t0, cohesion, phi, match):
     with pytest.raises(ValueError, match=match):
-        fracture.check_strength(t0, cohesion, phi)
+        _strength(t0, cohesion, phi)
 
 
 def test_a_growth_step_crosses_one_triangle_to_its_far_edge():
@@ -156,8 +162,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
     body = cover.build_cover(mesh, np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]))
     model = elastic.SolidModel(order=0, plane="stress")
-    material = elastic.Material(E=1.0, nu=0.0, rho=1.0)
-    strength = fracture.check_strength(1.0, 10.0, 30.0)
+    material = elastic.Material(E=1.0, nu=0.0, rho=1.0, t0=1.0, cohesion=10.0, phi=math.radians(30.0))
     topo = topology.from_cover(body, model.degree, spare_elements=8, spare_patches=8)
     mouth, tip = jnp.array([-0.5, 0.5]), jnp.array([0.5, 0.5])
     first = int(np.nonzero(np.all(np.isin(mesh.triangles[body.element_triangle],
@@ -167,7 +172,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     nodes_of = np.asarray(topo.patch_node)
     node_y = np.where(nodes_of >= 0, mesh.nodes[np.maximum(nodes_of, 0), 1], 0.0)
     def grow(topo, cracks, u):
-        return growth.grow(model, material, strength, topo, cracks, u, 1e-9, 0.75, 0.75)
+        return growth.grow(model, material, topo, cracks, u, 1e-9, 0.75, 0.75)
 
     step = jax.jit(grow)
     for factor, expect in ((0.9, [[0.5, 0.5]]), (1.1, [[1.0, 0.5], [1.5, 0.5], [2.0, 0.5]])):

@@ -51,6 +51,22 @@ class Mesh:
         object.__setattr__(self, "nodes", nodes)
         object.__setattr__(self, "triangles", tri.astype(np.int64))
 
+    def crossings(self, a, b):
+        """The sorted arc-length fractions in [0, 1] of the segment a-b (2,) [m] at its ends
+        and where it crosses the mesh's edges (to round-off, 1e-12: none at an end, one at a
+        node): between two of them it lies in one triangle."""
+        a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+        p, q = self.nodes[self.triangles], self.nodes[np.roll(self.triangles, -1, axis=1)]
+        r, s = b - a, q - p
+        den = geometry.cross(r, s)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = geometry.cross(p - a, s) / den
+            v = geometry.cross(p - a, r) / den
+        hit = (np.abs(den) > 1e-12 * np.sqrt(np.sum(s * s, axis=-1)) * np.linalg.norm(r))
+        hit &= (t > 1e-12) & (t < 1 - 1e-12) & (v >= 0) & (v <= 1)
+        t = np.unique(np.concatenate([[0.0, 1.0], t[hit]]))
+        return t[np.concatenate([[True], np.diff(t) > 1e-12])]  # a crossing at a node counted once
+
 
 def structured_mesh(lower, upper, size, *, origin=(0.0, 0.0)) -> Mesh:
     """Right triangles of side ``size`` [m] on the grid ``origin + (i, j) size``, covering

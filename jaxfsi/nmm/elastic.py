@@ -29,6 +29,9 @@ MATERIAL_RULES = {
     "rho": (lambda v: v > 0, "positive (density [kg/m^3])"),
     "damping": (lambda v: v >= 0, "non-negative (mass-proportional damping rate [1/s])"),
     "gravity": (lambda v: v == v, "finite"),
+    "t0": (lambda v: v > 0, "positive (tensile strength [Pa])"),
+    "cohesion": (lambda v: v > 0, "positive (cohesion [Pa])"),
+    "phi": (lambda v: (v >= 0) & (v < 0.5 * np.pi), "in [0, pi/2) (friction angle [rad])"),
 }
 
 
@@ -36,15 +39,21 @@ class Material(eqx.Module):
     """Differentiable solid parameters, one entry per material: E (n,) [Pa], nu (n,)
     Poisson's ratio [-], rho (n,) [kg/m^3], damping (n,) [1/s]: the rate a of Rayleigh
     mass-proportional damping C = a M (each mode's amplitude decays as exp(-a t / 2);
-    used where the model has ``damping=True``); gravity (2,) [m/s^2]."""
+    used where the model has ``damping=True``); gravity (2,) [m/s^2]; for a body that may
+    crack, its strength per material: tensile strength t0 [Pa], cohesion [Pa] and friction
+    angle phi [rad] (None, and no leaves, otherwise)."""
 
     E: jax.Array
     nu: jax.Array
     rho: jax.Array
     damping: jax.Array
     gravity: jax.Array
+    t0: jax.Array | None
+    cohesion: jax.Array | None
+    phi: jax.Array | None
 
-    def __init__(self, *, E, nu, rho, damping=0.0, gravity=(0.0, 0.0), dtype=None):
+    def __init__(self, *, E, nu, rho, damping=0.0, gravity=(0.0, 0.0), t0=None, cohesion=None, phi=None,
+                 dtype=None):
         dtype = dtype or jnp.result_type(float)
         E, nu, rho = (np.atleast_1d(np.asarray(v, np.float64)) for v in (E, nu, rho))
         damping = np.broadcast_to(np.asarray(damping, np.float64), E.shape)
@@ -52,11 +61,24 @@ class Material(eqx.Module):
             raise ValueError("E, nu and rho need one value per material")
         values = {"E": E, "nu": nu, "rho": rho, "damping": damping,
                   "gravity": np.asarray(gravity, np.float64)}
-        for name, (test, what) in MATERIAL_RULES.items():
-            if not np.all(test(values[name]) & np.isfinite(values[name])):
-                raise ValueError(f"{name} must be finite and {what}, got {values[name].tolist()}")
+        strength = {"t0": t0, "cohesion": cohesion, "phi": phi}
+        given = [v is not None for v in strength.values()]
+        if any(given) and not all(given):
+            raise ValueError("a strength needs all of t0, cohesion and phi (or none)")
+        if all(given):
+            values.update({n: np.broadcast_to(np.asarray(v, np.float64), E.shape)
+                           for n, v in strength.items()})
         for name, value in values.items():
-            setattr(self, name, jnp.asarray(value, dtype))
+            test, what = MATERIAL_RULES[name]
+            if not np.all(test(value) & np.isfinite(value)):
+                raise ValueError(f"{name} must be finite and {what}, got {value.tolist()}")
+        for name in MATERIAL_RULES:
+            setattr(self, name, jnp.asarray(values[name], dtype) if name in values else None)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names of the leaves this material has (the strength's where it has one)."""
+        return tuple(n for n in MATERIAL_RULES if getattr(self, n) is not None)
 
     def replace(self, **values) -> "Material":
         """A copy with some fields set, e.g. ``material.replace(E=1e7)`` (cast to the
@@ -179,6 +201,19 @@ def quadrature_points(cover: Cover, model: SolidModel) -> Points:
     """The simplex quadrature of every manifold element, exact for the mass integrand."""
     x, weight, element = cover.quadrature(model.degree)
     return points(cover, x, element, weight)
+
+
+def spare_points(P: Points, n_elements, spare, per_element):
+    """``P`` followed by ``per_element`` zero-weight points for each spare element."""
+    n = spare * per_element
+    if n == 0:
+        return P
+    element = n_elements + np.repeat(np.arange(spare), per_element)
+    pad = Points(
+        jnp.zeros((n, 3), P.patches.dtype), jnp.zeros((n, 3), P.w.dtype), jnp.zeros((n, 3, 2), P.w.dtype),
+        jnp.zeros((n, 3, 2), P.w.dtype), jnp.zeros((n,), P.w.dtype), jnp.zeros((n,), P.material.dtype),
+        jnp.asarray(element, P.element.dtype))
+    return jax.tree.map(lambda a, b: jnp.concatenate([a, b]), P, pad)
 
 
 def probe(cover: Cover, x) -> Points:

@@ -19,7 +19,6 @@ import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
-import numpy as np
 
 from .geometry import cross
 
@@ -35,17 +34,12 @@ class Strength(NamedTuple):
     phi: object
 
 
-def check_strength(t0, cohesion, phi_deg) -> Strength:
-    """A :class:`Strength` from concrete values (phi in degrees), refused with a clear error
-    when t0 or C is not positive and finite or phi is outside [0, 90) degrees."""
-    for name, value in (("tensile strength t0", t0), ("cohesion C", cohesion)):
-        v = np.asarray(value, np.float64)
-        if not np.all(np.isfinite(v) & (v > 0)):
-            raise ValueError(f"the {name} must be positive and finite [Pa], got {v.tolist()}")
-    phi = np.asarray(phi_deg, np.float64)
-    if not np.all(np.isfinite(phi) & (phi >= 0) & (phi < 90)):
-        raise ValueError(f"the friction angle phi must be in [0, 90) degrees, got {phi.tolist()}")
-    return Strength(t0, cohesion, np.deg2rad(phi))
+def strength(material, index=0) -> Strength:
+    """The :class:`Strength` of material ``index`` of a :class:`~jaxfsi.nmm.elastic.Material`
+    (its t0, cohesion and phi leaves, validated when it was made); refused without one."""
+    if material.t0 is None:
+        raise ValueError("the material has no strength: give it t0, cohesion and phi to let it crack")
+    return Strength(material.t0[index], material.cohesion[index], material.phi[index])
 
 
 def principal(stress):

@@ -18,12 +18,6 @@ def _element_ahead(topo: topology.Topology, triangle):
     return jnp.argmax(match), jnp.any(match)
 
 
-def _point_positions(topo: topology.Topology):
-    """Positions (n, 2) [m] of the topology's quadrature points."""
-    P = topo.points
-    return P.rel[:, 0] + topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
-
-
 def _mean_ahead(x, weight, stress, tip, heading, radius):
     d = x - tip
     near = (jnp.sum(d * d, axis=1) <= radius * radius) & (d @ heading >= 0)
@@ -35,12 +29,13 @@ def tip_stress(model, material, topo: topology.Topology, u, tip, heading, radius
     """The mean Cauchy stress (2, 2) [Pa] ahead of a tip: over the quadrature points within
     ``radius`` [m] of it on the side its ``heading`` points to, weighted by their weights."""
     stress = elastic.stress(model, material, topo.points, u)
-    return _mean_ahead(_point_positions(topo), topo.points.weight, stress, tip, heading, radius)
+    x = topology.positions(topo, topo.points)
+    return _mean_ahead(x, topo.points.weight, stress, tip, heading, radius)
 
 
-def grow(model, material, strength: fracture.Strength, topo: topology.Topology, cracks: crack.Cracks, u,
-         tol, radius, direction_radius):
-    """One growth event at most per tip: whether and in which mode from :func:`tip_stress`
+def grow(model, material, topo: topology.Topology, cracks: crack.Cracks, u, tol, radius, direction_radius):
+    """One growth event at most per tip, the strength that of the element ahead's material
+    (:func:`.fracture.strength`): whether and in which mode from :func:`tip_stress`
     within ``radius`` [m] (the stress at the tip, a small radius), the direction from it
     within ``direction_radius`` (a wider, non-local mean, as Wells & Sluys 2001 take the
     direction: one element's stress swings with the mesh's asymmetry and turns a mode-I
@@ -53,8 +48,10 @@ def grow(model, material, strength: fracture.Strength, topo: topology.Topology, 
         topo, cracks, u, composed = carry
         x, heading = cracks.tip[i], cracks.heading[i]
         ahead = fracture.exit_point(topo.nodes, topo.triangles, x, heading, tol)
-        _, whole = _element_ahead(topo, ahead.triangle)
-        points, stress = _point_positions(topo), elastic.stress(model, material, topo.points, u)
+        slot, whole = _element_ahead(topo, ahead.triangle)
+        strength = fracture.strength(material, topo.element_material[slot])
+        points = topology.positions(topo, topo.points)
+        stress = elastic.stress(model, material, topo.points, u)
         near = _mean_ahead(points, topo.points.weight, stress, x, heading, radius)
         wide = _mean_ahead(points, topo.points.weight, stress, x, heading, direction_radius)
         failure = fracture.criterion(near, strength, heading)

@@ -22,27 +22,30 @@ import numpy as np
 
 from .. import params as params_mod
 from ..scan import checkpointed_scan
-from . import cg, coarse, dynamics, elastic, geometry, recycle
+from . import cg, coarse, dynamics, elastic, fracturing, geometry, recycle
 from .cover import Cover
 
 
 @dataclasses.dataclass(frozen=True)
 class SolidStructure:
     """What is fixed at trace time (the jit key): model, time scheme (None: static),
-    solver options, patch count, probe names."""
+    solver options, patch count, probe names, and the rate [1/s] of the point loads' ramp:
+    they scale by 1 + load_ramp t (an overload analysis)."""
 
     model: elastic.SolidModel
     scheme: dynamics.Newmark | None
     options: dynamics.SolverOptions
     n_patches: int
     probe_names: tuple[str, ...]
+    load_ramp: float = 0.0
 
 
 class SolidScene(eqx.Module):
     """A built solid scene: quadrature (simplex integration of every manifold element),
     ``free`` DOF mask (n_patches, k), point loads (``load_points``, ``load_forces`` (n, 2)
     [N/m]), ``probes`` (one point per name in ``structure.probe_names``), initial
-    displacement/velocity (n_patches, k), ``params`` (:class:`elastic.Material`)."""
+    displacement/velocity (n_patches, k), ``params`` (:class:`elastic.Material`); with cracks
+    that grow, their :class:`fracturing.Fracture` (None: none, and no fracture op traced)."""
 
     name: str = eqx.field(static=True)
     structure: SolidStructure = eqx.field(static=True)
@@ -58,6 +61,7 @@ class SolidScene(eqx.Module):
     u0: jax.Array
     v0: jax.Array
     params: elastic.Material
+    fracture: fracturing.Fracture | None
     dt: float = eqx.field(static=True)
     t_end: float = eqx.field(static=True)
     save_every: int = eqx.field(static=True)
@@ -81,15 +85,8 @@ def edge_load(cover: Cover, a, b, traction):
     split where it crosses mesh edges and each piece integrated by 2-point Gauss, so the
     work on the piecewise-linear weight functions is exact for a linear traction."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    nodes, tri = cover.mesh.nodes, cover.mesh.triangles
-    p, q = nodes[tri], nodes[np.roll(tri, -1, axis=1)]
-    r, s = b - a, q - p
-    den = geometry.cross(r, s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = geometry.cross(p - a, s) / den
-        v = geometry.cross(p - a, r) / den
-    hit = (np.abs(den) > 0) & (t > 0) & (t < 1) & (v >= 0) & (v <= 1)
-    cuts = np.unique(np.concatenate([[0.0, 1.0], t[hit]]))
+    r = b - a
+    cuts = cover.mesh.crossings(a, b)
     g = 0.5 / math.sqrt(3.0)
     mid, half = 0.5 * (cuts[1:] + cuts[:-1]), 0.5 * (cuts[1:] - cuts[:-1])
     s = np.concatenate([mid - 2 * g * half, mid + 2 * g * half])
@@ -108,7 +105,8 @@ def rigid_modes(cover: Cover, model: elastic.SolidModel):
 def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: elastic.Material,
                      fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
                      u0=None, v0=None, save_every=None, metrics=None, info=None, spare_patches=0,
-                     spare_elements=0, coarse_groups="auto") -> SolidScene:
+                     spare_elements=0, coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64,
+                     load_ramp=0.0) -> SolidScene:
     """Assemble a solid scene.
 
     Args:
@@ -121,7 +119,12 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         a crack will split off (masked: their DOFs fixed at zero, their quadrature
         weights zero), so that growing a crack never changes an array's shape.
       coarse_groups: aggregates of the two-level preconditioner ("auto": one per 8 patches,
-        at most 1200 coarse DOFs, :func:`coarse.auto_groups`; 0: block Jacobi alone).
+        at most 1200 coarse DOFs, :func:`coarse.auto_groups`; 0: block Jacobi alone; none
+        where cracks grow).
+      cracks: polylines (k >= 2, 2) [m] that grow from their last vertex in the step by
+        ``growth_rule`` (a :class:`fracturing.GrowthRule`; the material needs a strength),
+        into the spare capacity, with room for ``crack_capacity`` segments.
+      load_ramp: the point loads scale by 1 + load_ramp t [1/s] (0: constant).
     """
     if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
             and spare_patches >= 0 and spare_elements >= 0):
@@ -137,6 +140,18 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
             raise ValueError("the constraints leave the body free to move (a rigid-body mode is "
                              "unconstrained): fix more DOFs for a static solve")
     options = options or dynamics.SolverOptions()
+    if not (math.isfinite(load_ramp) and load_ramp >= 0):
+        raise ValueError(f"load_ramp must be a non-negative rate [1/s], got {load_ramp}")
+    fracture = None
+    if len(cracks):
+        if scheme is None:
+            raise ValueError("cracks grow in a dynamic scene only: give it a time scheme")
+        if growth_rule is None or material.t0 is None:
+            raise ValueError("growing cracks need a growth_rule and a material with a strength (t0, "
+                             "cohesion, phi)")
+        fracture = fracturing.prepare(cover, model, cracks, growth_rule, spare_elements=spare_elements,
+                                      spare_patches=spare_patches, crack_capacity=crack_capacity)
+        coarse_groups = 0
     if scheme is not None:
         if dt is None or not dt > 0 or t_end is None or not t_end > 0:
             raise ValueError(f"a dynamic scene needs positive dt and t_end, got {dt}, {t_end}")
@@ -151,7 +166,8 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     names = tuple(n for n, _ in probes)
     probe_x = np.array([p for _, p in probes], np.float64).reshape(-1, 2)
     n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
-    structure = SolidStructure(model, scheme, options, cover.n_patches + spare_patches, names)
+    structure = SolidStructure(model, scheme, options, cover.n_patches + spare_patches, names,
+                               float(load_ramp))
 
     def padded(values):
         values = np.zeros((cover.n_patches, k)) if values is None else np.asarray(values, np.float64)
@@ -163,33 +179,23 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     if not (isinstance(coarse_groups, int) and coarse_groups >= 0):
         raise ValueError(f"coarse_groups must be 'auto' or a non-negative integer, got {coarse_groups!r}")
     agg = coarse.aggregates(cover, k, coarse_groups, spare_patches) if coarse_groups else None
-    elements = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), int)])
+    if fracture is None:
+        elements = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), int)])
+        quadrature = elastic.spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
+                                          spare_elements, 4 * len(geometry.RULES[model.degree][1]))
+        pattern = elastic.pattern(elements, cover.n_patches + spare_patches)
+    else:  # the cracked topology's; no pattern (it changes as the cracks grow)
+        elements, quadrature, pattern = fracture.topology.element_patches, fracture.topology.points, None
     return SolidScene(
-        name=name, structure=structure, cover=cover,
-        quadrature=spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
-                                 spare_elements, 4 * len(geometry.RULES[model.degree][1])),
+        name=name, structure=structure, cover=cover, quadrature=quadrature,
         elements=jnp.asarray(elements, jnp.int32),
         free=jnp.asarray(free, dtype), load_points=elastic.probe(cover, load_x),
         load_forces=jnp.asarray(load_f, dtype), probes=elastic.probe(cover, probe_x),
-        aggregates=agg, pattern=elastic.pattern(elements, cover.n_patches + spare_patches),
-        u0=padded(u0), v0=padded(v0),
-        params=material, dt=dt, t_end=t_end,
+        aggregates=agg, pattern=pattern, u0=padded(u0), v0=padded(v0),
+        params=material, fracture=fracture, dt=dt, t_end=t_end,
         save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
         info=tuple((info or {}).items()),
     )
-
-
-def spare_points(P: elastic.Points, n_elements, spare, per_element):
-    """``P`` followed by ``per_element`` zero-weight points for each spare element."""
-    n = spare * per_element
-    if n == 0:
-        return P
-    element = n_elements + np.repeat(np.arange(spare), per_element)
-    pad = elastic.Points(
-        jnp.zeros((n, 3), P.patches.dtype), jnp.zeros((n, 3), P.w.dtype), jnp.zeros((n, 3, 2), P.w.dtype),
-        jnp.zeros((n, 3, 2), P.w.dtype), jnp.zeros((n,), P.w.dtype), jnp.zeros((n,), P.material.dtype),
-        jnp.asarray(element, P.element.dtype))
-    return jax.tree.map(lambda a, b: jnp.concatenate([a, b]), P, pad)
 
 
 def patches_on(cover: Cover, a, b, tol=1e-9):
@@ -204,19 +210,21 @@ def patches_on(cover: Cover, a, b, tol=1e-9):
 
 
 class Record(NamedTuple):
-    """Per step: t [s], probe displacements (n_probes, 2) [m], energy [J/m], and the
-    step's :class:`dynamics.StepInfo`."""
+    """Per step: t [s], probe displacements (n_probes, 2) [m], energy [J/m], the step's
+    :class:`dynamics.StepInfo` and, where cracks grow, their :class:`fracturing.CrackRecord`."""
 
     t: jax.Array
     probes: jax.Array
     energy: jax.Array
     info: dynamics.StepInfo
+    crack: fracturing.CrackRecord | None = None
 
 
 class State(NamedTuple):
     solid: dynamics.SolidState
     step: jax.Array
     t: jax.Array
+    fracture: fracturing.FractureState | None = None
 
 
 def _lumped(S: SolidStructure, scene, params):
@@ -225,12 +233,14 @@ def _lumped(S: SolidStructure, scene, params):
     return None
 
 
-def external_force(scene: SolidScene, params):
-    """Gravity plus the scene's point loads, as generalised forces (n_patches, k)."""
+def external_force(scene: SolidScene, params, t=0.0):
+    """Gravity plus the scene's point loads at time t [s] (ramped, ``load_ramp``), as
+    generalised forces (n_patches, k)."""
     S = scene.structure
     f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
     if scene.load_forces.shape[0]:
-        f = f + elastic.nodal_force(S.model, scene.load_points, scene.load_forces.astype(f.dtype),
+        ramp = 1.0 + S.load_ramp * t if S.load_ramp else 1.0
+        f = f + elastic.nodal_force(S.model, scene.load_points, ramp * scene.load_forces.astype(f.dtype),
                                     S.n_patches)
     return f
 
@@ -247,11 +257,11 @@ def carried_energy(scene: SolidScene, params, solid: dynamics.SolidState, prebui
     return e
 
 
-def _record(scene, params, state, f_ext, lumped, info, prebuilt=None):
+def _record(scene, params, state, f_ext, lumped, info, prebuilt=None, crack_record=None):
     S = scene.structure
     return Record(state.t, elastic.displacement(S.model, scene.probes, state.solid.u),
                   dynamics.energy(S.model, params, scene.quadrature, state.solid, f_ext, lumped,
-                                  scene.elements, prebuilt), info)
+                                  scene.elements, prebuilt), info, crack_record)
 
 
 def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> State:
@@ -282,8 +292,14 @@ def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> St
     basis = None
     if S.model.kinematics == "linear" and S.options.recycle:
         basis = recycle.empty(S.options.recycle, scene.u0)
+    fs = None
+    if scene.fracture is not None:
+        fr = scene.fracture
+        system = prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype), added)
+        fs = fracturing.FractureState(fr.topology, fr.cracks, scene.free, system,
+                                      -jnp.ones((), scene.u0.dtype))
     return State(dynamics.SolidState(scene.u0, scene.v0, a0, basis), jnp.int32(0),
-                 jnp.zeros((), scene.u0.dtype))
+                 jnp.zeros((), scene.u0.dtype), fs)
 
 
 def prebuilt_system(scene: SolidScene, params, dt, added=None):
@@ -302,19 +318,33 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None):
 
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
-    :func:`prebuilt_system` for this dt and ``added`` (optional); ``extra_force``
-    (n_patches, k): loads of this step on top of the scene's (a coupled fluid's, lagging a
-    step: ``added`` the element matrices of its added mass, :func:`dynamics.newmark_step`)."""
+    :func:`prebuilt_system` for this dt and ``added`` (optional; where cracks grow, the
+    state's own); ``extra_force`` (n_patches, k): loads of this step on top of the scene's
+    (a coupled fluid's, lagging a step: ``added`` the element matrices of its added mass,
+    :func:`dynamics.newmark_step`). Where cracks grow, a growth call follows the step
+    (:func:`fracturing.grow`)."""
     S = scene.structure
-    f_ext = external_force(scene, params)
+    fs = state.fracture
+    current = scene
+    if fs is not None:
+        current, prebuilt = fracturing.view(scene, fs), fs.system
+    t = state.t + dt
+    f_ext = external_force(current, params, t)
     if extra_force is not None:
         f_ext = f_ext + extra_force
-    lumped = _lumped(S, scene, params)
-    solid, info = dynamics.newmark_step(S.model, S.scheme, params, scene.quadrature, scene.elements,
-                                        scene.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
-                                        scene.aggregates, added, scene.pattern)
-    new = State(solid, state.step + 1, state.t + dt)
-    return new, _record(scene, params, new, f_ext, lumped, info, prebuilt)
+    lumped = _lumped(S, current, params)
+    solid, info = dynamics.newmark_step(S.model, S.scheme, params, current.quadrature, current.elements,
+                                        current.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
+                                        current.aggregates, added, current.pattern)
+    crack_record = None
+    if fs is not None:
+        def rebuild(topo, free):
+            return prebuilt_system(fracturing.view(scene, fs._replace(topology=topo, free=free)), params, dt,
+                                   added)
+
+        solid, fs, crack_record = fracturing.grow(S.model, params, scene.fracture, solid, fs, t, rebuild)
+    new = State(solid, state.step + 1, t, fs)
+    return new, _record(current, params, new, f_ext, lumped, info, prebuilt, crack_record)
 
 
 def static(scene: SolidScene, params):
@@ -341,7 +371,7 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
         return state, jax.tree.map(lambda r: r[None], record)
     state = initial_state(scene, params) if state is None else state
     dt = jnp.asarray(scene.dt, scene.u0.dtype)
-    prebuilt = prebuilt_system(scene, params, dt)
+    prebuilt = prebuilt_system(scene, params, dt) if scene.fracture is None else None
     return checkpointed_scan(lambda s: step(scene, params, s, dt, prebuilt), state, n_steps, chunk=chunk,
                              record_every=record_every, checkpoint=checkpoint)
 
@@ -358,6 +388,8 @@ def _compiled(S: SolidStructure, n: int):
 
 @jax.jit
 def _prebuilt(scene, params):
+    if scene.fracture is not None:  # the state carries its own
+        return None
     return prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype))
 
 

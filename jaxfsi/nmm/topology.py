@@ -18,14 +18,14 @@ import numpy as np
 
 from . import cut, elastic, geometry
 from .cover import Cover
-from .run import spare_points
 
 WHOLE, CLIPPED = -1, -2
 
 
 class Topology(eqx.Module):
     """Element slots (E): ``element_triangle`` (-1 unused), ``element_piece``,
-    ``element_line`` (E, 2, 2) [m], ``element_patches`` (E, 3), ``element_material``;
+    ``element_line`` (E, 2, 2) [m], ``element_partner`` (E,) (a cut slot's piece 1, else
+    -1), ``element_patches`` (E, 3), ``element_material``;
     ``patch_node`` (P,) (-1 unused); ``points`` (E * per_slot quadrature points, slot e's
     at [e per_slot, (e + 1) per_slot)); the counts in use; ``overflow`` (a cut found no
     spare element or patch) and ``unsupported`` (a cut of an element that is not a whole
@@ -34,6 +34,7 @@ class Topology(eqx.Module):
     element_triangle: jax.Array
     element_piece: jax.Array
     element_line: jax.Array
+    element_partner: jax.Array
     element_patches: jax.Array
     element_material: jax.Array
     patch_node: jax.Array
@@ -67,7 +68,7 @@ def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: in
     material = np.concatenate([cover.element_material, np.zeros(spare_elements, np.int64)])
     real = elastic.points(cover, x[:n_el].reshape(-1, 2), np.repeat(np.arange(n_el), per_slot),
                           w[:n_el].reshape(-1))
-    points = spare_points(real, n_el, spare_elements, per_slot)
+    points = elastic.spare_points(real, n_el, spare_elements, per_slot)
     corners = cover.mesh.nodes[cover.mesh.triangles[cover.element_triangle]]  # (ne, 3, 2)
     full = 0.5 * np.abs(geometry.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
     whole = np.abs(cover.element_area() - full) <= 1e-12 * full
@@ -78,7 +79,8 @@ def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: in
     dtype = jnp.result_type(float)
     return Topology(
         jnp.asarray(triangle, jnp.int32), jnp.asarray(piece, jnp.int32), jnp.zeros((E, 2, 2), dtype),
-        jnp.asarray(patches, jnp.int32), jnp.asarray(material, jnp.int32), jnp.asarray(patch_node, jnp.int32),
+        jnp.full(E, -1, jnp.int32), jnp.asarray(patches, jnp.int32), jnp.asarray(material, jnp.int32),
+        jnp.asarray(patch_node, jnp.int32),
         points, jnp.int32(n_el), jnp.int32(cover.n_patches), jnp.zeros((), bool), jnp.zeros((), bool),
         jnp.asarray(cover.mesh.nodes, dtype), jnp.asarray(cover.mesh.triangles, jnp.int32),
         jnp.asarray(cover.weights, dtype), per_slot, degree)
@@ -126,6 +128,7 @@ def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
     piece = piece.at[slot2].set(1, mode="drop")
     lines = topo.element_line.at[element].set(jnp.where(do, line, topo.element_line[element]))
     lines = lines.at[slot2].set(line, mode="drop")
+    partner = topo.element_partner.at[element].set(jnp.where(do, second, topo.element_partner[element]))
     triangle = topo.element_triangle.at[slot2].set(t, mode="drop")
     element_patches = topo.element_patches.at[slot2].set(patches, mode="drop")
     element_material = topo.element_material.at[slot2].set(material, mode="drop")
@@ -168,7 +171,23 @@ def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
     # the quadrature's patch indices follow the elements'
     slot_of_point = topo.points.element
     points = eqx.tree_at(lambda P_: P_.patches, points, element_patches[slot_of_point])
-    return Topology(triangle, piece, lines, element_patches, element_material, patch_node, points,
+    return Topology(triangle, piece, lines, partner, element_patches, element_material, patch_node, points,
                     topo.n_elements + do.astype(topo.n_elements.dtype), n_patches, overflow,
                     topo.unsupported | (when & ~cuttable), topo.nodes, topo.triangles, topo.weights,
                     topo.per_slot, topo.degree), source
+
+
+def positions(topo: Topology, P: elastic.Points):
+    """Positions (n, 2) [m] of points in the topology's elements."""
+    return P.rel[:, 0] + topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
+
+
+def relocate(topo: Topology, P: elastic.Points) -> elastic.Points:
+    """Points located on the host in the uncut cover (a load, a probe, a virtual particle's
+    foot) moved into the pieces the step's cuts have made: into its slot's piece 1 where
+    the point lies right of the cut line, and their patches the elements' current ones."""
+    slot = P.element
+    partner, line = topo.element_partner[slot], topo.element_line[slot]
+    right = geometry.cross(line[:, 1] - line[:, 0], positions(topo, P) - line[:, 0]) < 0
+    slot = jnp.where((partner >= 0) & right, partner, slot).astype(P.element.dtype)
+    return eqx.tree_at(lambda p: (p.patches, p.element), P, (topo.element_patches[slot], slot))
