@@ -412,13 +412,15 @@ class Result(NamedTuple):
     ``frames`` (a list of ``(t, x, p, active)`` numpy snapshots of the fluid),
     ``records`` (numpy arrays of every observer, every step) and, in a coupled scene,
     ``solid_frames`` (a list of ``(t, u)`` snapshots of the solid's patch DOFs, taken with
-    ``frames``)."""
+    ``frames``); where cracks grow, ``crack_frames`` (``(t, u, topology, cracks)`` on the
+    host, taken with the solid's frames)."""
 
     summary: dict
     final: State
     frames: list
     records: dict
     solid_frames: list = []
+    crack_frames: list = []
 
 
 def check_state(scene: Scene, state: State) -> None:

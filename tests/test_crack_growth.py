@@ -9,13 +9,12 @@ crack runs from the notch toward the load point."""
 
 from typing import NamedTuple
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import cover, crack, dynamics, elastic, fracture, fracturing, growth, topology
+from jaxfsi.nmm import cover, dynamics, elastic, fracture, fracturing, growth, topology
 from jaxfsi.nmm import run as nmm_run
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
@@ -23,6 +22,7 @@ H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
 # 4 H (at 2 H and 3 H the plate's path drifts two elements off its line by the far edge: the
 # mesh's diagonals bias each step, and an edge crack's straight path is unstable in tension)
 RADIUS, DIRECTION_RADIUS = 1.5 * H, 4 * H
+RULE = fracturing.GrowthRule(RADIUS, DIRECTION_RADIUS, 1e-9)
 MODEL = elastic.SolidModel(order=0, plane="stress")
 # shear far off: tension governs
 MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0, t0=1.0e6, cohesion=1.0e8, phi=np.radians(30.0))
@@ -30,7 +30,6 @@ MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0, t0=1.0e6, cohesion=1.0e8, 
 
 class Specimen(NamedTuple):
     body: cover.Cover
-    topo: topology.Topology
     free: jax.Array
     load: elastic.Points
     forces: jax.Array
@@ -43,7 +42,6 @@ def _specimen(width, height, supports, loads, spare=80):
     (n, 2)) [N/m]."""
     mesh = cover.structured_mesh((0.0, 0.0), (width, height), H)
     body = cover.build_cover(mesh, np.array([[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]]))
-    topo = topology.from_cover(body, MODEL.degree, spare_elements=spare, spare_patches=spare)
     P = body.n_patches + spare
     node = body.mesh.nodes[body.patch_node]
     fixed = np.zeros((P, 2), bool)
@@ -53,16 +51,16 @@ def _specimen(width, height, supports, loads, spare=80):
     pairs = loads(body)
     x = np.concatenate([np.reshape(p, (-1, 2)) for p, _ in pairs])
     f = np.concatenate([np.reshape(q, (-1, 2)) for _, q in pairs])
-    return Specimen(body, topo, free, elastic.probe(body, x), jnp.asarray(f), P)
+    return Specimen(body, free, elastic.probe(body, x), jnp.asarray(f), P)
 
 
-def _notch(spec: Specimen, mouth, tip, inside):
-    """The notch mouth -> tip, cut in the step through the triangles holding ``inside``."""
-    mouth, tip = jnp.asarray(mouth, float), jnp.asarray(tip, float)
-    topo = spec.topo
-    for e in spec.body.locate(np.asarray(inside)):
-        topo, _ = topology.apply_cut(topo, int(e), mouth, tip)
-    return topo, crack.from_polylines([np.array([mouth, tip])], capacity=64)
+def _notch(spec: Specimen, mouth, tip):
+    """The topology with the notch mouth -> tip cut in the step, the cracks, and the free
+    mask of its patches (those it split off free like the ones they came from)."""
+    spare = spec.P - spec.body.n_patches
+    fr = fracturing.prepare(spec.body, MODEL, [np.array([mouth, tip])], RULE, spare_elements=spare,
+                            spare_patches=spare, crack_capacity=64)
+    return fr.topology, fr.cracks, spec.free[fr.source]
 
 
 def _solver(spec: Specimen):
@@ -70,8 +68,7 @@ def _solver(spec: Specimen):
 
     @jax.jit
     def solve(topo, free, scale):
-        points = eqx.tree_at(lambda p: p.patches, spec.load, topo.element_patches[spec.load.element])
-        f = elastic.nodal_force(MODEL, points, scale * spec.forces, spec.P)
+        f = elastic.nodal_force(MODEL, topology.relocate(topo, spec.load), scale * spec.forces, spec.P)
         u, info = dynamics.static_solve(MODEL, MATERIAL, topo.points, topo.element_patches, free, f,
                                         jnp.zeros((spec.P, 2)), options)
         return u, info.converged
@@ -91,16 +88,29 @@ def _critical(solve, topo, free, cracks):
     return float(MATERIAL.t0[0]) / float(fracture.principal(stress)[0])
 
 
-def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, events=60):
-    """Solve and grow under a fixed load until no tip grows or ``done(tip)``."""
+def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, rising=False, events=60):
+    """Solve and grow under the load ``scale`` until ``done(tip)`` or the tip stops; with
+    ``rising`` (load control), a tip that stops gets the load at which it grows again (the
+    stress ahead reaching t0, by linearity) and runs on. Returns the topology, the cracks
+    and the largest load."""
+    top = scale
     for _ in range(events):
         u, ok = solve(topo, free, scale)
         assert bool(ok)
-        topo, cracks, u, source, grew = grow(topo, cracks, u)
-        free = free[source]
-        if not bool(grew[0]) or done(np.asarray(cracks.tip[0])):
+        grown, more, _, source, grew = grow(topo, cracks, u)
+        if not bool(grew[0]):
+            if not rising:
+                break
+            stress = growth.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+            s1 = float(fracture.principal(stress)[0])
+            assert s1 > 0
+            scale = scale * 1.001 * float(MATERIAL.t0[0]) / s1
+            top = max(top, scale)
+            continue
+        topo, cracks, free = grown, more, free[source]
+        if done(np.asarray(cracks.tip[0])):
             break
-    return topo, cracks
+    return topo, cracks, top
 
 
 def _pulls(body, traction=1.0):
@@ -118,25 +128,26 @@ def _notched_plate():
     notch's line: the loads balance, so those supports carry nothing); and its critical
     traction [Pa]."""
     spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], _pulls)
-    topo, cracks = _notch(spec, (-0.05, 0.5), (2 * H, 0.5), [[f * H, 0.5] for f in (0.25, 0.75, 1.25, 1.75)])
+    topo, cracks, free = _notch(spec, (-0.05, 0.5), (2 * H, 0.5))
     solve, grow = _solver(spec)
-    return spec, topo, cracks, solve, grow, _critical(solve, topo, spec.free, cracks)
+    return spec, topo, cracks, free, solve, grow, _critical(solve, topo, free, cracks)
 
 
 def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
-    spec, topo, cracks, solve, grow, critical = _notched_plate()
-    for factor in (0.9, 1.1):
-        t, c = _load_until_it_stops(solve, grow, topo, spec.free, cracks, factor * critical,
-                                    lambda tip: tip[0] >= 2.0 - 1e-9)  # across: no static answer after
-        if factor < 1:
-            assert int(c.count) == int(cracks.count)
-    assert float(c.tip[0, 0]) == pytest.approx(2.0)  # across
+    spec, topo, cracks, free, solve, grow, critical = _notched_plate()
+    # across but the last element (a one-element ligament is a hinge of the constant cover:
+    # no static answer after it; the dynamic run below cuts it and releases the pieces)
+    across = lambda tip: tip[0] >= 2.0 - H - 1e-9  # noqa: E731
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 0.9 * critical, across)
+    assert int(c.count) == int(cracks.count)
+    t, c, top = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * critical, across, rising=True)
+    assert top == 1.1 * critical  # it ran on under the load it started at
+    assert float(c.tip[0, 0]) >= 2.0 - H - 1e-9
     grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
     assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # within one element of the notch's line
     assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
     assert not bool(t.overflow) and not bool(t.unsupported)
     assert solve._cache_size() == 1 and grow._cache_size() == 1
-    _pieces_move_apart_as_free_bodies(t, c, spec.load, 1.1 * critical * spec.forces, spec.P)
 
 
 def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
@@ -145,12 +156,13 @@ def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
     length, middle = 37 * H, 18.5 * H
     spec = _specimen(length, 1.0, [((0.0, 0.0), (0, 1)), ((length, 0.0), (1,))],
                      lambda body: [(np.array([[middle, 1.0]]), np.array([[0.0, -1.0]]))])
-    topo, cracks = _notch(spec, (middle, -0.05), (middle, 2 * H),
-                          [[middle + dx, f * H] for f in (0.5, 1.5) for dx in (-0.02, 0.02)])
+    topo, cracks, free = _notch(spec, (middle, -0.05), (middle, 2 * H))
     solve, grow = _solver(spec)
-    critical = _critical(solve, topo, spec.free, cracks)
-    t, c = _load_until_it_stops(solve, grow, topo, spec.free, cracks, 1.1 * critical,
-                                lambda tip: tip[1] >= 1.0 - 1e-9)
+    critical = _critical(solve, topo, free, cracks)
+    # load control: the crack stops where it enters the beam's compressed side, and runs on
+    # as the load rises (to 2.08 of the critical, measured)
+    t, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * critical,
+                                   lambda tip: tip[1] >= 1.0 - H - 1e-9, rising=True)
     grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
     assert float(c.tip[0, 1]) >= 0.5  # up past mid-depth, toward the load
     assert np.all(np.abs(grown[:, :, 0] - middle) <= H)  # on the line to the load point
@@ -165,8 +177,9 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     grows before the load reaches the critical one, and the first grows by 1.1 of it (one
     step's ramp is 1 %, and the response lags); the crack then runs across in tension within
     one element of the notch's line, the whole run one compiled function with every solve
-    converged and the opening across the notch's mouth growing as the plate parts."""
-    spec, _, _, _, _, critical = _notched_plate()
+    converged and the opening across the notch's mouth growing as the plate parts; released,
+    its two pieces move apart as free bodies."""
+    spec, _, _, _, _, _, critical = _notched_plate()
     body = spec.body
     base, t_critical = 0.02 * critical, 0.01
     rate = (critical / base - 1.0) / t_critical
@@ -175,7 +188,7 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
         fixed=np.asarray(spec.free[:body.n_patches]) == 0, loads=_pulls(body, base),
         scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.018, spare_patches=80, spare_elements=80,
         cracks=[np.array([[-0.05, 0.5], [2 * H, 0.5]])], load_ramp=rate,
-        growth_rule=fracturing.GrowthRule(RADIUS, DIRECTION_RADIUS, 1e-9))
+        growth_rule=RULE)
     run = jax.jit(lambda p: nmm_run.rollout(scene, p, 180))
     state, record = run(scene.params)
     fs = state.fracture
@@ -192,6 +205,8 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     # parted: measured 10.2 times the opening when the crack first grew
     assert np.all(np.isfinite(opening)) and opening[-1] > 5 * opening[first]
     assert run._cache_size() == 1
+    final = (1.0 + rate * 180 * 1e-4) * base * spec.forces
+    _pieces_move_apart_as_free_bodies(fs.topology, c, spec.load, final, spec.P)
 
 
 def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
@@ -200,8 +215,7 @@ def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
     the crack), so the two pieces move apart as free bodies."""
     used = np.asarray(topo.patch_node) >= 0
     free = jnp.asarray(np.repeat(used[:, None], 2, axis=1), float)
-    points = eqx.tree_at(lambda p: p.patches, load, topo.element_patches[load.element])
-    f = elastic.nodal_force(MODEL, points, forces, P)
+    f = elastic.nodal_force(MODEL, topology.relocate(topo, load), forces, P)
     dt = 1e-5
     scheme = dynamics.AVERAGE_ACCELERATION
 

@@ -184,3 +184,25 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
         assert bool(grew[0]) == (factor > 1)
     assert not bool(t.overflow) and not bool(t.unsupported) and int(c.count) == 4
     assert np.all(np.asarray(c.mode)[1:4] == fracture.TENSION)
+
+
+@pytest.mark.parametrize("tilt_deg", [5.0, -12.0, 30.0])
+def test_a_tension_crack_inclined_to_a_uniaxial_load_turns_back_toward_normal_to_it(tilt_deg):
+    """sigma_yy = t0 uniaxial; a crack heading at ``tilt`` from the x-axis kinks by
+    theta = -atan(2 tan(tilt)) / 2 (the principal axes of its tip's stress with the component
+    along the crack taken out): back onto the line normal to the load but for |tilt|^3 (so a
+    path converges onto it within a few segments). A mode-I tip (no shear on its line) and
+    one closed by compression run on straight whatever the stress along the crack."""
+    tilt = math.radians(tilt_deg)
+    heading = jnp.array([math.cos(tilt), math.sin(tilt)])
+    stress = _stress(0.0, 1.01 * 3e6, 0.0)
+    theta = float(fracture.kink_angle(stress, heading))
+    assert theta == pytest.approx(-0.5 * math.atan(2.0 * math.tan(tilt)), abs=1e-12)
+    assert abs(tilt + theta) <= abs(tilt) ** 3
+    at = fracture.criterion(stress, KOYNA, heading)
+    assert int(at.mode) == fracture.TENSION
+    assert abs(math.atan2(float(at.direction[1]), float(at.direction[0]))) <= abs(tilt) ** 3
+    east = jnp.array([1.0, 0.0])
+    for along in (-5e6, 0.0, 8e6):  # the T-stress
+        assert float(fracture.kink_angle(_stress(along, 2e6, 0.0), east)) == 0.0
+    assert float(fracture.kink_angle(_stress(1e6, -2e6, 0.5e6), east)) == 0.0  # closed

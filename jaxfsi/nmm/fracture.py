@@ -5,7 +5,9 @@ Stresses are tension-positive, (..., 2, 2) [Pa]. With principal stresses s1 >= s
 the unit vector n1), centre c = (s1 + s2) / 2 and radius R = (s1 - s2) / 2 of Mohr's
 circle:
 
-- tension: s1 >= t0; the crack opens normal to n1 (it runs along n2);
+- tension: s1 >= t0; the crack opens normal to the major principal stress of the tip's
+  singular field (:func:`kink_angle`: straight on in mode I whatever the stress along the
+  crack);
 - shear: R >= C cos(phi) - c sin(phi), the circle touching the Mohr-Coulomb line
   tau = C - sigma_n tan(phi); the crack runs along one of the two conjugate planes at
   +-(45 deg + phi / 2) from n1 (the one nearer a preferred direction).
@@ -82,17 +84,35 @@ def _toward(v, prefer):
     return v * sign[..., None]
 
 
+def kink_angle(stress, heading):
+    """The angle [rad] (counter-clockwise from the unit ``heading`` (..., 2)) that takes a
+    crack running along ``heading`` normal to the major principal stress of its tip's
+    singular field: the stress ahead with its component along the crack (the T-stress, not
+    singular, which makes the stress ahead of a mode-I tip nearly equibiaxial and its
+    principal axes undefined) taken out, from the normal and shear tractions on the crack's
+    line, s_nn ~ K_I and s_tn ~ K_II: theta = -atan2(2 s_tn, s_nn) / 2. Straight on in mode
+    I; back onto the line normal to a uniaxial load from a crack inclined to it (where the
+    largest-hoop-stress rule's -2 K_II / K_I overshoots it twice over, and elements-long
+    segments zig-zag); straight on where s_nn <= 0."""
+    normal = jnp.stack([-heading[..., 1], heading[..., 0]], axis=-1)
+    traction = jnp.einsum("...ij,...j->...i", stress, normal)
+    k1, k2 = jnp.sum(traction * normal, axis=-1), jnp.sum(traction * heading, axis=-1)
+    opens = k1 > 0  # else no mode-I field ahead to turn the crack by: straight on
+    return jnp.where(opens, -0.5 * jnp.arctan2(2.0 * k2, jnp.where(opens, k1, 1.0)), 0.0)
+
+
 def crack_direction(stress, strength: Strength, mode, prefer):
-    """The unit direction (..., 2) a crack of ``mode`` runs in under ``stress``: normal to
-    s1 in tension, else along the conjugate Mohr-Coulomb plane nearer ``prefer``; its sense
-    along ``prefer``."""
+    """The unit direction (..., 2) a crack of ``mode`` runs in under ``stress``: in tension,
+    ``prefer`` (the tip's heading) turned by :func:`kink_angle` (normal to the major
+    principal stress of the tip's singular field); else along the conjugate Mohr-Coulomb
+    plane nearer ``prefer``, its sense along ``prefer``."""
     _, _, n1 = principal(stress)
-    n2 = jnp.stack([-n1[..., 1], n1[..., 0]], axis=-1)
     angle = 0.25 * math.pi + 0.5 * strength.phi
     plus, minus = _rotate(n1, angle), _rotate(n1, -angle)
     nearer_plus = jnp.abs(jnp.sum(plus * prefer, axis=-1)) >= jnp.abs(jnp.sum(minus * prefer, axis=-1))
-    plane = jnp.where(nearer_plus[..., None], plus, minus)
-    return _toward(jnp.where((mode == TENSION)[..., None], n2, plane), prefer)
+    plane = _toward(jnp.where(nearer_plus[..., None], plus, minus), prefer)
+    opening = _rotate(prefer, kink_angle(stress, prefer))
+    return jnp.where((mode == TENSION)[..., None], opening, plane)
 
 
 def criterion(stress, strength: Strength, prefer):

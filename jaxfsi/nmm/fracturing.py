@@ -44,11 +44,13 @@ class GrowthRule:
 
 
 class Fracture(eqx.Module):
-    """The cracked topology at t = 0, the cracks, the ``mouths`` (2 n_cracks points: each
-    crack's pair either side of the middle of its first segment inside the body) with their
-    unit ``normals`` (n_cracks, 2), and the ``rule``."""
+    """The cracked topology at t = 0 and ``source`` (P,), the patch of the uncut cover each
+    of its patches started from (map the cover's per-patch arrays with it), the cracks, the
+    ``mouths`` (2 n_cracks points: each crack's pair either side of the middle of its first
+    segment inside the body) with their unit ``normals`` (n_cracks, 2), and the ``rule``."""
 
     topology: topology.Topology
+    source: jax.Array
     cracks: crack.Cracks
     mouths: elastic.Points
     normals: jax.Array
@@ -104,6 +106,7 @@ def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule
     cracks = crack.from_polylines(lines, crack_capacity)
     topo = topology.from_cover(cover, model.degree, spare_elements, spare_patches)
     cut = jax.jit(topology.apply_cut)
+    source = jnp.arange(topo.patch_node.shape[0], dtype=jnp.int32)
     mouths, normals = [], []
     for k, line in enumerate(lines):
         inside_any = False
@@ -122,7 +125,8 @@ def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule
                 normals.append(normal)
             inside_any = True
             for e in np.unique(cover.locate(middles[inside])):
-                topo, _ = cut(topo, jnp.int32(e), jnp.asarray(a), jnp.asarray(b))
+                topo, step = cut(topo, jnp.int32(e), jnp.asarray(a), jnp.asarray(b))
+                source = source[step]
                 if bool(topo.unsupported):
                     raise ValueError(f"crack {k} crosses manifold element {int(e)} where the body's boundary "
                                      f"clips it or twice: give it vertices on element edges, away from "
@@ -132,7 +136,7 @@ def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule
     if bool(topo.overflow):
         raise CapacityError(f"spare_elements={spare_elements} or spare_patches={spare_patches} cannot hold "
                             f"the initial cracks: raise them")
-    return Fracture(topo, cracks, elastic.probe(cover, np.array(mouths)),
+    return Fracture(topo, source, cracks, elastic.probe(cover, np.array(mouths)),
                     jnp.asarray(np.array(normals), jnp.result_type(float)), rule)
 
 

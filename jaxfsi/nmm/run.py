@@ -20,9 +20,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import compiles
 from .. import params as params_mod
 from ..scan import checkpointed_scan
-from . import cg, coarse, dynamics, elastic, fracturing, geometry, recycle
+from . import cg, coarse, dynamics, elastic, fracturing, geometry, recycle, topology
+from . import crack as crack_mod
 from .cover import Cover
 
 
@@ -169,16 +171,20 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     structure = SolidStructure(model, scheme, options, cover.n_patches + spare_patches, names,
                                float(load_ramp))
 
+    # the patches the initial cracks split off start from their source's values
+    source = np.arange(cover.n_patches + spare_patches) if fracture is None else np.asarray(fracture.source)
+
     def padded(values):
         values = np.zeros((cover.n_patches, k)) if values is None else np.asarray(values, np.float64)
-        return jnp.asarray(np.concatenate([values, np.zeros((spare_patches, k))]), dtype)
+        return jnp.asarray(np.concatenate([values, np.zeros((spare_patches, k))])[source], dtype)
 
-    free = np.concatenate([~fixed, np.zeros((spare_patches, k), bool)])
+    free = np.concatenate([~fixed, np.zeros((spare_patches, k), bool)])[source]
     if coarse_groups == "auto":
         coarse_groups = coarse.auto_groups(cover.n_patches, k)
     if not (isinstance(coarse_groups, int) and coarse_groups >= 0):
         raise ValueError(f"coarse_groups must be 'auto' or a non-negative integer, got {coarse_groups!r}")
     agg = coarse.aggregates(cover, k, coarse_groups, spare_patches) if coarse_groups else None
+    load_points, probes = elastic.probe(cover, load_x), elastic.probe(cover, probe_x)
     if fracture is None:
         elements = np.concatenate([cover.element_patches, np.zeros((spare_elements, 3), int)])
         quadrature = elastic.spare_points(elastic.quadrature_points(cover, model), cover.n_elements,
@@ -186,11 +192,12 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         pattern = elastic.pattern(elements, cover.n_patches + spare_patches)
     else:  # the cracked topology's; no pattern (it changes as the cracks grow)
         elements, quadrature, pattern = fracture.topology.element_patches, fracture.topology.points, None
+        load_points, probes = (topology.relocate(fracture.topology, p) for p in (load_points, probes))
     return SolidScene(
         name=name, structure=structure, cover=cover, quadrature=quadrature,
         elements=jnp.asarray(elements, jnp.int32),
-        free=jnp.asarray(free, dtype), load_points=elastic.probe(cover, load_x),
-        load_forces=jnp.asarray(load_f, dtype), probes=elastic.probe(cover, probe_x),
+        free=jnp.asarray(free, dtype), load_points=load_points,
+        load_forces=jnp.asarray(load_f, dtype), probes=probes,
         aggregates=agg, pattern=pattern, u0=padded(u0), v0=padded(v0),
         params=material, fracture=fracture, dt=dt, t_end=t_end,
         save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
@@ -448,17 +455,21 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         compiled = _compiled(S, chunk).lower(scene, params, state, prebuilt).compile()
         compile_s = time.perf_counter() - t0
         frames = [(0.0, np.asarray(state.solid.u))]
+        crack_frames = [_crack_frame(state)] if scene.fracture is not None else []
         chunks = []
         t0 = time.perf_counter()
         progress = sys.stderr.isatty() if progress is None else progress
-        for c in range(n_chunks):
-            state, rec = compiled(scene, params, state, prebuilt)
-            rec = jax.device_get(rec)
-            _check(scene, rec, c * chunk)
-            chunks.append(rec)
-            frames.append((float(state.t), np.asarray(state.solid.u)))
-            if progress:
-                sys.stderr.write(f"\rstep {(c + 1) * chunk}/{n_steps}  t = {float(state.t):.4g} s")
+        with compiles.counting() as recompiles:
+            for c in range(n_chunks):
+                state, rec = compiled(scene, params, state, prebuilt)
+                rec = jax.device_get(rec)
+                _check(scene, rec, c * chunk)
+                chunks.append(rec)
+                frames.append((float(state.t), np.asarray(state.solid.u)))
+                if scene.fracture is not None:
+                    crack_frames.append(_crack_frame(state))
+                if progress:
+                    sys.stderr.write(f"\rstep {(c + 1) * chunk}/{n_steps}  t = {float(state.t):.4g} s")
         if progress:
             sys.stderr.write("\n")
         run_s = time.perf_counter() - t0
@@ -484,8 +495,49 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         "metrics": cg_metrics,
         "series": {},
     }
+    if state.fracture is not None:
+        _crack_summary(scene, rec.crack, state, summary, records, recompiles[0])
     if scene.metrics is not None:
         metrics, series = scene.metrics(scene, records, state, frames)
         summary["metrics"].update(metrics)
-        summary["series"] = series
-    return Result(summary, state, frames, records)
+        summary["series"].update(series)
+    return Result(summary, state, frames, records, crack_frames=crack_frames if S.scheme else [])
+
+
+def _crack_frame(state: State):
+    """``(t, u, topology, cracks)`` on the host: a snapshot of a cracking run."""
+    fs = jax.device_get(state.fracture)
+    return float(state.t), np.asarray(state.solid.u), fs.topology, fs.cracks
+
+
+def _crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, records, recompiles):
+    """A cracking run's records, metrics and series (``summary.json``'s crack keys, issue 6),
+    after the capacities are checked (a :class:`CapacityError` naming the one that overflowed)."""
+    from ..sph.neighbors import CapacityError
+
+    fs = jax.device_get(state.fracture)
+    crack_mod.check(fs.cracks)
+    if bool(fs.topology.overflow):
+        spare = (scene.elements.shape[0] - scene.cover.n_elements,
+                 scene.structure.n_patches - scene.cover.n_patches)
+        raise CapacityError(f"spare_elements={spare[0]} or spare_patches={spare[1]} is too small: a crack "
+                            f"split more than they hold; rerun with twice as many")
+    records.update({"crack_length": np.asarray(rec.length), "crack_opening": np.asarray(rec.opening),
+                    "tension_fraction": np.asarray(rec.tension_fraction),
+                    "growth_events": np.asarray(rec.events)})
+    first = float(fs.first_growth)
+    ramp = scene.structure.load_ramp
+    c = fs.cracks
+    used = np.asarray(c.owner) == 0
+    path = np.asarray(c.segments)[used]
+    path = np.concatenate([path[:, 0], path[-1:, 1]]) if len(path) else np.zeros((0, 2))
+    summary["metrics"].update({
+        "crack_length_m": float(rec.length[-1]), "tension_fraction": float(rec.tension_fraction[-1]),
+        "crack_end_x_m": float(c.tip[0, 0]), "crack_end_y_m": float(c.tip[0, 1]),
+        "growth_events": int(np.sum(rec.events)), "time_first_growth_s": first if first >= 0 else None,
+        "load_factor_first_growth": (1.0 + ramp * first) if first >= 0 and ramp else None,
+        "n_recompiles": int(recompiles)})
+    summary["series"].update({
+        "crack": {"x": path[:, 0].tolist(), "y": path[:, 1].tolist()},
+        "crack_length": {"t": np.asarray(records["t"]).tolist(), "length_m": np.asarray(rec.length).tolist(),
+                         "opening_m": np.asarray(rec.opening[:, 0]).tolist()}})

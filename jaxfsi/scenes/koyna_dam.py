@@ -8,10 +8,12 @@ tensile strength, which is why the full scene (issue 6, growing the crack) must 
 with an overload or a ground motion.
 """
 
+import equinox as eqx
+import jax
 import numpy as np
 
 from ..nmm import cover as nmm_cover
-from ..nmm import dynamics, elastic
+from ..nmm import dynamics, elastic, fracturing
 from ..nmm import run as nmm_run
 
 #: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
@@ -57,3 +59,75 @@ def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=100
         "koyna-dam-static", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width},
         options=dynamics.SolverOptions())
+
+
+def _geometry(mesh_size, water, crack_length):
+    """The checked mesh size (a whole number of cells below the neck plus a half, so the
+    crack runs mid-cell, off the mesh lines) and the neck's width [m]."""
+    if not (mesh_size > 0 and 0 < water <= VERTICES[:, 1].max()):
+        raise ValueError(f"mesh_size must be positive and the water between 0 and the crest, got "
+                         f"{mesh_size}, {water}")
+    size = NECK / (max(round(NECK / mesh_size - 0.5), 1) + 0.5)
+    width = float(np.interp(NECK, [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]]))
+    if crack_length is not None and not 0 < crack_length < width:
+        raise ValueError(f"the crack must be shorter than the neck ({width} m), got {crack_length}")
+    return size, width
+
+
+def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t_end=6.0, dt=0.01,
+              rho_w=1000.0, g=9.81, E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"],
+              t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
+              spare_elements=80, spare_patches=160, crack_capacity=96):
+    """The Koyna dam cracking under an overload (paper section 5.3, issue 6): the section on
+    a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
+    weight and the water's hydrostatic pressure on the upstream face, ``water`` [m] deep,
+    scaled by the load factor 1 + ``load_ramp`` t (the standard overload analysis: the
+    water's body force ramped), from the static equilibrium at factor 1; a horizontal
+    crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
+    edge) into the upstream face at the neck (66.5 m), growing inside the step by
+    Mohr-Coulomb with a tension cut-off (t0, cohesion, phi: the paper's concrete).
+    Newmark (gamma 0.6) at ``dt`` [s] to ``t_end``."""
+    size, width = _geometry(mesh_size, water, crack_length)
+    crack_length = size if crack_length is None else crack_length
+    if not (load_ramp >= 0 and dt > 0 and t_end > 0):
+        raise ValueError(f"load_ramp must be non-negative and dt, t_end positive, got {load_ramp}, {dt}, "
+                         f"{t_end}")
+    mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), size)
+    cover = nmm_cover.build_cover(mesh, VERTICES)
+    model = elastic.SolidModel(order=0, plane="strain")
+    material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g), t0=t0, cohesion=cohesion,
+                                phi=np.deg2rad(phi_deg))
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    fixed[nmm_run.patches_on(cover, (-size, 0.0), (VERTICES[1, 0] + size, 0.0))] = True
+
+    def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
+        return np.stack([rho_w * g * water * (1.0 - s), 0.0 * s], axis=1)
+
+    load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
+    rule = fracturing.GrowthRule(radius=1.5 * size, direction_radius=4.0 * size, tol=1e-6 * size)
+    scene = nmm_run.make_solid_scene(
+        "koyna-dam", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
+        scheme=dynamics.dissipative(0.6), dt=dt, t_end=t_end, load_ramp=load_ramp,
+        cracks=[np.array([(-0.5 * size, NECK), (crack_length, NECK)])], growth_rule=rule,
+        crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
+        metrics=_metrics, save_every=max(int(round(t_end / dt / 40)), 1),
+        info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp})
+    return eqx.tree_at(lambda s: s.u0, scene, _equilibrium(scene))
+
+
+@jax.jit
+def _equilibrium(scene):
+    """The static displacement under the loads at t = 0 on the cracked topology."""
+    S = scene.structure
+    f = nmm_run.external_force(scene, scene.params)
+    u, _ = dynamics.static_solve(S.model, scene.params, scene.quadrature, scene.elements, scene.free, f,
+                                 scene.u0, S.options)
+    return u
+
+
+def _metrics(scene, records, state, frames):
+    """The load the run was driven by, stated (issue 6)."""
+    ramp = scene.get("load_ramp")
+    return {"load": f"overload: the water's hydrostatic pressure ({scene.get('water')} m deep) times "
+                    f"1 + {ramp} t [1/s], the dam's weight constant, from the static equilibrium at t = 0",
+            "load_ramp_per_s": ramp}, {}
