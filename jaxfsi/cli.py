@@ -66,6 +66,10 @@ def _write_figures(scene, result, out):
 
     series = result.summary["series"]
     if scene.n_fluid == 0:
+        if result.crack_frames:  # the pieces a crack cuts are drawn from its topology's points
+            plot.crack_snapshots(scene, result.crack_frames, out / "crack.png")
+            plot.crack_history(series["crack_length"], out / "crack_length.png")
+            return ["crack.png", "crack_length.png"]
         plot.deformed_body(scene, result.frames, out / "deformed.png", n=1 if len(result.frames) == 1 else 3)
         written = ["deformed.png"]
         if "tip" in series and len(series["tip"]["t"]) > 1:

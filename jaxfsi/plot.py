@@ -164,6 +164,49 @@ def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
     plt.close(fig)
 
 
+def crack_snapshots(scene, crack_frames, path, n=3):
+    """The cracking solid at ``n`` of its frames (the paper's Fig. 17): its quadrature
+    points coloured by sigma_xx, the crack path over them; ``crack_frames`` (t, u,
+    topology, cracks) on the host."""
+    from .nmm import elastic, topology
+
+    S = scene.structure
+    picks = np.linspace(0, len(crack_frames) - 1, n).round().astype(int)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 4.4), constrained_layout=True, squeeze=False)
+    for ax, k in zip(axes[0], picks):
+        t, u, topo, cracks = crack_frames[k]
+        used = np.asarray(topo.points.weight) > 0
+        x = np.asarray(topology.positions(topo, topo.points))[used]
+        sxx = np.asarray(elastic.stress(S.model, scene.params, topo.points, u)[:, 0, 0])[used]
+        limit = float(np.percentile(np.abs(sxx), 99)) or 1.0
+        sc = ax.scatter(x[:, 0], x[:, 1], c=sxx / 1e6, s=2.0, cmap="coolwarm", vmin=-limit / 1e6,
+                        vmax=limit / 1e6)
+        segments = np.asarray(cracks.segments)[np.asarray(cracks.owner) >= 0]
+        for a, b in segments:
+            ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=1.5)
+        factor = 1.0 + S.load_ramp * t
+        ax.set_title(f"t = {t:.3g} s" + (f", load x {factor:.2f}" if S.load_ramp else ""))
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        fig.colorbar(sc, ax=ax, label=r"$\sigma_{xx}$ [MPa]", shrink=0.7)
+    axes[0, 0].set_ylabel("y [m]")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def crack_history(series, path):
+    """Crack length and mouth opening against time (``series.crack_length``)."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    ax1.plot(series["t"], series["length_m"])
+    ax1.set_ylabel("crack length [m]")
+    ax2.plot(series["t"], 1e3 * np.asarray(series["opening_m"]))
+    ax2.set_ylabel("mouth opening [mm]")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("t [s]")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def calibration(result: dict, path):
     """Loss and parameter against iteration of a calibration (``calibration.json``'s fields),
     the true value dashed where there is one."""

@@ -36,3 +36,31 @@ def test_hydrostatic_load_leaves_the_neck_in_compression():
     near = (np.linalg.norm(x - tip, axis=1) < 5.0) & (np.asarray(Q.weight) > 0)
     assert near.sum() > 20
     assert float(s1[near].max()) < 0.0  # measured -0.076 MPa: compression, t0 = 3 MPa
+
+
+def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
+    """The fracture scene (a 3 m cover, dt 0.02 s, the water's pressure ramped at 1/s from the
+    static equilibrium): the crack grows from the initial crack's tip, runs most of the way
+    across the 19.25 m neck and descends toward the foundation (the paper's Fig. 17), all in
+    tension, with no NaN and no recompilation; the summary's crack keys are the contract's."""
+    from jaxfsi.nmm import run as nmm_run
+    from jaxfsi.scenes.koyna_dam import koyna_dam
+
+    scene = koyna_dam(3.0, dt=0.02, t_end=7.0)
+    result = nmm_run.simulate(scene, progress=False)
+    m, series = result.summary["metrics"], result.summary["series"]
+    assert result.summary["finite"] and m["n_recompiles"] == 0
+    tip0 = np.asarray(scene.fracture.cracks.tip[0])
+    x, y = np.asarray(series["crack"]["x"]), np.asarray(series["crack"]["y"])
+    assert np.allclose([x[1], y[1]], tip0)  # grown from the initial tip (path: mouth, tip, ...)
+    # most of the way to the downstream face at the end's height: measured 20.7 m of 23.2
+    face = np.interp(m["crack_end_y_m"], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
+    assert m["crack_end_x_m"] >= 0.8 * face
+    assert m["crack_end_y_m"] <= NECK - 3.0  # descending: measured 61.4 m
+    assert np.all(np.diff(y[1:]) <= 1e-9)  # never climbing
+    assert m["tension_fraction"] >= 0.8  # measured 1.0
+    assert 1.0 < m["load_factor_first_growth"] < 10.0  # measured 6.42
+    assert m["crack_length_m"] == pytest.approx(series["crack_length"]["length_m"][-1])
+    n = result.summary["n_steps"]
+    assert len(series["crack_length"]["t"]) == len(series["crack_length"]["opening_m"]) == n
+    assert np.all(np.isfinite(series["crack_length"]["opening_m"]))

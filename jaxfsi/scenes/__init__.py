@@ -8,6 +8,7 @@ from .dam_break import dam_break_elastic as dam_break_elastic
 from .elastic_gate import elastic_gate as elastic_gate
 from .hydrostatic_plate import hydrostatic_plate as hydrostatic_plate
 from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
+from .koyna_dam import koyna_dam as koyna_dam
 from .oscillating_plate import oscillating_plate as oscillating_plate
 
 #: CLI name -> scene function.
@@ -20,4 +21,5 @@ REGISTRY = {
     "cantilever": cantilever,
     "oscillating-plate": oscillating_plate,
     "csm3-beam": csm3_beam,
+    "koyna-dam": koyna_dam,
 }

@@ -77,7 +77,7 @@ def _geometry(mesh_size, water, crack_length):
 def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t_end=6.0, dt=0.01,
               rho_w=1000.0, g=9.81, E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"],
               t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
-              spare_elements=80, spare_patches=160, crack_capacity=96):
+              tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96):
     """The Koyna dam cracking under an overload (paper section 5.3, issue 6): the section on
     a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
     weight and the water's hydrostatic pressure on the upstream face, ``water`` [m] deep,
@@ -85,8 +85,11 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t
     water's body force ramped), from the static equilibrium at factor 1; a horizontal
     crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
     edge) into the upstream face at the neck (66.5 m), growing inside the step by
-    Mohr-Coulomb with a tension cut-off (t0, cohesion, phi: the paper's concrete).
-    Newmark (gamma 0.6) at ``dt`` [s] to ``t_end``."""
+    Mohr-Coulomb with a tension cut-off (t0, cohesion, phi: the paper's concrete) on the
+    mean stress within ``tip_radius`` [m] ahead of the tip, its direction from the mean
+    within ``direction_radius`` [m] (fixed lengths, so that the criterion converges as the
+    cover is refined: the stress at a sharp tip is singular). Newmark (gamma 0.6) at ``dt``
+    [s] to ``t_end``; needs float64."""
     size, width = _geometry(mesh_size, water, crack_length)
     crack_length = size if crack_length is None else crack_length
     if not (load_ramp >= 0 and dt > 0 and t_end > 0):
@@ -104,7 +107,8 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t
         return np.stack([rho_w * g * water * (1.0 - s), 0.0 * s], axis=1)
 
     load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
-    rule = fracturing.GrowthRule(radius=1.5 * size, direction_radius=4.0 * size, tol=1e-6 * size)
+    # tol: steps a tip off its edge, well above float32's round-off at the dam's coordinates
+    rule = fracturing.GrowthRule(radius=tip_radius, direction_radius=direction_radius, tol=1e-4 * size)
     scene = nmm_run.make_solid_scene(
         "koyna-dam", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         scheme=dynamics.dissipative(0.6), dt=dt, t_end=t_end, load_ramp=load_ramp,
@@ -112,17 +116,21 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t
         crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
         metrics=_metrics, save_every=max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp})
-    return eqx.tree_at(lambda s: s.u0, scene, _equilibrium(scene))
+    u0, info = _equilibrium(scene)
+    if not bool(info.converged):
+        raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
+                         f"{float(info.cg_residual):.2g}): run it in float64 (--x64)")
+    return eqx.tree_at(lambda s: s.u0, scene, u0)
 
 
 @jax.jit
 def _equilibrium(scene):
-    """The static displacement under the loads at t = 0 on the cracked topology."""
+    """The static displacement under the loads at t = 0 on the cracked topology, and the
+    solve's :class:`~jaxfsi.nmm.dynamics.StepInfo`."""
     S = scene.structure
     f = nmm_run.external_force(scene, scene.params)
-    u, _ = dynamics.static_solve(S.model, scene.params, scene.quadrature, scene.elements, scene.free, f,
+    return dynamics.static_solve(S.model, scene.params, scene.quadrature, scene.elements, scene.free, f,
                                  scene.u0, S.options)
-    return u
 
 
 def _metrics(scene, records, state, frames):
