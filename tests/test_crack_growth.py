@@ -170,6 +170,19 @@ def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
     assert not bool(t.overflow) and not bool(t.unsupported)
 
 
+def _ramped_plate(spec, traction, rate, **options):
+    """The notched plate's dynamic scene, its pull ``traction`` [Pa] ramped at ``rate`` [1/s]."""
+    body = spec.body
+    kwargs = dict(scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.018, spare_patches=80,
+                  spare_elements=80, cracks=[np.array([[-0.05, 0.5], [2 * H, 0.5]])], load_ramp=rate,
+                  growth_rule=RULE)
+    kwargs.update(options)
+    material = kwargs.pop("material", MATERIAL.replace(rho=1000.0))
+    return nmm_run.make_solid_scene(
+        "notched-plate", cover=body, model=MODEL, material=material,
+        fixed=np.asarray(spec.free[:body.n_patches]) == 0, loads=_pulls(body, traction), **kwargs)
+
+
 def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     """The notched plate in a dynamic run (Newmark, rho 1000 kg/m^3: a wave crosses it in 1
     ms) under a pull ramped from 2 % of the critical traction to it in 10 ms (slow beside the
@@ -180,15 +193,9 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     converged and the opening across the notch's mouth growing as the plate parts; released,
     its two pieces move apart as free bodies."""
     spec, _, _, _, _, _, critical = _notched_plate()
-    body = spec.body
     base, t_critical = 0.02 * critical, 0.01
     rate = (critical / base - 1.0) / t_critical
-    scene = nmm_run.make_solid_scene(
-        "notched-plate", cover=body, model=MODEL, material=MATERIAL.replace(rho=1000.0),
-        fixed=np.asarray(spec.free[:body.n_patches]) == 0, loads=_pulls(body, base),
-        scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.018, spare_patches=80, spare_elements=80,
-        cracks=[np.array([[-0.05, 0.5], [2 * H, 0.5]])], load_ramp=rate,
-        growth_rule=RULE)
+    scene = _ramped_plate(spec, base, rate)
     run = jax.jit(lambda p: nmm_run.rollout(scene, p, 180))
     state, record = run(scene.params)
     fs = state.fracture
@@ -251,3 +258,27 @@ def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
     for side, sign in ((True, 1.0), (False, -1.0)):
         gained = momentum[side][-1] - momentum[side][0]  # over 19 steps
         np.testing.assert_allclose(gained, [0.0, sign * pull * 19 * dt], rtol=1e-6, atol=1e-9 * pull * dt)
+
+
+def test_bad_cracks_and_capacities_are_refused_before_any_step():
+    """A crack outside the body, spare capacity too small for the initial cracks, cracks in
+    a static scene or without a strength: a clear error when the scene is built; a run whose
+    cracks outgrow the spare capacity stops with a CapacityError naming it."""
+    from jaxfsi.sph.neighbors import CapacityError
+
+    spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], _pulls)
+    with pytest.raises(ValueError, match="outside the body"):
+        _ramped_plate(spec, 1e5, 0.0, cracks=[np.array([[-1.0, 0.5], [-0.5, 0.5]])])
+    with pytest.raises(CapacityError, match="spare_elements"):
+        _ramped_plate(spec, 1e5, 0.0, spare_elements=1)
+    with pytest.raises(ValueError, match="dynamic"):
+        _ramped_plate(spec, 1e5, 0.0, scheme=None)
+    with pytest.raises(ValueError, match="strength"):
+        _ramped_plate(spec, 1e5, 0.0, material=elastic.Material(E=1e9, nu=0.2, rho=1000.0))
+    with pytest.raises(ValueError, match="load_ramp"):
+        _ramped_plate(spec, 1e5, -1.0)
+    with pytest.raises(ValueError, match="radius"):
+        fracturing.GrowthRule(0.0, 1.0, 1e-9)
+    scene = _ramped_plate(spec, 5e6, 0.0, spare_elements=6, t_end=0.002)  # 5 x critical at once
+    with pytest.raises(CapacityError, match="spare_elements=6"):
+        nmm_run.simulate(scene, progress=False)
