@@ -63,19 +63,19 @@ def _notch(spec: Specimen, mouth, tip):
     return fr.topology, fr.cracks, spec.free[fr.source]
 
 
-def _solver(spec: Specimen):
+def _solver(spec: Specimen, material=MATERIAL):
     options = dynamics.SolverOptions(rtol=1e-10)
 
     @jax.jit
     def solve(topo, free, scale):
         f = elastic.nodal_force(MODEL, topology.relocate(topo, spec.load), scale * spec.forces, spec.P)
-        u, info = dynamics.static_solve(MODEL, MATERIAL, topo.points, topo.element_patches, free, f,
+        u, info = dynamics.static_solve(MODEL, material, topo.points, topo.element_patches, free, f,
                                         jnp.zeros((spec.P, 2)), options)
         return u, info.converged
 
     @jax.jit
     def grow(topo, cracks, u):
-        return growth.grow(MODEL, MATERIAL, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
+        return growth.grow(MODEL, material, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
 
     return solve, grow
 
@@ -214,6 +214,54 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     assert run._cache_size() == 1
     final = (1.0 + rate * 180 * 1e-4) * base * spec.forces
     _pieces_move_apart_as_free_bodies(fs.topology, c, spec.load, final, spec.P)
+
+
+def test_a_notch_in_compression_grows_in_shear_along_the_mohr_coulomb_plane():
+    """A 1 m x 2 m plate squeezed between its ends (t0 far off: Mohr-Coulomb governs, C = 1
+    MPa, phi = 50 deg), a notch into its left edge along the plane expected to fail, at
+    45 deg + phi / 2 = 70 deg from the least compressive direction (x). The critical load is
+    where the criterion's utilisation of the stress ahead reaches 1 (the stress scales with
+    the load; the capacity does not, so found by bisection): at 0.9 of it nothing grows; at
+    1.1 the crack grows in shear mode, each segment within 5 deg of the plane (measured
+    within 1.9 deg: the cover's resolution is the stress field's, a segment's direction is
+    the criterion's exactly). (The faces, closed by the compression, are not yet kept
+    apart by contact: only the first events are asked for.)"""
+    import math
+
+    phi = math.radians(50.0)
+    material = elastic.Material(E=1e9, nu=0.2, rho=1.0, t0=1e9, cohesion=1e6, phi=phi)
+
+    def squeeze(body):
+        def along(sign):
+            return lambda s: np.stack([0 * s, sign + 0 * s], axis=1)
+
+        ends = ((2.0, -1.0), (0.0, 1.0))
+        return [nmm_run.edge_load(body, (0.0, y), (1.0, y), along(sign)) for y, sign in ends]
+
+    spec = _specimen(1.0, 2.0, [((1.0, 0.0), (0, 1)), ((1.0, 2.0), (0,))], squeeze)
+    plane = 0.25 * math.pi + 0.5 * phi
+    d = np.array([math.cos(plane), math.sin(plane)])
+    topo, cracks, free = _notch(spec, np.array([0.0, 0.6]) - 0.05 * d, np.array([0.0, 0.6]) + 2 * H * d)
+    solve, grow = _solver(spec, material)
+    u, ok = solve(topo, free, 1.0)
+    stress = growth.tip_stress(MODEL, material, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+
+    def utilisation(scale):
+        failure = fracture.criterion(scale * stress, fracture.strength(material), cracks.heading[0])
+        return float(failure.utilisation)
+
+    low, high = 1.0, 1e9
+    for _ in range(100):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if utilisation(middle) < 1 else (low, middle)
+    given = int(cracks.count)
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 0.9 * high, lambda tip: False, events=6)
+    assert int(c.count) == given
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * high, lambda tip: False, events=6)
+    grown = np.asarray(c.segments)[given:int(c.count)]
+    assert len(grown) == 6 and np.all(np.asarray(c.mode)[given:int(c.count)] == fracture.SHEAR)
+    angles = np.degrees(np.arctan2(grown[:, 1, 1] - grown[:, 0, 1], grown[:, 1, 0] - grown[:, 0, 0]))
+    assert np.all(np.abs(angles - math.degrees(plane)) <= 5.0)
 
 
 def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
