@@ -330,3 +330,37 @@ def test_bad_cracks_and_capacities_are_refused_before_any_step():
     scene = _ramped_plate(spec, 5e6, 0.0, spare_elements=6, t_end=0.002)  # 5 x critical at once
     with pytest.raises(CapacityError, match="spare_elements=6"):
         nmm_run.simulate(scene, progress=False)
+
+
+def test_the_gradient_through_a_cracking_run_matches_central_differences():
+    """The mouth opening after 40 steps of the ramped plate (pulled from half its critical
+    load, reaching it at 2 ms: the crack grows from step 21 on) against E and t0: jax.grad
+    through the run, its growth events and system rebuilds, against central differences
+    (step 1e-6 of the value, which moves no event: the event steps compared) to 1e-4;
+    t0 sets only when events happen, so both give exactly 0 (the gradient ignores an event's
+    own sensitivity, as the README says)."""
+    from jaxfsi import params as params_mod
+
+    spec, _, _, _, _, _, critical = _notched_plate()
+    base = 0.5 * critical
+    scene = _ramped_plate(spec, base, (critical / base - 1.0) / 0.002)
+
+    def opening(p):
+        _, record = nmm_run.rollout(scene, p, 40)
+        return record.crack.opening[-1, 0], record.crack.events
+
+    run = jax.jit(opening)
+    _, events = run(scene.params)
+    assert np.sum(np.asarray(events)) >= 3
+    grad = jax.jit(jax.grad(lambda p: opening(p)[0]))(scene.params)
+    for name in ("E", "t0"):
+        value = float(params_mod.get(scene.params, name)[0])
+        h = 1e-6 * value
+        moved = [run(params_mod.replace(scene.params, name, value + s * h)) for s in (1, -1)]
+        (up, e_up), (down, e_down) = moved
+        assert np.array_equal(np.asarray(e_up), np.asarray(events))
+        assert np.array_equal(np.asarray(e_down), np.asarray(events))
+        fd = (float(up) - float(down)) / (2 * h)
+        g = float(params_mod.get(grad, name)[0])
+        assert np.isfinite(g)
+        assert abs(g - fd) <= 1e-4 * abs(fd) if name == "E" else g == fd == 0.0
