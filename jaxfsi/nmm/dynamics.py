@@ -141,14 +141,15 @@ def _lumped_damping(model, material, Q, lumped):
 
 def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
            keep_parts=False, stiffness_coef=1.0, added=None, dense_max_dofs=0,
-           pattern: elastic.Pattern | None = None, damping_coef=0.0) -> System:
+           pattern: elastic.Pattern | None = None, damping_coef=0.0, invert=True) -> System:
     """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) +
     damping_coef C at u (C = damping M where the model is damped; for
     linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
     ``added``: element matrices of an added mass M_a (a fluid's, :mod:`jaxfsi.coupling`),
     kept out of the parts; with ``aggregates``, the coarse space too; with at most
-    ``dense_max_dofs`` DOFs, its dense Cholesky factor (and, with ``keep_parts``, the
-    inverse) instead of the coarse space."""
+    ``dense_max_dofs`` DOFs, its dense Cholesky factor (and, with ``keep_parts`` and
+    ``invert``, the inverse: a product a step for a system built once a run, not where a
+    crack rebuilds it) instead of the coarse space."""
     n_patches, k = u.shape
     ne = elements.shape[0]
     K = M = C = None
@@ -179,7 +180,7 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     if 0 < n_patches * k <= dense_max_dofs:
         factor = _dense_factor(jax.lax.stop_gradient(elastic.assemble(A, elements, n_patches, k, diagonal)),
                                free.reshape(-1))
-        if keep_parts:  # built once a run: a product a step instead of two triangular solves
+        if keep_parts and invert:  # built once a run: a product a step instead of two triangular solves
             inverse = jax.scipy.linalg.cho_solve((factor, True), jnp.eye(factor.shape[0], dtype=factor.dtype))
     elif aggregates is not None:
         coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)

@@ -320,7 +320,7 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None):
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
                            _lumped(S, scene, params), scene.aggregates, keep_parts=True, added=added,
                            dense_max_dofs=S.options.dense_max_dofs, pattern=scene.pattern,
-                           damping_coef=S.scheme.gamma * dt * c)
+                           damping_coef=S.scheme.gamma * dt * c, invert=scene.fracture is None)
 
 
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):
