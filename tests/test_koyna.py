@@ -64,3 +64,24 @@ def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
     n = result.summary["n_steps"]
     assert len(series["crack_length"]["t"]) == len(series["crack_length"]["opening_m"]) == n
     assert np.all(np.isfinite(series["crack_length"]["opening_m"]))
+
+
+def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
+    """0.5 g at 3 Hz (near the section's first frequency) with the hydrostatic water and no
+    overload: the crack starts from the initial crack within the first second and runs
+    across the neck and down, in tension (measured: first growth at 0.275 s, 18 events, the
+    end at (19.3, 56.2) m, the downstream face there at 27.1 m; the summary states the
+    load)."""
+    from jaxfsi.nmm import run as nmm_run
+    from jaxfsi.scenes.koyna_dam import koyna_dam
+
+    scene = koyna_dam(3.0, load_ramp=0.0, ground_amplitude=0.5 * 9.81, ground_frequency=3.0, t_end=1.0,
+                      dt=0.005)
+    result = nmm_run.simulate(scene, progress=False)
+    m = result.summary["metrics"]
+    assert result.summary["finite"] and m["n_recompiles"] == 0
+    assert 0.0 < m["time_first_growth_s"] < 1.0 and m["growth_events"] >= 5
+    face = np.interp(m["crack_end_y_m"], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
+    assert m["crack_end_x_m"] >= 0.6 * face and m["crack_end_y_m"] < NECK - 5.0
+    assert m["tension_fraction"] >= 0.8
+    assert m["ground_acceleration_m_s2"] == pytest.approx(4.905) and "ground acceleration" in m["load"]

@@ -31,8 +31,10 @@ from .cover import Cover
 @dataclasses.dataclass(frozen=True)
 class SolidStructure:
     """What is fixed at trace time (the jit key): model, time scheme (None: static),
-    solver options, patch count, probe names, and the rate [1/s] of the point loads' ramp:
-    they scale by 1 + load_ramp t (an overload analysis)."""
+    solver options, patch count, probe names, the rate [1/s] of the point loads' ramp (they
+    scale by 1 + load_ramp t: an overload analysis) and a horizontal harmonic ground
+    acceleration a_g(t) = amplitude sin(2 pi frequency t) ([m/s^2], [Hz]) of the supports,
+    the run being in their frame (a body force -rho a_g)."""
 
     model: elastic.SolidModel
     scheme: dynamics.Newmark | None
@@ -40,6 +42,7 @@ class SolidStructure:
     n_patches: int
     probe_names: tuple[str, ...]
     load_ramp: float = 0.0
+    ground: tuple[float, float] = (0.0, 0.0)
 
 
 class SolidScene(eqx.Module):
@@ -108,7 +111,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
                      fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
                      u0=None, v0=None, save_every=None, metrics=None, info=None, spare_patches=0,
                      spare_elements=0, coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64,
-                     load_ramp=0.0) -> SolidScene:
+                     load_ramp=0.0, ground=(0.0, 0.0)) -> SolidScene:
     """Assemble a solid scene.
 
     Args:
@@ -127,6 +130,8 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         ``growth_rule`` (a :class:`fracturing.GrowthRule`; the material needs a strength),
         into the spare capacity, with room for ``crack_capacity`` segments.
       load_ramp: the point loads scale by 1 + load_ramp t [1/s] (0: constant).
+      ground: (amplitude [m/s^2], frequency [Hz]) of a horizontal harmonic acceleration of
+        the supports (the solid then moves in their frame).
     """
     if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
             and spare_patches >= 0 and spare_elements >= 0):
@@ -144,6 +149,9 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     options = options or dynamics.SolverOptions()
     if not (math.isfinite(load_ramp) and load_ramp >= 0):
         raise ValueError(f"load_ramp must be a non-negative rate [1/s], got {load_ramp}")
+    ground = tuple(float(g) for g in ground)
+    if not (len(ground) == 2 and all(math.isfinite(g) for g in ground) and ground[1] >= 0):
+        raise ValueError(f"ground must be (amplitude [m/s^2], frequency >= 0 [Hz]), got {ground}")
     fracture = None
     if len(cracks):
         if scheme is None:
@@ -169,7 +177,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     probe_x = np.array([p for _, p in probes], np.float64).reshape(-1, 2)
     n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
     structure = SolidStructure(model, scheme, options, cover.n_patches + spare_patches, names,
-                               float(load_ramp))
+                               float(load_ramp), ground)
 
     # the patches the initial cracks split off start from their source's values
     source = np.arange(cover.n_patches + spare_patches) if fracture is None else np.asarray(fracture.source)
@@ -241,9 +249,13 @@ def _lumped(S: SolidStructure, scene, params):
 
 
 def external_force(scene: SolidScene, params, t=0.0):
-    """Gravity plus the scene's point loads at time t [s] (ramped, ``load_ramp``), as
-    generalised forces (n_patches, k)."""
+    """Gravity (less the supports' ground acceleration) plus the scene's point loads at
+    time t [s] (ramped, ``load_ramp``), as generalised forces (n_patches, k)."""
     S = scene.structure
+    amplitude, frequency = S.ground
+    if amplitude:
+        a_g = amplitude * jnp.sin(2.0 * math.pi * frequency * t)
+        params = eqx.tree_at(lambda m: m.gravity, params, params.gravity - jnp.stack([a_g, 0.0 * a_g]))
     f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
     if scene.load_forces.shape[0]:
         ramp = 1.0 + S.load_ramp * t if S.load_ramp else 1.0

@@ -74,7 +74,8 @@ def _geometry(mesh_size, water, crack_length):
     return size, width
 
 
-def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t_end=6.0, dt=0.01,
+def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, ground_amplitude=0.0,
+              ground_frequency=3.0, t_end=6.0, dt=0.01,
               rho_w=1000.0, g=9.81, E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"],
               t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
               tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96):
@@ -82,7 +83,9 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t
     a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
     weight and the water's hydrostatic pressure on the upstream face, ``water`` [m] deep,
     scaled by the load factor 1 + ``load_ramp`` t (the standard overload analysis: the
-    water's body force ramped), from the static equilibrium at factor 1; a horizontal
+    water's body force ramped), and/or a horizontal harmonic ground acceleration of
+    ``ground_amplitude`` [m/s^2] at ``ground_frequency`` [Hz] (the water's pressure stays
+    hydrostatic: no hydrodynamic part), from the static equilibrium at t = 0; a horizontal
     crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
     edge) into the upstream face at the neck (66.5 m), growing inside the step by
     Mohr-Coulomb with a tension cut-off (t0, cohesion, phi: the paper's concrete) on the
@@ -112,10 +115,12 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, t
     scene = nmm_run.make_solid_scene(
         "koyna-dam", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         scheme=dynamics.dissipative(0.6), dt=dt, t_end=t_end, load_ramp=load_ramp,
+        ground=(ground_amplitude, ground_frequency),
         cracks=[np.array([(-0.5 * size, NECK), (crack_length, NECK)])], growth_rule=rule,
         crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
         metrics=_metrics, save_every=max(int(round(t_end / dt / 40)), 1),
-        info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp})
+        info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
+              "ground": (ground_amplitude, ground_frequency)})
     u0, info = _equilibrium(scene)
     if not bool(info.converged):
         raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
@@ -135,7 +140,9 @@ def _equilibrium(scene):
 
 def _metrics(scene, records, state, frames):
     """The load the run was driven by, stated (issue 6)."""
-    ramp = scene.get("load_ramp")
-    return {"load": f"overload: the water's hydrostatic pressure ({scene.get('water')} m deep) times "
-                    f"1 + {ramp} t [1/s], the dam's weight constant, from the static equilibrium at t = 0",
-            "load_ramp_per_s": ramp}, {}
+    ramp, (amplitude, frequency) = scene.get("load_ramp"), scene.get("ground")
+    load = (f"the water's hydrostatic pressure ({scene.get('water')} m deep) times 1 + {ramp} t [1/s] and a "
+            f"horizontal ground acceleration {amplitude} sin(2 pi {frequency} t) [m/s^2], the dam's weight "
+            f"constant, from the static equilibrium at t = 0")
+    return {"load": load, "load_ramp_per_s": ramp, "ground_acceleration_m_s2": amplitude,
+            "ground_frequency_hz": frequency}, {}
