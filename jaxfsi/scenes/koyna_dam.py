@@ -118,7 +118,10 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
         ground=(ground_amplitude, ground_frequency),
         cracks=[np.array([(-0.5 * size, NECK), (crack_length, NECK)])], growth_rule=rule,
         crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
-        metrics=_metrics, save_every=max(int(round(t_end / dt / 40)), 1),
+        # PCG, not the dense factor: refactorised at each event and two triangular solves a step,
+        # the factor took 46 s for the 2 m cover's 600 steps against PCG's 9.5 s (the same answer)
+        options=dynamics.SolverOptions(dense_max_dofs=0), metrics=_metrics,
+        save_every=max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
               "ground": (ground_amplitude, ground_frequency)})
     u0, info = _equilibrium(scene)
