@@ -2,10 +2,12 @@
 concrete, and the short initial crack on its upstream face at the downstream slope's
 change of angle (66.5 m), where the crack of the 1967 earthquake ran.
 
-So far the solid alone under hydrostatic water and its own weight (``koyna_dam_static``):
-the check that the hydrostatic load alone leaves the neck far below the concrete's
-tensile strength, which is why the full scene (issue 6, growing the crack) must drive it
-with an overload or a ground motion.
+``koyna_dam_static``: the solid alone under hydrostatic water and its own weight, one
+solve: the check that the hydrostatic load alone leaves the neck far below the concrete's
+tensile strength, which is why the cracking scene must drive it. ``koyna_dam`` (the CLI's
+``koyna-dam``): the crack growing inside the step under an overload ramp on the water's
+pressure and/or a harmonic ground acceleration (the water hydrostatic: its SPH reservoir
+is still to come).
 """
 
 import equinox as eqx
@@ -57,8 +59,7 @@ def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=100
     load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
     return nmm_run.make_solid_scene(
         "koyna-dam-static", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
-        probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width},
-        options=dynamics.SolverOptions())
+        probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width})
 
 
 def _geometry(mesh_size, water, crack_length):
