@@ -35,44 +35,44 @@ def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=100
     pressure rho_w g (water - y) of ``water`` [m] on the upstream face, with a horizontal
     crack ``crack_length`` [m] (default one cell) into the upstream face at the neck; one
     static solve. Probe: the crack's tip."""
-    if not (mesh_size > 0 and 0 < water <= VERTICES[:, 1].max()):
-        raise ValueError(f"mesh_size must be positive and the water between 0 and the crest, got "
-                         f"{mesh_size}, {water}")
-    mesh_size = NECK / max(round(NECK / mesh_size), 1)  # mesh lines on the base and at the neck
-    crack_length = mesh_size if crack_length is None else crack_length
-    width = float(np.interp(NECK, [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]]))
-    if not 0 < crack_length < width:
-        raise ValueError(f"the crack must be shorter than the neck ({width} m), got {crack_length}")
+    mesh_size, width, crack_length = _geometry(mesh_size, water, crack_length, cells_off=0.0)
     mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), mesh_size,
                                      origin=(0.0, NECK))
     tip = (crack_length, NECK)
     cover = nmm_cover.build_cover(mesh, VERTICES, cracks=[np.array([(0.0, NECK), tip])])
     model = elastic.SolidModel(order=order, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
-    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (-mesh_size, 0.0), (VERTICES[1, 0] + mesh_size, 0.0))] = True
-
-    def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
-        depth = water * (1.0 - s)
-        return np.stack([rho_w * g * depth, 0.0 * s], axis=1)
-
-    load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
+    fixed, load = _base_and_water(cover, model, mesh_size, water, rho_w, g)
     return nmm_run.make_solid_scene(
         "koyna-dam-static", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width})
 
 
-def _geometry(mesh_size, water, crack_length):
-    """The checked mesh size (a whole number of cells below the neck plus a half, so the
-    crack runs mid-cell, off the mesh lines) and the neck's width [m]."""
+def _geometry(mesh_size, water, crack_length, cells_off):
+    """The checked mesh size (a whole number of cells below the neck plus ``cells_off``: 0
+    puts a mesh line on the neck, 0.5 runs the crack mid-cell, off the mesh lines), the
+    neck's width and the crack's length (default one cell) [m]."""
     if not (mesh_size > 0 and 0 < water <= VERTICES[:, 1].max()):
         raise ValueError(f"mesh_size must be positive and the water between 0 and the crest, got "
                          f"{mesh_size}, {water}")
-    size = NECK / (max(round(NECK / mesh_size - 0.5), 1) + 0.5)
+    size = NECK / (max(round(NECK / mesh_size - cells_off), 1) + cells_off)
     width = float(np.interp(NECK, [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]]))
-    if crack_length is not None and not 0 < crack_length < width:
+    crack_length = size if crack_length is None else crack_length
+    if not 0 < crack_length < width:
         raise ValueError(f"the crack must be shorter than the neck ({width} m), got {crack_length}")
-    return size, width
+    return size, width, crack_length
+
+
+def _base_and_water(cover, model, size, water, rho_w, g):
+    """The fixed DOFs of the patches on the base and the hydrostatic pressure rho_w g (water -
+    y) on the upstream face as point loads."""
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    fixed[nmm_run.patches_on(cover, (-size, 0.0), (VERTICES[1, 0] + size, 0.0))] = True
+
+    def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
+        return np.stack([rho_w * g * water * (1.0 - s), 0.0 * s], axis=1)
+
+    return fixed, nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
 
 
 def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, ground_amplitude=0.0,
@@ -94,8 +94,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     within ``direction_radius`` [m] (fixed lengths, so that the criterion converges as the
     cover is refined: the stress at a sharp tip is singular). Newmark (gamma 0.6) at ``dt``
     [s] to ``t_end``; needs float64."""
-    size, width = _geometry(mesh_size, water, crack_length)
-    crack_length = size if crack_length is None else crack_length
+    size, width, crack_length = _geometry(mesh_size, water, crack_length, cells_off=0.5)
     if not (load_ramp >= 0 and dt > 0 and t_end > 0):
         raise ValueError(f"load_ramp must be non-negative and dt, t_end positive, got {load_ramp}, {dt}, "
                          f"{t_end}")
@@ -104,13 +103,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     model = elastic.SolidModel(order=0, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g), t0=t0, cohesion=cohesion,
                                 phi=np.deg2rad(phi_deg))
-    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (-size, 0.0), (VERTICES[1, 0] + size, 0.0))] = True
-
-    def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
-        return np.stack([rho_w * g * water * (1.0 - s), 0.0 * s], axis=1)
-
-    load = nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
+    fixed, load = _base_and_water(cover, model, size, water, rho_w, g)
     # tol: steps a tip off its edge, well above float32's round-off at the dam's coordinates
     rule = fracturing.GrowthRule(radius=tip_radius, direction_radius=direction_radius, tol=1e-4 * size)
     scene = nmm_run.make_solid_scene(
