@@ -184,8 +184,7 @@ def crack_snapshots(scene, crack_frames, path, n=3):
         segments = np.asarray(cracks.segments)[np.asarray(cracks.owner) >= 0]
         for a, b in segments:
             ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=1.5)
-        factor = 1.0 + S.load_ramp * t
-        ax.set_title(f"t = {t:.3g} s" + (f", load x {factor:.2f}" if S.load_ramp else ""))
+        ax.set_title(f"t = {t:.3g} s" + (f", load x {S.load_factor(t):.2f}" if S.load_ramp else ""))
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         fig.colorbar(sc, ax=ax, label=r"$\sigma_{xx}$ [MPa]", shrink=0.7)

@@ -63,7 +63,7 @@ def sub_triangle_points(sub, degree):
     return x, area[..., None] * weights
 
 
-def _side(line, x):
+def side(line, x):
     """> 0 left of the line p -> q (line (..., 2, 2)), < 0 right."""
     p, q = line[..., 0, :], line[..., 1, :]
     return cross(q - p, x - p)
@@ -112,7 +112,7 @@ def star_components(node, nodes, triangles, element_triangle, element_line, elem
     x = a + mids[..., None] * (b - a)[:, :, None, :]  # (K, K, 2, 2)
 
     def borders(line, piece, x):  # does the piece border the edge part around x?
-        s = _side(line[:, None, None], x)
+        s = side(line[:, None, None], x)
         return jnp.where(piece[:, None, None] < 0, True,
                          jnp.where(piece[:, None, None] == 0, s >= 0, s <= 0))
 

@@ -21,7 +21,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..sph.neighbors import CapacityError
 from . import crack, elastic, fracture, growth, recycle, topology
 from .cover import Cover
 
@@ -133,9 +132,7 @@ def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule
                                      f"the boundary")
         if not inside_any:
             raise ValueError(f"crack {k} lies outside the body")
-    if bool(topo.overflow):
-        raise CapacityError(f"spare_elements={spare_elements} or spare_patches={spare_patches} cannot hold "
-                            f"the initial cracks: raise them")
+    topology.check(topo, spare_elements, spare_patches)
     return Fracture(topo, source, cracks, elastic.probe(cover, np.array(mouths)),
                     jnp.asarray(np.array(normals), jnp.result_type(float)), rule)
 

@@ -44,6 +44,10 @@ class SolidStructure:
     load_ramp: float = 0.0
     ground: tuple[float, float] = (0.0, 0.0)
 
+    def load_factor(self, t):
+        """The point loads' factor 1 + load_ramp t at time t [s]."""
+        return 1.0 + self.load_ramp * t
+
 
 class SolidScene(eqx.Module):
     """A built solid scene: quadrature (simplex integration of every manifold element),
@@ -258,7 +262,7 @@ def external_force(scene: SolidScene, params, t=0.0):
         params = eqx.tree_at(lambda m: m.gravity, params, params.gravity - jnp.stack([a_g, 0.0 * a_g]))
     f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
     if scene.load_forces.shape[0]:
-        ramp = 1.0 + S.load_ramp * t if S.load_ramp else 1.0
+        ramp = S.load_factor(t) if S.load_ramp else 1.0
         f = f + elastic.nodal_force(S.model, scene.load_points, ramp * scene.load_forces.astype(f.dtype),
                                     S.n_patches)
     return f
@@ -525,20 +529,15 @@ def _crack_frame(state: State):
 def _crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, records, recompiles):
     """A cracking run's records, metrics and series (``summary.json``'s crack keys, issue 6),
     after the capacities are checked (a :class:`CapacityError` naming the one that overflowed)."""
-    from ..sph.neighbors import CapacityError
-
     fs = jax.device_get(state.fracture)
     crack_mod.check(fs.cracks)
-    if bool(fs.topology.overflow):
-        spare = (scene.elements.shape[0] - scene.cover.n_elements,
-                 scene.structure.n_patches - scene.cover.n_patches)
-        raise CapacityError(f"spare_elements={spare[0]} or spare_patches={spare[1]} is too small: a crack "
-                            f"split more than they hold; rerun with twice as many")
+    topology.check(fs.topology, scene.elements.shape[0] - scene.cover.n_elements,
+                   scene.structure.n_patches - scene.cover.n_patches)
     records.update({"crack_length": np.asarray(rec.length), "crack_opening": np.asarray(rec.opening),
                     "tension_fraction": np.asarray(rec.tension_fraction),
                     "growth_events": np.asarray(rec.events)})
     first = float(fs.first_growth)
-    ramp = scene.structure.load_ramp
+    S = scene.structure
     c = fs.cracks
     used = np.asarray(c.owner) == 0
     path = np.asarray(c.segments)[used]
@@ -547,7 +546,7 @@ def _crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, re
         "crack_length_m": float(rec.length[-1]), "tension_fraction": float(rec.tension_fraction[-1]),
         "crack_end_x_m": float(c.tip[0, 0]), "crack_end_y_m": float(c.tip[0, 1]),
         "growth_events": int(np.sum(rec.events)), "time_first_growth_s": first if first >= 0 else None,
-        "load_factor_first_growth": (1.0 + ramp * first) if first >= 0 and ramp else None,
+        "load_factor_first_growth": S.load_factor(first) if first >= 0 and S.load_ramp else None,
         "n_recompiles": int(recompiles)})
     summary["series"].update({
         "crack": {"x": path[:, 0].tolist(), "y": path[:, 1].tolist()},

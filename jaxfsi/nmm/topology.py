@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..sph.neighbors import CapacityError
 from . import cut, elastic, geometry
 from .cover import Cover
 
@@ -177,6 +178,14 @@ def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
                     topo.per_slot, topo.degree), source
 
 
+def check(topo: Topology, spare_elements: int, spare_patches: int) -> None:
+    """Raise on the host if a cut found no spare element slot or patch (``overflow``), naming
+    the capacities the scene was given."""
+    if bool(topo.overflow):
+        raise CapacityError(f"spare_elements={spare_elements} or spare_patches={spare_patches} is too small "
+                            f"for the cracks' cuts: rerun with twice as many")
+
+
 def positions(topo: Topology, P: elastic.Points):
     """Positions (n, 2) [m] of points in the topology's elements."""
     return P.rel[:, 0] + topo.nodes[topo.triangles[jnp.maximum(topo.element_triangle[P.element], 0), 0]]
@@ -188,6 +197,6 @@ def relocate(topo: Topology, P: elastic.Points) -> elastic.Points:
     the point lies right of the cut line, and their patches the elements' current ones."""
     slot = P.element
     partner, line = topo.element_partner[slot], topo.element_line[slot]
-    right = geometry.cross(line[:, 1] - line[:, 0], positions(topo, P) - line[:, 0]) < 0
+    right = cut.side(line, positions(topo, P)) < 0
     slot = jnp.where((partner >= 0) & right, partner, slot).astype(P.element.dtype)
     return eqx.tree_at(lambda p: (p.patches, p.element), P, (topo.element_patches[slot], slot))
