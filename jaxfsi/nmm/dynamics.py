@@ -10,6 +10,7 @@ from the Newmark predictor. Constrained DOFs (``free`` = 0) stay at their value.
 """
 
 import dataclasses
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -97,6 +98,17 @@ class StepInfo(NamedTuple):
     cg_residual: jax.Array
     converged: jax.Array
     newton_residual: jax.Array
+
+
+class ExtraForce(NamedTuple):
+    """A nonsmooth force a step adds to its residual (crack faces' contact,
+    :mod:`.contact`): ``force(u)`` (n_patches, k) [N/m], ``tangent(u)`` its symmetric
+    stiffness at u as a function w -> K w, and the Newton ``iterations`` it needs (at
+    least; its active set changes between them)."""
+
+    force: Callable
+    tangent: Callable
+    iterations: int
 
 
 def _merge(a: cg.SolveInfo, b: cg.SolveInfo | None):
@@ -262,7 +274,7 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
             force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
-            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0):
+            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0, extra: ExtraForce | None = None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
     damping_coef C),
     applied element by element. Each correction is solved to rtol times the larger of its
@@ -271,14 +283,19 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     ``prebuilt`` system only) the first correction starts from its projection onto the
     past corrections (:mod:`.recycle`) and joins them. A system built here with at most
     ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
-    norm, basis)``."""
+    norm, basis)``. ``extra``: a nonsmooth force already in ``residual``, its tangent added
+    to the matrix's at each iterate (and as many iterations as it needs)."""
     info = None
-    for i in range(options.newton_iterations):
+    iterations = options.newton_iterations if extra is None else max(options.newton_iterations,
+                                                                       extra.iterations)
+    for i in range(iterations):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates, added=added,
                                                          pattern=pattern, damping_coef=damping_coef,
                                                          dense_max_dofs=dense_max_dofs)
         matvec, precondition = operator(S, elements, free)
+        if extra is not None:
+            matvec = _with_tangent(matvec, extra.tangent(u), free)
         b = -free * residual(u)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
         # with or without the basis; a b already within it gets no correction.
@@ -309,6 +326,11 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     return u, info, _norm(free * residual(u)), basis
 
 
+def _with_tangent(matvec, tangent, free):
+    """The matvec plus free K free of a further tangent K (w -> K w)."""
+    return lambda w: matvec(w) + free * tangent(free * w)
+
+
 def _norm(x):
     """||x|| for tolerances and diagnostics only: no gradient (sqrt's is infinite at 0,
     and a zero cotangent times it would poison reverse mode with NaN)."""
@@ -329,7 +351,7 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
 
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
                  options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
-                 added=None, pattern=None):
+                 added=None, pattern=None, extra: ExtraForce | None = None):
     """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
     where the model is damped). Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
@@ -337,7 +359,9 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     matrices of an added mass M_a for a load f_ext that lags a step behind the solid's
     motion (a partitioned fluid's): M a1 + f_int(u1) = f_ext - M_a (a1 - a0) takes the
     load's change with the acceleration implicitly (the added-mass stabilisation of
-    partitioned FSI) and leaves a steady or converged answer unchanged."""
+    partitioned FSI) and leaves a steady or converged answer unchanged. ``extra``: a
+    nonsmooth force (:class:`ExtraForce`, crack-face contact) on the left, M a1 + f_int(u1)
+    + f_extra(u1) = f_ext (no recycled guess: the matrix changes with its active set)."""
     beta, gamma = scheme.beta, scheme.gamma
     v0 = scheme.velocity_factor * state.v
     a0 = scheme.velocity_factor * state.a
@@ -358,17 +382,19 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
             r = r + c_times(velocity(accel(u1)))
         if added is not None:
             r = r + elastic.apply_elements(added, elements, accel(u1) - a0)
+        if extra is not None:
+            r = r + extra.force(u1)
         return r
 
     guess = pred + beta * dt * dt * a0
     scale = _norm(free * f_ext) + _norm(free * f_int(state.u)) + _norm(free * m_times(a0))
     if c_times is not None:
         scale = scale + _norm(free * c_times(v0))
-    basis = state.basis if prebuilt is not None else None
+    basis = state.basis if prebuilt is not None and extra is None else None
     u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
                                    pattern, damping_coef=gamma * dt * c,
-                                   dense_max_dofs=options.dense_max_dofs)
+                                   dense_max_dofs=options.dense_max_dofs, extra=extra)
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis

@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import contact as contact_mod
 from . import crack, elastic, fracture, growth, recycle, topology
 from .cover import Cover
 
@@ -46,7 +47,8 @@ class Fracture(eqx.Module):
     """The cracked topology at t = 0 and ``source`` (P,), the patch of the uncut cover each
     of its patches started from (map the cover's per-patch arrays with it), the cracks, the
     ``mouths`` (2 n_cracks points: each crack's pair either side of the middle of its first
-    segment inside the body) with their unit ``normals`` (n_cracks, 2), and the ``rule``."""
+    segment inside the body) with their unit ``normals`` (n_cracks, 2), the ``rule`` and
+    the faces' :class:`~.contact.ContactRule` (None: faces that pass through each other)."""
 
     topology: topology.Topology
     source: jax.Array
@@ -54,30 +56,35 @@ class Fracture(eqx.Module):
     mouths: elastic.Points
     normals: jax.Array
     rule: GrowthRule = eqx.field(static=True)
+    contact: contact_mod.ContactRule | None = eqx.field(static=True, default=None)
 
 
 class FractureState(NamedTuple):
     """In the scan carry: ``topology``, ``cracks``, ``free`` (P, k) DOF mask, ``system`` the
-    prebuilt Newmark system of the topology (None: rebuilt every Newton iteration), and
-    ``first_growth`` the time [s] of the first growth event (-1 before it)."""
+    prebuilt Newmark system of the topology (None: rebuilt every Newton iteration),
+    ``first_growth`` the time [s] of the first growth event (-1 before it) and, with
+    contact, the faces' :class:`~.contact.History`."""
 
     topology: topology.Topology
     cracks: crack.Cracks
     free: jax.Array
     system: object
     first_growth: jax.Array
+    faces: contact_mod.History | None = None
 
 
 class CrackRecord(NamedTuple):
     """Per step: total crack ``length`` [m], the share of the grown length made in tension,
     each crack's ``opening`` (n_cracks,) [m] (the normal jump across its mouth), the
-    ``tip`` (n_cracks, 2) [m] and the step's growth ``events``."""
+    ``tip`` (n_cracks, 2) [m], the step's growth ``events`` and, with contact, the deepest
+    ``penetration`` of closed faces [m]."""
 
     length: jax.Array
     tension_fraction: jax.Array
     opening: jax.Array
     tip: jax.Array
     events: jax.Array
+    penetration: jax.Array | None = None
 
 
 def _snap(cover: Cover, line, scale):
@@ -94,12 +101,14 @@ def _snap(cover: Cover, line, scale):
 
 
 def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule, *, spare_elements: int,
-            spare_patches: int, crack_capacity: int) -> Fracture:
+            spare_patches: int, crack_capacity: int,
+            contact: contact_mod.ContactRule | None = None) -> Fracture:
     """The :class:`Fracture` of ``cover`` with the cracks ``polylines`` ((k >= 2, 2) [m], each
     growing from its last vertex, which is moved to the far edge of its triangle) cut into
     it, with room for ``spare_elements`` pieces, ``spare_patches`` patches and
-    ``crack_capacity`` segments. Refused: a crack outside the body, one through an element
-    the body's boundary clips (or through one element twice), a capacity that overflows."""
+    ``crack_capacity`` segments, the faces in ``contact`` by that rule (or None). Refused:
+    a crack outside the body, one through an element the body's boundary clips (or
+    through one element twice), a capacity that overflows."""
     scale = float(np.max(np.ptp(cover.mesh.nodes, axis=0)))
     lines = [_snap(cover, np.asarray(p, np.float64), scale) for p in polylines]
     cracks = crack.from_polylines(lines, crack_capacity)
@@ -134,7 +143,23 @@ def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule
             raise ValueError(f"crack {k} lies outside the body")
     topology.check(topo, spare_elements, spare_patches)
     return Fracture(topo, source, cracks, elastic.probe(cover, np.array(mouths)),
-                    jnp.asarray(np.array(normals), jnp.result_type(float)), rule)
+                    jnp.asarray(np.array(normals), jnp.result_type(float)), rule, contact)
+
+
+def initial_state(fr: Fracture, free, system) -> FractureState:
+    """The run's fracture state at t = 0 on the scene's ``free`` mask, ``system`` its
+    Newmark system."""
+    history = None
+    if fr.contact is not None:
+        history = contact_mod.no_history(fr.topology.element_triangle.shape[0], fr.contact, free.dtype)
+    return FractureState(fr.topology, fr.cracks, free, system, -jnp.ones((), free.dtype), history)
+
+
+def faces(material, fr: Fracture, fs: FractureState) -> contact_mod.Faces | None:
+    """The crack faces' contact points in the current topology (None: no contact)."""
+    if fr.contact is None:
+        return None
+    return contact_mod.faces(material, fs.topology, fr.contact, fs.faces)
 
 
 def view(scene, fs: FractureState):
@@ -174,4 +199,5 @@ def grow(model, material, fr: Fracture, solid, fs: FractureState, t, rebuild):
     first = jnp.where((fs.first_growth < 0) & (events > 0), t, fs.first_growth)
     length, tension = crack.lengths(cracks)
     record = CrackRecord(length, tension, opening(model, fr, topo, u), cracks.tip, events)
-    return solid, FractureState(topo, cracks, free, system, first), record
+    fs = fs._replace(topology=topo, cracks=cracks, free=free, system=system, first_growth=first)
+    return solid, fs, record

@@ -24,6 +24,7 @@ from .. import compiles
 from .. import params as params_mod
 from ..scan import checkpointed_scan
 from . import cg, coarse, dynamics, elastic, fracturing, geometry, recycle, topology
+from . import contact as contact_mod
 from . import crack as crack_mod
 from .cover import Cover
 
@@ -115,7 +116,7 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
                      fixed, loads=(), probes=(), scheme=None, options=None, dt=None, t_end=None,
                      u0=None, v0=None, save_every=None, metrics=None, info=None, spare_patches=0,
                      spare_elements=0, coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64,
-                     load_ramp=0.0, ground=(0.0, 0.0)) -> SolidScene:
+                     load_ramp=0.0, ground=(0.0, 0.0), contact=None) -> SolidScene:
     """Assemble a solid scene.
 
     Args:
@@ -133,6 +134,8 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
       cracks: polylines (k >= 2, 2) [m] that grow from their last vertex in the step by
         ``growth_rule`` (a :class:`fracturing.GrowthRule`; the material needs a strength),
         into the spare capacity, with room for ``crack_capacity`` segments.
+      contact: a :class:`contact.ContactRule` for the crack faces (penalty and Coulomb
+        friction, tan phi; None: they pass through each other).
       load_ramp: the point loads scale by 1 + load_ramp t [1/s] (0: constant).
       ground: (amplitude [m/s^2], frequency [Hz]) of a horizontal harmonic acceleration of
         the supports (the solid then moves in their frame).
@@ -157,14 +160,19 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
     if not (len(ground) == 2 and all(math.isfinite(g) for g in ground) and ground[1] >= 0):
         raise ValueError(f"ground must be (amplitude [m/s^2], frequency >= 0 [Hz]), got {ground}")
     fracture = None
+    if contact is not None and not len(cracks):
+        raise ValueError("contact is for crack faces: give the scene cracks")
     if len(cracks):
         if scheme is None:
             raise ValueError("cracks grow in a dynamic scene only: give it a time scheme")
         if growth_rule is None or material.t0 is None:
             raise ValueError("growing cracks need a growth_rule and a material with a strength (t0, "
                              "cohesion, phi)")
+        if contact is not None and material.phi is None:
+            raise ValueError("crack faces in contact need the material's friction angle phi")
         fracture = fracturing.prepare(cover, model, cracks, growth_rule, spare_elements=spare_elements,
-                                      spare_patches=spare_patches, crack_capacity=crack_capacity)
+                                      spare_patches=spare_patches, crack_capacity=crack_capacity,
+                                      contact=contact)
         coarse_groups = 0
     if scheme is not None:
         if dt is None or not dt > 0 or t_end is None or not t_end > 0:
@@ -317,10 +325,8 @@ def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> St
         basis = recycle.empty(S.options.recycle, scene.u0)
     fs = None
     if scene.fracture is not None:
-        fr = scene.fracture
         system = prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype), added)
-        fs = fracturing.FractureState(fr.topology, fr.cracks, scene.free, system,
-                                      -jnp.ones((), scene.u0.dtype))
+        fs = fracturing.initial_state(scene.fracture, scene.free, system)
     return State(dynamics.SolidState(scene.u0, scene.v0, a0, basis), jnp.int32(0),
                  jnp.zeros((), scene.u0.dtype), fs)
 
@@ -345,12 +351,17 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     state's own); ``extra_force`` (n_patches, k): loads of this step on top of the scene's
     (a coupled fluid's, lagging a step: ``added`` the element matrices of its added mass,
     :func:`dynamics.newmark_step`). Where cracks grow, a growth call follows the step
-    (:func:`fracturing.grow`)."""
+    (:func:`fracturing.grow`), and faces in contact push on each other (:mod:`.contact`)."""
     S = scene.structure
     fs = state.fracture
-    current = scene
+    current, faces, extra = scene, None, None
     if fs is not None:
         current, prebuilt = fracturing.view(scene, fs), fs.system
+        faces = fracturing.faces(params, scene.fracture, fs)
+    if faces is not None:
+        extra = dynamics.ExtraForce(functools.partial(contact_mod.force, S.model, faces),
+                                    functools.partial(contact_mod.tangent, S.model, faces),
+                                    scene.fracture.contact.iterations)
     t = state.t + dt
     f_ext = external_force(current, params, t)
     if extra_force is not None:
@@ -358,14 +369,18 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     lumped = _lumped(S, current, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, current.quadrature, current.elements,
                                         current.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
-                                        current.aggregates, added, current.pattern)
-    crack_record = None
+                                        current.aggregates, added, current.pattern, extra)
+    crack_record = penetration = None
+    if faces is not None:
+        fs = fs._replace(faces=contact_mod.history(S.model, faces, solid.u))
+        penetration = contact_mod.penetration(S.model, faces, solid.u)
     if fs is not None:
         def rebuild(topo, free):
             return prebuilt_system(fracturing.view(scene, fs._replace(topology=topo, free=free)), params, dt,
                                    added)
 
         solid, fs, crack_record = fracturing.grow(S.model, params, scene.fracture, solid, fs, t, rebuild)
+        crack_record = crack_record._replace(penetration=penetration)
     new = State(solid, state.step + 1, t, fs)
     return new, _record(current, params, new, f_ext, lumped, info, prebuilt, crack_record)
 
@@ -536,6 +551,9 @@ def _crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, re
     records.update({"crack_length": np.asarray(rec.length), "crack_opening": np.asarray(rec.opening),
                     "tension_fraction": np.asarray(rec.tension_fraction),
                     "growth_events": np.asarray(rec.events)})
+    if rec.penetration is not None:
+        records["crack_penetration"] = np.asarray(rec.penetration)
+        summary["metrics"]["crack_penetration_max_m"] = float(np.max(rec.penetration))
     first = float(fs.first_growth)
     S = scene.structure
     c = fs.cracks
