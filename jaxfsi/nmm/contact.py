@@ -19,6 +19,16 @@ stiffness, which nothing tangential resists). A block sliding on a face has a st
 pressure, so its friction is exact. k_n = k_t = ``penalty`` E / h (h the triangle's size):
 a closed face penetrates by p h / (penalty E). Faces are paired point to point in the
 reference configuration (small slip, or slip along a straight face).
+
+With a ``fracture_energy`` G_f [J/m^2] the faces a growth event makes are cohesive
+(Hillerborg's fictitious crack): an opening g_n > 0 is resisted by sigma = k_n g_n up to
+the material's tensile strength t0 (at g0 = t0 / k_n), then by t0 (1 - (w - g0) / w_c),
+w_c = 2 G_f / t0 (linear softening, the energy G_f a unit area), to zero: the crack is
+then open for good. Unloading returns to the origin (the secant of the largest opening
+w_max, carried in the :class:`History`), and Newton takes that secant as the tangent
+(positive, symmetric). So a new crack takes its load over smoothly, and the opening
+depends smoothly on t0 (a gradient to calibrate it by). The scene's initial cracks are
+traction-free notches unless the rule makes them ``bonded`` (cohesive joints).
 """
 
 import dataclasses
@@ -35,11 +45,15 @@ from . import elastic, geometry, topology
 @dataclasses.dataclass(frozen=True)
 class ContactRule:
     """Penalty ``penalty`` (k_n = penalty E / h [Pa/m]), ``points`` Gauss points on each
-    cut chord, and the Newton ``iterations`` a step with contact takes (at least)."""
+    cut chord, the Newton ``iterations`` a step with contact takes (at least); the
+    ``fracture_energy`` G_f [J/m^2] of cohesive faces (None: a cut face carries no
+    tension) and whether the initial cracks start ``bonded`` (cohesive) or open."""
 
     penalty: float = 100.0
     points: int = 2
     iterations: int = 4
+    fracture_energy: float | None = None
+    bonded: bool = False
 
     def __post_init__(self):
         if not (math.isfinite(self.penalty) and self.penalty > 0):
@@ -48,27 +62,39 @@ class ContactRule:
             raise ValueError(f"contact points per chord must be 1, 2 or 3, got {self.points!r}")
         if not (isinstance(self.iterations, int) and self.iterations >= 1):
             raise ValueError(f"contact Newton iterations must be a positive integer, got {self.iterations!r}")
+        energy = self.fracture_energy
+        if energy is not None and not (math.isfinite(energy) and energy > 0):
+            raise ValueError(f"the fracture energy must be positive [J/m^2], got {energy!r}")
+        if self.bonded and energy is None:
+            raise ValueError("bonded initial cracks need a fracture energy (their cohesion's)")
 
 
 class History(NamedTuple):
-    """Per contact point (element slots x points,): the anchor ``slip`` [m] and the
-    ``pressure`` [Pa] at the end of the last step."""
+    """Per contact point (element slots x points,): the anchor ``slip`` [m], the contact
+    ``pressure`` [Pa] at the end of the last step, the largest ``opening`` w_max [m] and
+    whether the faces are ``cohesive``."""
 
     slip: jax.Array
     pressure: jax.Array
+    opening: jax.Array
+    cohesive: jax.Array
 
 
-def no_history(n_slots: int, rule: ContactRule, dtype) -> History:
-    """The :class:`History` of faces never in contact."""
-    zero = jnp.zeros(n_slots * rule.points, dtype)
-    return History(zero, zero)
+def initial_history(topo: topology.Topology, rule: ContactRule, dtype) -> History:
+    """The :class:`History` at t = 0: nothing in contact; cohesive wherever a growth event
+    may cut (with a fracture energy) and on the initial cracks where they are bonded."""
+    zero = jnp.zeros(topo.element_triangle.shape[0] * rule.points, dtype)
+    initial = jnp.repeat(topo.element_partner >= 0, rule.points)
+    cohesive = jnp.full(zero.shape, rule.fracture_energy is not None) & (rule.bonded | ~initial)
+    return History(zero, zero, zero, cohesive)
 
 
 class Faces(NamedTuple):
     """Contact points (N = slots x points): ``sides`` the two pieces' :class:`Points`
     (0 then 1, each N), unit ``normal`` and ``tangent`` (N, 2), chord ``weight`` (N,) [m]
-    (0 where the slot is not cut), ``stiffness`` k_n (N,) [Pa/m], friction ``mu`` (N,) and
-    the :class:`History`."""
+    (0 where the slot is not cut), ``stiffness`` k_n (N,) [Pa/m], friction ``mu`` (N,),
+    tensile ``strength`` t0 [Pa] and ``critical_opening`` w_c [m] of the cohesion (N,)
+    (w_c = 0: none) and the :class:`History`."""
 
     sides: tuple
     normal: jax.Array
@@ -76,6 +102,8 @@ class Faces(NamedTuple):
     weight: jax.Array
     stiffness: jax.Array
     mu: jax.Array
+    strength: jax.Array
+    critical_opening: jax.Array
     history: History
 
 
@@ -118,13 +146,17 @@ def faces(material, topo: topology.Topology, rule: ContactRule, history: History
         h = jnp.sqrt(2.0 * area)
         k = jnp.full(rule.points, rule.penalty * material.E[mat] / h)
         mu = jnp.full(rule.points, jnp.tan(material.phi[mat]))
+        t0 = jnp.full(rule.points, material.t0[mat])
         normal = jnp.broadcast_to(jnp.stack([t[1], -t[0]]), (rule.points, 2))
-        return side0, side1, normal, jnp.broadcast_to(t, (rule.points, 2)), w, k, mu
+        return side0, side1, normal, jnp.broadcast_to(t, (rule.points, 2)), w, k, mu, t0
 
-    side0, side1, normal, tangent, w, k, mu = jax.vmap(one)(slots)
+    side0, side1, normal, tangent, w, k, mu, t0 = jax.vmap(one)(slots)
     flat = lambda a: a.reshape((-1,) + a.shape[2:])  # noqa: E731
     side0, side1 = jax.tree.map(flat, side0), jax.tree.map(flat, side1)
-    return Faces((side0, side1), flat(normal), flat(tangent), flat(w), flat(k), flat(mu), history)
+    t0 = flat(t0)
+    energy = 0.0 if rule.fracture_energy is None else rule.fracture_energy
+    w_c = jnp.where(history.cohesive, 2.0 * energy / t0, 0.0)
+    return Faces((side0, side1), flat(normal), flat(tangent), flat(w), flat(k), flat(mu), t0, w_c, history)
 
 
 def gaps(model, F: Faces, u):
@@ -134,25 +166,43 @@ def gaps(model, F: Faces, u):
 
 
 class Tractions(NamedTuple):
-    """Per point: pressure p >= 0 and friction traction tau [Pa], whether it is closed
-    and whether it sticks."""
+    """Per point: contact pressure p >= 0, cohesive traction sigma >= 0 (tension) and
+    friction traction tau [Pa]; whether it is closed, whether it sticks, and the
+    cohesion's secant sigma / g_n [Pa/m]."""
 
     pressure: jax.Array
+    cohesion: jax.Array
     friction: jax.Array
     closed: jax.Array
     sticks: jax.Array
+    secant: jax.Array
+
+
+def _cohesion(F: Faces, g_n):
+    """(sigma, secant): the cohesive traction at the opening g_n >= 0 on the secant of the
+    largest opening w_max (the softening envelope's value there over w_max)."""
+    k, t0, w_c = F.stiffness, F.strength, F.critical_opening
+    w_max = jnp.maximum(g_n, F.history.opening)
+    g0 = t0 / k
+    softening = t0 * jnp.maximum(1.0 - (w_max - g0) / jnp.where(w_c > 0, w_c, 1.0), 0.0)
+    envelope = jnp.where(w_max <= g0, k * w_max, softening)
+    secant = jnp.where((w_max > 0) & (w_c > 0) & (F.weight > 0),
+                       envelope / jnp.where(w_max > 0, w_max, 1.0), 0.0)
+    secant = jnp.where(w_max <= g0, jnp.where((w_c > 0) & (F.weight > 0), k, 0.0), secant)
+    return secant * jnp.maximum(g_n, 0.0), secant
 
 
 def tractions(F: Faces, g_n, g_t) -> Tractions:
-    """The penalty pressure and the return-mapped Coulomb traction (its limit from the last
-    step's pressure) at gaps (g_n, g_t)."""
+    """The penalty pressure, the cohesion and the return-mapped Coulomb traction (its limit
+    from the last step's pressure) at gaps (g_n, g_t)."""
     closed = (g_n < 0) & (F.weight > 0)
     p = jnp.where(closed, -F.stiffness * g_n, 0.0)
+    sigma, secant = _cohesion(F, g_n)
     trial = F.stiffness * (g_t - F.history.slip)
     limit = F.mu * F.history.pressure
     sticks = closed & (jnp.abs(trial) <= limit)
     tau = jnp.where(sticks, trial, jnp.where(closed, jnp.sign(trial) * limit, 0.0))
-    return Tractions(p, tau, closed, sticks)
+    return Tractions(p, sigma, tau, closed, sticks, secant)
 
 
 def _spread(model, F: Faces, n_patches, vector):
@@ -164,20 +214,22 @@ def _spread(model, F: Faces, n_patches, vector):
 
 def force(model, F: Faces, u):
     """The contact forces' contribution to the residual, d(contact energy)/du (n_patches,
-    k) [N/m]: -p n + tau t on the gap, times each point's weight."""
+    k) [N/m]: (sigma - p) n + tau t on the gap, times each point's weight."""
     T = tractions(F, *gaps(model, F, u))
-    vector = F.weight[:, None] * (-T.pressure[:, None] * F.normal + T.friction[:, None] * F.tangent)
+    normal = T.cohesion - T.pressure
+    vector = F.weight[:, None] * (normal[:, None] * F.normal + T.friction[:, None] * F.tangent)
     return _spread(model, F, u.shape[0], vector)
 
 
 def tangent(model, F: Faces, u):
     """w -> K_c w (n_patches, k): the contact stiffness at u, k_n n n^T on the closed
-    points, k_t t t^T on the sticking ones and the secant tau / (g_t - s) t t^T on the
-    sliding ones (symmetric; the secant makes each Newton iteration minimise a majorant of
-    the friction's Huber-like energy, so that stick-slip does not cycle)."""
+    points, the cohesion's secant n n^T on the open ones, k_t t t^T on the sticking ones
+    and the secant tau / (g_t - s) t t^T on the sliding ones (symmetric; the secant makes
+    each Newton iteration minimise a majorant of the friction's Huber-like energy, so that
+    stick-slip does not cycle)."""
     g_n, g_t = gaps(model, F, u)
     T = tractions(F, g_n, g_t)
-    kn = F.weight * F.stiffness * T.closed
+    kn = F.weight * jnp.where(T.closed, F.stiffness, T.secant)
     drift = jnp.abs(g_t - F.history.slip)
     secant = jnp.abs(T.friction) / jnp.where(drift > 0, drift, 1.0)
     kt = F.weight * jnp.where(T.sticks, F.stiffness, jnp.where(T.closed & (drift > 0), secant, 0.0))
@@ -191,13 +243,15 @@ def tangent(model, F: Faces, u):
 
 def history(model, F: Faces, u) -> History:
     """The :class:`History` after a step ending at u: the anchor slip the tangential gap
-    less the elastic part tau / k_t (all of it where the faces are open), the pressure;
-    0 on slots not cut, so that a cut starts from its own gap, zero."""
+    less the elastic part tau / k_t (all of it where the faces are open), the pressure,
+    the largest opening; 0 on slots not cut, so that a cut starts from its own gap, zero."""
     g_n, g_t = gaps(model, F, u)
     T = tractions(F, g_n, g_t)
     anchor = jnp.where(T.sticks, F.history.slip, g_t - T.friction / F.stiffness)
     cut = F.weight > 0
-    return History(jnp.where(cut, anchor, 0.0), jnp.where(cut, T.pressure, 0.0))
+    opening = jnp.maximum(F.history.opening, g_n)
+    return History(jnp.where(cut, anchor, 0.0), jnp.where(cut, T.pressure, 0.0), jnp.where(cut, opening, 0.0),
+                   F.history.cohesive)
 
 
 def penetration(model, F: Faces, u):

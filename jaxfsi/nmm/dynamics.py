@@ -285,10 +285,10 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
     norm, basis)``. ``extra``: a nonsmooth force already in ``residual``, its tangent added
     to the matrix's at each iterate (and as many iterations as it needs)."""
-    info = None
     iterations = options.newton_iterations if extra is None else max(options.newton_iterations,
                                                                        extra.iterations)
-    for i in range(iterations):
+
+    def iterate(u, basis, first):
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates, added=added,
                                                          pattern=pattern, damping_coef=damping_coef,
@@ -302,7 +302,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
         reference = jnp.maximum(force_scale, _norm(b))
         atol = options.atol + options.rtol * reference
         dense = S.factor is not None
-        recycled = basis is not None and i == 0 and not dense
+        recycled = basis is not None and first and not dense
         x0 = jnp.zeros_like(b)
         if dense:  # the exact solve's answer (none where b is within the tolerance already
             # or a singular system left it non-finite); CG only checks it
@@ -321,8 +321,16 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
         tiny = jnp.finfo(b.dtype).tiny
         solve_info = solve_info._replace(
             residual=solve_info.residual * _norm(rhs) / jnp.maximum(reference, tiny))
-        u = u + free * du
-        info = _merge(solve_info, info)
+        return u + free * du, solve_info, basis
+
+    u, info, basis = iterate(u, basis, True)
+    if iterations > 1:  # the rest in a loop: one traced iteration, whatever their number
+        def more(carry, _):
+            u, info = carry
+            u, solve_info, _ = iterate(u, None, False)
+            return (u, _merge(solve_info, info)), None
+
+        (u, info), _ = jax.lax.scan(more, (u, info), None, length=iterations - 1)
     return u, info, _norm(free * residual(u)), basis
 
 

@@ -151,7 +151,7 @@ def initial_state(fr: Fracture, free, system) -> FractureState:
     Newmark system."""
     history = None
     if fr.contact is not None:
-        history = contact_mod.no_history(fr.topology.element_triangle.shape[0], fr.contact, free.dtype)
+        history = contact_mod.initial_history(fr.topology, fr.contact, free.dtype)
     return FractureState(fr.topology, fr.cracks, free, system, -jnp.ones((), free.dtype), history)
 
 
