@@ -59,7 +59,7 @@ def test_opening_gradient_in_t0_matches_central_differences(scene):
     up, down = (float(_record(scene, 0.9 * T0 + d)[-1]) for d in (step, -step))
     fd = (up - down) / (2 * step)
     assert grad < 0  # a weaker joint opens earlier: more opening at the end
-    assert grad == pytest.approx(fd, rel=1e-3)
+    assert grad == pytest.approx(fd, rel=1e-3)  # 2e-4 (5e-5 at a 1e-7 step; round-off below)
 
 
 def test_calibration_fits_t0_to_an_opening_record(scene):

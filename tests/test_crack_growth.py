@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import cover, dynamics, elastic, fracture, fracturing, growth, topology
+from jaxfsi.nmm import contact, cover, dynamics, elastic, fracture, fracturing, growth, topology
 from jaxfsi.nmm import run as nmm_run
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
@@ -334,16 +334,18 @@ def test_bad_cracks_and_capacities_are_refused_before_any_step():
 
 def test_the_gradient_through_a_cracking_run_matches_central_differences():
     """The mouth opening after 40 steps of the ramped plate (pulled from half its critical
-    load, reaching it at 2 ms: the crack grows from step 21 on) against E and t0: jax.grad
-    through the run, its growth events and system rebuilds, against central differences
-    (step 1e-6 of the value, which moves no event: the event steps compared) to 1e-4;
-    t0 sets only when events happen, so both give exactly 0 (the gradient ignores an event's
-    own sensitivity, as the README says)."""
+    load, reaching it at 2 ms: the crack grows from step 21 on), its grown faces cohesive
+    (G_f = 100 J/m^2: w_c = 0.2 mm), against E and t0: jax.grad through the run, its growth
+    events, system rebuilds and the cohesion, against central differences (step 1e-6 of
+    the value, which moves no event: the event steps compared) to 1e-5 (they agree to
+    1e-9 in E, 4e-7 in t0). t0 enters through the cohesion (when an event happens, the
+    gradient ignores: the README says so)."""
     from jaxfsi import params as params_mod
 
     spec, _, _, _, _, _, critical = _notched_plate()
     base = 0.5 * critical
-    scene = _ramped_plate(spec, base, (critical / base - 1.0) / 0.002)
+    scene = _ramped_plate(spec, base, (critical / base - 1.0) / 0.002,
+                          contact=contact.ContactRule(fracture_energy=100.0))
 
     def opening(p):
         _, record = nmm_run.rollout(scene, p, 40)
@@ -362,5 +364,5 @@ def test_the_gradient_through_a_cracking_run_matches_central_differences():
         assert np.array_equal(np.asarray(e_down), np.asarray(events))
         fd = (float(up) - float(down)) / (2 * h)
         g = float(params_mod.get(grad, name)[0])
-        assert np.isfinite(g)
-        assert abs(g - fd) <= 1e-4 * abs(fd) if name == "E" else g == fd == 0.0
+        assert fd != 0.0 and np.isfinite(g)
+        assert abs(g - fd) <= 1e-5 * abs(fd)

@@ -73,9 +73,14 @@ def pcg(matvec, b, precondition, *, rtol, atol, max_iter):
 
 def solve(matvec, b, precondition, *, rtol=1e-10, atol=0.0, max_iter=10000):
     """x = A^-1 b by PCG, differentiable through ``lax.custom_linear_solve``; returns
-    ``(x, SolveInfo)`` of the forward solve."""
+    ``(x, SolveInfo)`` of the forward solve. The transposed solve of reverse mode stops on
+    rtol alone: ``atol`` is in the forward's units (forces), which a cotangent does not
+    share (a loose one would stop it at the preconditioner's first guess)."""
 
     def run(mv, rhs):
         return pcg(mv, rhs, precondition, rtol=rtol, atol=atol, max_iter=max_iter)
 
-    return jax.lax.custom_linear_solve(matvec, b, run, symmetric=True, has_aux=True)
+    def run_transposed(mv, rhs):
+        return pcg(mv, rhs, precondition, rtol=rtol, atol=0.0, max_iter=max_iter)
+
+    return jax.lax.custom_linear_solve(matvec, b, run, run_transposed, symmetric=True, has_aux=True)
