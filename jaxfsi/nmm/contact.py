@@ -1,9 +1,10 @@
 """Contact of crack faces: a penalty on their interpenetration with Coulomb friction
 (issue 6, build 4).
 
-Each cut manifold element (a slot with a partner, :class:`~.topology.Topology`) has its
-cut line's chord through its triangle; :func:`faces` puts ``points`` Gauss points on it,
-each evaluated on both pieces (the two sides of the crack there). The gap
+Each cut manifold element (its piece 1 in a spare slot, :class:`~.topology.Topology`) has
+its cut line's chord through its triangle; :func:`faces` puts ``points`` Gauss points on
+it, each evaluated on both pieces (the two sides of the crack there): as many points as
+the spare slots hold, not the whole cover. The gap
 g = u_1 - u_0 (piece 1, right of the line, less piece 0) has a normal part g_n = g . n
 (n from piece 0 to piece 1: positive open) and a tangential one g_t = g . t. Open faces
 carry nothing (no cohesion once cracked). Closed ones, g_n < 0, carry the pressure
@@ -35,6 +36,7 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -83,16 +85,17 @@ class History(NamedTuple):
 def initial_history(topo: topology.Topology, rule: ContactRule, dtype) -> History:
     """The :class:`History` at t = 0: nothing in contact; cohesive wherever a growth event
     may cut (with a fracture energy) and on the initial cracks where they are bonded."""
-    zero = jnp.zeros(topo.element_triangle.shape[0] * rule.points, dtype)
-    initial = jnp.repeat(topo.element_partner >= 0, rule.points)
+    spare = topo.element_triangle[topo.cover_elements:]
+    zero = jnp.zeros(spare.shape[0] * rule.points, dtype)
+    initial = jnp.repeat(spare >= 0, rule.points)
     cohesive = jnp.full(zero.shape, rule.fracture_energy is not None) & (rule.bonded | ~initial)
     return History(zero, zero, zero, cohesive)
 
 
 class Faces(NamedTuple):
-    """Contact points (N = slots x points): ``sides`` the two pieces' :class:`Points`
+    """Contact points (N = spare slots x points): ``sides`` the two pieces' :class:`Points`
     (0 then 1, each N), unit ``normal`` and ``tangent`` (N, 2), chord ``weight`` (N,) [m]
-    (0 where the slot is not cut), ``stiffness`` k_n (N,) [Pa/m], friction ``mu`` (N,),
+    (0 where the slot holds no cut), ``stiffness`` k_n (N,) [Pa/m], friction ``mu`` (N,),
     tensile ``strength`` t0 [Pa] and ``critical_opening`` w_c [m] of the cohesion (N,)
     (w_c = 0: none) and the :class:`History`."""
 
@@ -119,18 +122,23 @@ def _chord(weights, p, q):
 
 
 def faces(material, topo: topology.Topology, rule: ContactRule, history: History) -> Faces:
-    """The contact points of every cut element of ``topo`` (traced; fixed size) with their
-    ``history``."""
+    """The contact points of every cut element of ``topo`` (traced; fixed size: one chord
+    a spare slot) with their ``history``."""
     s_gauss, w_gauss = np.polynomial.legendre.leggauss(rule.points)
     s_gauss, w_gauss = jnp.asarray(0.5 * (s_gauss + 1)), jnp.asarray(0.5 * w_gauss)
-    slots = jnp.arange(topo.element_triangle.shape[0])
+    E = topo.element_triangle.shape[0]
+    # piece 0 of each piece 1 (the slot whose partner it is)
+    owner = jnp.full(E, -1, jnp.int32).at[jnp.where(topo.element_partner >= 0, topo.element_partner, E)].set(
+        jnp.arange(E, dtype=jnp.int32), mode="drop")
+    slots = jnp.arange(topo.cover_elements, E)
 
-    def one(e):
-        partner = topo.element_partner[e]
-        cut = (partner >= 0) & (topo.element_triangle[e] >= 0)
-        tri = jnp.maximum(topo.element_triangle[e], 0)
+    def one(s):
+        first = owner[s]
+        cut = (first >= 0) & (topo.element_triangle[s] >= 0)
+        e = jnp.maximum(first, 0)
+        tri = jnp.maximum(topo.element_triangle[s], 0)
         weights, corners = topo.weights[tri], topo.nodes[topo.triangles[tri]]
-        p, q = topo.element_line[e, 0], topo.element_line[e, 1]
+        p, q = topo.element_line[s, 0], topo.element_line[s, 1]
         lo, hi = _chord(weights, p, q)
         lo, hi = jnp.where(cut, lo, 0.0), jnp.where(cut, hi, 0.0)  # a slot not cut has no line
         d = q - p
@@ -138,10 +146,9 @@ def faces(material, topo: topology.Topology, rule: ContactRule, history: History
         t = d / jnp.where(length > 0, length, 1.0)
         x = p + (lo + (hi - lo) * s_gauss)[:, None] * d
         w = jnp.where(cut, (hi - lo) * length * w_gauss, 0.0)
-        mat = topo.element_material[e]
+        mat = topo.element_material[s]
         side0 = elastic.points_in_triangle(weights, corners, topo.element_patches[e], mat, e, x, w)
-        other = jnp.maximum(partner, 0)
-        side1 = elastic.points_in_triangle(weights, corners, topo.element_patches[other], mat, other, x, w)
+        side1 = elastic.points_in_triangle(weights, corners, topo.element_patches[s], mat, s, x, w)
         area = 0.5 * jnp.abs(geometry.cross(corners[1] - corners[0], corners[2] - corners[0]))
         h = jnp.sqrt(2.0 * area)
         k = jnp.full(rule.points, rule.penalty * material.E[mat] / h)
@@ -221,24 +228,47 @@ def force(model, F: Faces, u):
     return _spread(model, F, u.shape[0], vector)
 
 
-def tangent(model, F: Faces, u):
-    """w -> K_c w (n_patches, k): the contact stiffness at u, k_n n n^T on the closed
-    points, the cohesion's secant n n^T on the open ones, k_t t t^T on the sticking ones
-    and the secant tau / (g_t - s) t t^T on the sliding ones (symmetric; the secant makes
-    each Newton iteration minimise a majorant of the friction's Huber-like energy, so that
-    stick-slip does not cycle)."""
+def _stiffness(model, F: Faces, u):
+    """(k_n, k_t) (N,) [N/m^2] of the tangent at u, each point's weight in."""
     g_n, g_t = gaps(model, F, u)
     T = tractions(F, g_n, g_t)
     kn = F.weight * jnp.where(T.closed, F.stiffness, T.secant)
     drift = jnp.abs(g_t - F.history.slip)
     secant = jnp.abs(T.friction) / jnp.where(drift > 0, drift, 1.0)
     kt = F.weight * jnp.where(T.sticks, F.stiffness, jnp.where(T.closed & (drift > 0), secant, 0.0))
+    return kn, kt
+
+
+def tangent(model, F: Faces, u):
+    """w -> K_c w (n_patches, k): the contact stiffness at u, k_n n n^T on the closed
+    points, the cohesion's secant n n^T on the open ones, k_t t t^T on the sticking ones
+    and the secant tau / (g_t - s) t t^T on the sliding ones (symmetric; the secant makes
+    each Newton iteration minimise a majorant of the friction's Huber-like energy, so that
+    stick-slip does not cycle)."""
+    kn, kt = _stiffness(model, F, u)
 
     def apply(w):
         wn, wt = gaps(model, F, w)
         return _spread(model, F, w.shape[0], (kn * wn)[:, None] * F.normal + (kt * wt)[:, None] * F.tangent)
 
     return apply
+
+
+def blocks(model, F: Faces, u):
+    """The patch-diagonal blocks (n_patches, k, k) of :func:`tangent` at u (for the block
+    preconditioner: the penalty is far stiffer than the elements)."""
+    kn, kt = _stiffness(model, F, u)
+    D = (kn[:, None, None] * F.normal[:, :, None] * F.normal[:, None, :]
+         + kt[:, None, None] * F.tangent[:, :, None] * F.tangent[:, None, :])  # (N, 2, 2)
+    k = model.dofs_per_patch
+    out = jnp.zeros((u.shape[0], k, k), u.dtype)
+    units = jnp.eye(3 * k, dtype=u.dtype).reshape(3 * k, 3, k)
+    for side in F.sides:
+        local = eqx.tree_at(lambda P: P.patches, side, jnp.broadcast_to(jnp.arange(3), side.patches.shape))
+        J = jax.vmap(elastic.displacement, in_axes=(None, None, 0))(model, local, units)  # (3k, N, 2)
+        J = J.reshape(3, k, -1, 2).transpose(2, 0, 3, 1)  # (N, 3, 2, k): d u(x) / d U[corner]
+        out = out.at[side.patches].add(jnp.einsum("nadi,nde,naej->naij", J, D, J))
+    return out
 
 
 def history(model, F: Faces, u) -> History:

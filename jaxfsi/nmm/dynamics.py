@@ -103,11 +103,13 @@ class StepInfo(NamedTuple):
 class ExtraForce(NamedTuple):
     """A nonsmooth force a step adds to its residual (crack faces' contact,
     :mod:`.contact`): ``force(u)`` (n_patches, k) [N/m], ``tangent(u)`` its symmetric
-    stiffness at u as a function w -> K w, and the Newton ``iterations`` it needs (at
-    least; its active set changes between them)."""
+    stiffness at u as a function w -> K w, ``blocks(u)`` that stiffness's patch-diagonal
+    blocks (n_patches, k, k) (the block preconditioner takes them in), and the Newton
+    ``iterations`` it needs (at least; its active set changes between them)."""
 
     force: Callable
     tangent: Callable
+    blocks: Callable
     iterations: int
 
 
@@ -128,7 +130,8 @@ class System(NamedTuple):
     quadrature sums. A small one, optionally, the dense Cholesky factor (n_dof, n_dof,
     lower) of its matrix on the free DOFs (constrained rows identity) and, kept with its
     parts, the inverse; with a pattern, its assembled block rows
-    (``elastic.assemble_blocks``) for the products."""
+    (``elastic.assemble_blocks``) for the products; ``patch_blocks`` the patch-diagonal
+    blocks before inversion (a further stiffness's are added to them: contact)."""
 
     A: jax.Array
     diagonal: jax.Array | None
@@ -141,6 +144,7 @@ class System(NamedTuple):
     blocks: jax.Array | None = None
     neighbors: jax.Array | None = None
     factor: jax.Array | None = None
+    patch_blocks: jax.Array | None = None
 
 
 def _lumped_damping(model, material, Q, lumped):
@@ -197,9 +201,9 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     elif aggregates is not None:
         coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
     rows = None if pattern is None else elastic.assemble_blocks(A, elements, pattern, k)
-    return System(A, diagonal, jnp.linalg.inv(jax.lax.stop_gradient(blocks)), coarse, K, M,
-                  C if keep_parts else None, inverse, rows, None if pattern is None else pattern.neighbors,
-                  factor)
+    blocks = jax.lax.stop_gradient(blocks)
+    return System(A, diagonal, jnp.linalg.inv(blocks), coarse, K, M, C if keep_parts else None, inverse, rows,
+                  None if pattern is None else pattern.neighbors, factor, blocks)
 
 
 def _dense_factor(D, free):
@@ -293,6 +297,10 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
                                                          mass_coef, lumped, aggregates, added=added,
                                                          pattern=pattern, damping_coef=damping_coef,
                                                          dense_max_dofs=dense_max_dofs)
+        if extra is not None and S.factor is None:  # the block preconditioner with its blocks
+            pair = free[:, :, None] * free[:, None, :]
+            more = jax.lax.stop_gradient(pair * extra.blocks(u))
+            S = S._replace(inverse_blocks=jnp.linalg.inv(S.patch_blocks + more))
         matvec, precondition = operator(S, elements, free)
         if extra is not None:
             matvec = _with_tangent(matvec, extra.tangent(u), free)

@@ -361,6 +361,7 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     if faces is not None:
         extra = dynamics.ExtraForce(functools.partial(contact_mod.force, S.model, faces),
                                     functools.partial(contact_mod.tangent, S.model, faces),
+                                    functools.partial(contact_mod.blocks, S.model, faces),
                                     scene.fracture.contact.iterations)
     t = state.t + dt
     f_ext = external_force(current, params, t)

@@ -30,7 +30,9 @@ class Topology(eqx.Module):
     ``patch_node`` (P,) (-1 unused); ``points`` (E * per_slot quadrature points, slot e's
     at [e per_slot, (e + 1) per_slot)); the counts in use; ``overflow`` (a cut found no
     spare element or patch) and ``unsupported`` (a cut of an element that is not a whole
-    triangle); the mesh (``nodes``, ``triangles``, ``weights``) the cuts need."""
+    triangle); the mesh (``nodes``, ``triangles``, ``weights``) the cuts need; the uncut
+    cover's element count ``cover_elements`` (the spare slots follow: each cut's piece 1
+    takes one)."""
 
     element_triangle: jax.Array
     element_piece: jax.Array
@@ -49,6 +51,7 @@ class Topology(eqx.Module):
     weights: jax.Array
     per_slot: int = eqx.field(static=True)
     degree: int = eqx.field(static=True)
+    cover_elements: int = eqx.field(static=True)
 
 
 def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: int) -> Topology:
@@ -84,7 +87,7 @@ def from_cover(cover: Cover, degree: int, spare_elements: int, spare_patches: in
         jnp.asarray(patch_node, jnp.int32),
         points, jnp.int32(n_el), jnp.int32(cover.n_patches), jnp.zeros((), bool), jnp.zeros((), bool),
         jnp.asarray(cover.mesh.nodes, dtype), jnp.asarray(cover.mesh.triangles, jnp.int32),
-        jnp.asarray(cover.weights, dtype), per_slot, degree)
+        jnp.asarray(cover.weights, dtype), per_slot, degree, n_el)
 
 
 def _slot_points(topo: Topology, triangle, sub, patches, material, element):
@@ -175,7 +178,7 @@ def apply_cut(topo: Topology, element, p, q, when=True, max_pieces: int = 16):
     return Topology(triangle, piece, lines, partner, element_patches, element_material, patch_node, points,
                     topo.n_elements + do.astype(topo.n_elements.dtype), n_patches, overflow,
                     topo.unsupported | (when & ~cuttable), topo.nodes, topo.triangles, topo.weights,
-                    topo.per_slot, topo.degree), source
+                    topo.per_slot, topo.degree, topo.cover_elements), source
 
 
 def check(topo: Topology, spare_elements: int, spare_patches: int) -> None:

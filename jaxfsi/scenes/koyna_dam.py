@@ -14,6 +14,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from ..nmm import contact as nmm_contact
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
 from ..nmm import run as nmm_run
@@ -79,7 +80,8 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
               ground_frequency=3.0, t_end=6.0, dt=0.01,
               rho_w=1000.0, g=9.81, E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"],
               t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
-              tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96):
+              tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96,
+              contact=True, fracture_energy=None):
     """The Koyna dam cracking under an overload (paper section 5.3, issue 6): the section on
     a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
     weight and the water's hydrostatic pressure on the upstream face, ``water`` [m] deep,
@@ -93,7 +95,11 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     mean stress within ``tip_radius`` [m] ahead of the tip, its direction from the mean
     within ``direction_radius`` [m] (fixed lengths, so that the criterion converges as the
     cover is refined: the stress at a sharp tip is singular). Newmark (gamma 0.6) at ``dt``
-    [s] to ``t_end``; needs float64."""
+    [s] to ``t_end``; needs float64. ``contact``: the crack's faces push on each other where
+    they close, with Coulomb friction (phi; :mod:`jaxfsi.nmm.contact`; a ``ContactRule``
+    to set its penalty); ``fracture_energy``
+    [J/m^2]: the grown faces are cohesive (linear softening from t0; None: traction-free
+    once cut)."""
     size, width, crack_length = _geometry(mesh_size, water, crack_length, cells_off=0.5)
     if not (load_ramp >= 0 and dt > 0 and t_end > 0):
         raise ValueError(f"load_ramp must be non-negative and dt, t_end positive, got {load_ramp}, {dt}, "
@@ -112,17 +118,27 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
         ground=(ground_amplitude, ground_frequency),
         cracks=[np.array([(-0.5 * size, NECK), (crack_length, NECK)])], growth_rule=rule,
         crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
+        contact=_contact_rule(contact, fracture_energy),
         # PCG, not the dense factor: refactorised at each event and two triangular solves a step,
         # the factor took 46 s for the 2 m cover's 600 steps against PCG's 9.5 s (the same answer)
         options=dynamics.SolverOptions(dense_max_dofs=0), metrics=_metrics,
         save_every=max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
-              "ground": (ground_amplitude, ground_frequency)})
+              "ground": (ground_amplitude, ground_frequency), "contact": bool(contact),
+              "fracture_energy": fracture_energy})
     u0, info = _equilibrium(scene)
     if not bool(info.converged):
         raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
                          f"{float(info.cg_residual):.2g}): run it in float64 (--x64)")
     return eqx.tree_at(lambda s: s.u0, scene, u0)
+
+
+def _contact_rule(contact, fracture_energy):
+    if isinstance(contact, nmm_contact.ContactRule):
+        return contact
+    # a stiff penalty: the neck's faces slam shut as the crack runs under a 7x overload (the
+    # 3 m cover's closing faces penetrated 1.3e-3 of an element at 100, 4.6e-4 at 1000)
+    return nmm_contact.ContactRule(penalty=1000.0, fracture_energy=fracture_energy) if contact else None
 
 
 @jax.jit
