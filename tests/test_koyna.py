@@ -53,10 +53,10 @@ def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
     tip0 = np.asarray(scene.fracture.cracks.tip[0])
     x, y = np.asarray(series["crack"]["x"]), np.asarray(series["crack"]["y"])
     assert np.allclose([x[1], y[1]], tip0)  # grown from the initial tip (path: mouth, tip, ...)
-    # most of the way to the downstream face at the end's height: measured 22.8 m of 27.1 (contact on)
+    # most of the way to the downstream face at the end's height: measured 20.7 m of 23.2
     face = np.interp(m["crack_end_y_m"], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
     assert m["crack_end_x_m"] >= 0.8 * face
-    assert m["crack_end_y_m"] <= NECK - 3.0  # descending: measured 56.2 m
+    assert m["crack_end_y_m"] <= NECK - 3.0  # descending: measured 61.4 m
     assert np.all(np.diff(y[1:]) <= 1e-9)  # never climbing
     assert m["tension_fraction"] >= 0.8  # measured 1.0
     assert 1.0 < m["load_factor_first_growth"] < 10.0  # measured 6.42
@@ -64,7 +64,7 @@ def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
     n = result.summary["n_steps"]
     assert len(series["crack_length"]["t"]) == len(series["crack_length"]["opening_m"]) == n
     assert np.all(np.isfinite(series["crack_length"]["opening_m"]))
-    # the faces slamming shut as it runs (measured 4.6e-4 of an element)
+    # the closed notch's faces (measured 3.4e-6 of an element)
     assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")
 
 
@@ -72,9 +72,8 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
     """0.5 g at 3 Hz (near the section's first frequency) with the hydrostatic water and no
     overload: the crack starts from the initial crack within the first second and runs
     across the neck and down, in tension, its faces in contact as the shaking closes them
-    (measured: first growth at 0.27 s, 27 events, furthest across at (18.8, 50.2) m, the
-    downstream face there at 31.8 m; under the reversals it then turns back upstream and
-    ends at (13.1, 47.3) m; without contact it ended at (19.3, 56.2) m; the summary states
+    (measured: first growth at 0.27 s, 23 events, the end at (24.0, 56.2) m, the downstream
+    face there at 27.1 m; without contact: 18 events to (19.3, 56.2) m; the summary states
     the load)."""
     from jaxfsi.nmm import run as nmm_run
     from jaxfsi.scenes.koyna_dam import koyna_dam
@@ -85,10 +84,8 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
     m = result.summary["metrics"]
     assert result.summary["finite"] and m["n_recompiles"] == 0
     assert 0.0 < m["time_first_growth_s"] < 1.0 and m["growth_events"] >= 5
-    x, y = (np.asarray(result.summary["series"]["crack"][k]) for k in ("x", "y"))
-    far = int(np.argmax(x))
-    face = np.interp(y[far], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
-    assert x[far] >= 0.5 * face and m["crack_end_y_m"] < NECK - 5.0
+    face = np.interp(m["crack_end_y_m"], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
+    assert m["crack_end_x_m"] >= 0.6 * face and m["crack_end_y_m"] < NECK - 5.0
     assert m["tension_fraction"] >= 0.8
-    assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")  # measured 2.9e-4
+    assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")  # measured 5.9e-6
     assert m["ground_acceleration_m_s2"] == pytest.approx(4.905) and "ground acceleration" in m["load"]

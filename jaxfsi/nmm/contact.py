@@ -53,7 +53,7 @@ class ContactRule:
 
     penalty: float = 100.0
     points: int = 2
-    iterations: int = 4
+    iterations: int = 8
     fracture_energy: float | None = None
     bonded: bool = False
 

@@ -136,9 +136,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
 def _contact_rule(contact, fracture_energy):
     if isinstance(contact, nmm_contact.ContactRule):
         return contact
-    # a stiff penalty: the neck's faces slam shut as the crack runs under a 7x overload (the
-    # 3 m cover's closing faces penetrated 1.3e-3 of an element at 100, 4.6e-4 at 1000)
-    return nmm_contact.ContactRule(penalty=1000.0, fracture_energy=fracture_energy) if contact else None
+    return nmm_contact.ContactRule(fracture_energy=fracture_energy) if contact else None
 
 
 @jax.jit
