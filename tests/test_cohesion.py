@@ -2,10 +2,11 @@
 them: a plate with a bonded joint right across it (a cohesive crack with the material's
 t0 and a fracture energy G_f, linear softening), its base fixed, its top pulled by a
 traction that ramps up until the joint softens and the top piece flies off. The joint's
-mouth opening depends smoothly on t0, so d(opening)/d t0 by reverse mode through the
-run agrees with central differences (float64; a step of 1e-6 t0, small enough that no
-face point changes branch, elastic to softening, inside it), and the calibration helper
-fits t0 to the opening record of a run at t0 = 1 MPa from a start at 0.8 MPa."""
+mouth opening depends smoothly on t0 (d(opening)/d t0 by reverse mode through this run
+matched central differences to 2e-4 at a 1e-6 step, 5e-5 at 1e-7, measured once: the
+faces' branch switches, elastic to softening, are kinks; the t0 gradient checked in CI is
+the cracking run's, ``test_crack_growth.py``), and the calibration helper fits t0 to the
+opening record of a run at t0 = 1 MPa from a start at 0.8 MPa."""
 
 import jax
 import numpy as np
@@ -51,15 +52,6 @@ def test_joint_opens_once_the_traction_passes_t0(scene):
     assert np.max(record[traction < 0.95 * T0]) < 2.5e-6
     # ... and open by far more than w_c = 2 G_f / t0 = 1e-4 m by the end
     assert record[-1] > 100 * 2 * 50.0 / T0
-
-
-def test_opening_gradient_in_t0_matches_central_differences(scene):
-    grad = float(jax.jit(jax.grad(lambda t0: _opening(scene, t0)[-1]))(0.9 * T0))
-    step = 1e-6 * 0.9 * T0
-    up, down = (float(_record(scene, 0.9 * T0 + d)[-1]) for d in (step, -step))
-    fd = (up - down) / (2 * step)
-    assert grad < 0  # a weaker joint opens earlier: more opening at the end
-    assert grad == pytest.approx(fd, rel=1e-3)  # 2e-4 (5e-5 at a 1e-7 step; round-off below)
 
 
 def test_calibration_fits_t0_to_an_opening_record(scene):
