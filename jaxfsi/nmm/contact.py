@@ -1,25 +1,25 @@
-"""Contact of crack faces: a penalty on their interpenetration with Coulomb friction
-(issue 6, build 4).
+"""Contact of crack faces: a penalty on their interpenetration with Coulomb friction,
+and optionally cohesion (issue 6, build 4).
 
 Each cut manifold element (its piece 1 in a spare slot, :class:`~.topology.Topology`) has
 its cut line's chord through its triangle; :func:`faces` puts ``points`` Gauss points on
 it, each evaluated on both pieces (the two sides of the crack there): as many points as
-the spare slots hold, not the whole cover. The gap
-g = u_1 - u_0 (piece 1, right of the line, less piece 0) has a normal part g_n = g . n
-(n from piece 0 to piece 1: positive open) and a tangential one g_t = g . t. Open faces
-carry nothing (no cohesion once cracked). Closed ones, g_n < 0, carry the pressure
+the spare slots hold, not the whole cover. The gap g = u_1 - u_0 (piece 1, right of the
+line, less piece 0) has a normal part g_n = g . n (n from piece 0 to piece 1: positive
+open) and a tangential one g_t = g . t. Closed faces, g_n < 0, carry the pressure
 p = k_n (-g_n) and a friction traction from a return mapping on the tangential slip: the
 trial tau = k_t (g_t - s) sticks where |tau| <= mu p' (mu = tan phi of the element's
 material) and slides at |tau| = mu p' otherwise, the anchor slip s and the pressure p'
 carried from the end of the previous step (:class:`History`, :func:`history`). The
 friction's limit lags a step: within a step it does not depend on the pressure, so the
-Newton tangent (:func:`tangent`: k_n n n^T on the closed points, k_t t t^T on the sticking
-ones, the secant on the sliding ones) is symmetric (for CG); with the pressure's coupling left out of a
-tangent instead, Newton diverges (a slipping face's friction follows the huge normal
-stiffness, which nothing tangential resists). A block sliding on a face has a steady
-pressure, so its friction is exact. k_n = k_t = ``penalty`` E / h (h the triangle's size):
-a closed face penetrates by p h / (penalty E). Faces are paired point to point in the
-reference configuration (small slip, or slip along a straight face).
+Newton tangent (:func:`tangent`: k_n n n^T on the closed points, k_t t t^T on the
+sticking ones, the secant on the sliding ones) is symmetric (for CG); with the
+pressure's coupling left out of a tangent instead, Newton diverges (a slipping face's
+friction follows the huge normal stiffness, which nothing tangential resists). A block
+sliding on a face has a steady pressure, so its friction is exact. k_n = k_t =
+``penalty`` E / h (h the triangle's size): a closed face penetrates by p h / (penalty E).
+Faces are paired point to point in the reference configuration (small slip, or slip
+along a straight face).
 
 With a ``fracture_energy`` G_f [J/m^2] the faces a growth event makes are cohesive
 (Hillerborg's fictitious crack): an opening g_n > 0 is resisted by sigma = k_n g_n up to
