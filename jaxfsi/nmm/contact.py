@@ -240,35 +240,29 @@ def _stiffness(model, F: Faces, u):
 
 
 def tangent(model, F: Faces, u):
-    """w -> K_c w (n_patches, k): the contact stiffness at u, k_n n n^T on the closed
+    """``(w -> K_c w, blocks)``: the contact stiffness at u, k_n n n^T on the closed
     points, the cohesion's secant n n^T on the open ones, k_t t t^T on the sticking ones
     and the secant tau / (g_t - s) t t^T on the sliding ones (symmetric; the secant makes
     each Newton iteration minimise a majorant of the friction's Huber-like energy, so that
-    stick-slip does not cycle)."""
+    stick-slip does not cycle), and its patch-diagonal blocks (n_patches, k, k) for the
+    block preconditioner (the penalty is far stiffer than the elements)."""
     kn, kt = _stiffness(model, F, u)
 
     def apply(w):
         wn, wt = gaps(model, F, w)
         return _spread(model, F, w.shape[0], (kn * wn)[:, None] * F.normal + (kt * wt)[:, None] * F.tangent)
 
-    return apply
-
-
-def blocks(model, F: Faces, u):
-    """The patch-diagonal blocks (n_patches, k, k) of :func:`tangent` at u (for the block
-    preconditioner: the penalty is far stiffer than the elements)."""
-    kn, kt = _stiffness(model, F, u)
     D = (kn[:, None, None] * F.normal[:, :, None] * F.normal[:, None, :]
          + kt[:, None, None] * F.tangent[:, :, None] * F.tangent[:, None, :])  # (N, 2, 2)
     k = model.dofs_per_patch
-    out = jnp.zeros((u.shape[0], k, k), u.dtype)
+    blocks = jnp.zeros((u.shape[0], k, k), u.dtype)
     units = jnp.eye(3 * k, dtype=u.dtype).reshape(3 * k, 3, k)
     for side in F.sides:
         local = eqx.tree_at(lambda P: P.patches, side, jnp.broadcast_to(jnp.arange(3), side.patches.shape))
         J = jax.vmap(elastic.displacement, in_axes=(None, None, 0))(model, local, units)  # (3k, N, 2)
         J = J.reshape(3, k, -1, 2).transpose(2, 0, 3, 1)  # (N, 3, 2, k): d u(x) / d U[corner]
-        out = out.at[side.patches].add(jnp.einsum("nadi,nde,naej->naij", J, D, J))
-    return out
+        blocks = blocks.at[side.patches].add(jnp.einsum("nadi,nde,naej->naij", J, D, J))
+    return apply, blocks
 
 
 def history(model, F: Faces, u) -> History:
@@ -284,7 +278,7 @@ def history(model, F: Faces, u) -> History:
                    F.history.cohesive)
 
 
-def penetration(model, F: Faces, u):
-    """The deepest interpenetration of closed faces [m] (0 where none)."""
-    g_n, _ = gaps(model, F, u)
-    return jnp.max(jnp.where(F.weight > 0, jnp.maximum(-g_n, 0.0), 0.0), initial=0.0)
+def penetration(F: Faces, history: History):
+    """The deepest interpenetration of closed faces [m] at the end of the step ``history``
+    was taken at (p / k_n; 0 where none)."""
+    return jnp.max(history.pressure / F.stiffness, initial=0.0)

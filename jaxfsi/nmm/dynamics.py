@@ -103,13 +103,12 @@ class StepInfo(NamedTuple):
 class ExtraForce(NamedTuple):
     """A nonsmooth force a step adds to its residual (crack faces' contact,
     :mod:`.contact`): ``force(u)`` (n_patches, k) [N/m], ``tangent(u)`` its symmetric
-    stiffness at u as a function w -> K w, ``blocks(u)`` that stiffness's patch-diagonal
-    blocks (n_patches, k, k) (the block preconditioner takes them in), and the Newton
-    ``iterations`` it needs (at least; its active set changes between them)."""
+    stiffness at u as ``(w -> K w, patch-diagonal blocks (n_patches, k, k))`` (the block
+    preconditioner takes the blocks in), and the Newton ``iterations`` it needs (at least;
+    its active set changes between them)."""
 
     force: Callable
     tangent: Callable
-    blocks: Callable
     iterations: int
 
 
@@ -297,13 +296,15 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
                                                          mass_coef, lumped, aggregates, added=added,
                                                          pattern=pattern, damping_coef=damping_coef,
                                                          dense_max_dofs=dense_max_dofs)
+        if extra is not None:
+            tangent, extra_blocks = extra.tangent(u)
         if extra is not None and S.factor is None:  # the block preconditioner with its blocks
             pair = free[:, :, None] * free[:, None, :]
-            more = jax.lax.stop_gradient(pair * extra.blocks(u))
+            more = jax.lax.stop_gradient(pair * extra_blocks)
             S = S._replace(inverse_blocks=jnp.linalg.inv(S.patch_blocks + more))
         matvec, precondition = operator(S, elements, free)
         if extra is not None:
-            matvec = _with_tangent(matvec, extra.tangent(u), free)
+            matvec = _with_tangent(matvec, tangent, free)
         b = -free * residual(u)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
         # with or without the basis; a b already within it gets no correction.

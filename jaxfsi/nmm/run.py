@@ -361,7 +361,6 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     if faces is not None:
         extra = dynamics.ExtraForce(functools.partial(contact_mod.force, S.model, faces),
                                     functools.partial(contact_mod.tangent, S.model, faces),
-                                    functools.partial(contact_mod.blocks, S.model, faces),
                                     scene.fracture.contact.iterations)
     t = state.t + dt
     f_ext = external_force(current, params, t)
@@ -374,7 +373,7 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     crack_record = penetration = None
     if faces is not None:
         fs = fs._replace(faces=contact_mod.history(S.model, faces, solid.u))
-        penetration = contact_mod.penetration(S.model, faces, solid.u)
+        penetration = contact_mod.penetration(faces, fs.faces)
     if fs is not None:
         def rebuild(topo, free):
             return prebuilt_system(fracturing.view(scene, fs._replace(topology=topo, free=free)), params, dt,
