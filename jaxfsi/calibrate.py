@@ -98,22 +98,35 @@ def _transform(bounds, log_space):
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(loss, names, transforms):
-    """theta, params -> (loss, d loss / d theta), compiled once per loss and names (every
-    start and every line-search trial reuses it)."""
+def _compiled(loss, names, transforms, mode):
+    """theta, params -> (loss, d loss / d theta), compiled once per loss, names and mode
+    (every start and every line-search trial reuses it). ``mode`` "reverse": one
+    value-and-grad (a backward pass over the run, checkpointed as the loss's rollout is);
+    "forward": one forward-mode sweep per parameter (``jax.jvp``, the tangents carried
+    with the run: no backward pass and no stored states, cheaper for one or two
+    parameters)."""
     def objective(theta, params):
         p = params
         for k, n in enumerate(names):
             p = params_mod.replace(p, n, transforms[k](theta[k]))
         return loss(p)
 
-    return jax.jit(jax.value_and_grad(objective))
+    if mode == "reverse":
+        return jax.jit(jax.value_and_grad(objective))
+
+    def value_and_grad(theta, params):
+        def sweep(tangent):
+            return jax.jvp(lambda t: objective(t, params), (theta,), (tangent,))
+
+        return jax.vmap(sweep, out_axes=(None, 0))(jnp.eye(theta.size, dtype=theta.dtype))
+
+    return jax.jit(value_and_grad)
 
 
 def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict | None = None,
               bounds: dict | None = None, log_space: bool | dict = True, optimizer=None,
               max_iterations: int = 50, loss_tol: float = 1e-12, step_tol: float = 1e-7,
-              max_step: float = 0.5, callback: Callable | None = None) -> Calibration:
+              max_step: float = 0.5, mode: str = "reverse", callback: Callable | None = None) -> Calibration:
     """Fit the leaves ``names`` ("solid.E", "c0"; a solid scene's "E") of ``params`` by
     minimising ``loss(params)``.
 
@@ -125,10 +138,14 @@ def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict
     compiled value-and-grad serves every evaluation (compiling a line search into the
     update would compile the run's gradient again inside it). Stops when the loss falls to
     ``loss_tol``, when an iteration moves no theta by more than ``step_tol``, when the line
-    search finds no decrease, or after ``max_iterations``. ``callback(entry)`` sees each
-    history entry.
+    search finds no decrease, or after ``max_iterations``. ``mode``: how the gradient is
+    taken, "reverse" (value-and-grad) or "forward" (one ``jax.jvp`` sweep a parameter:
+    the cheaper for one or two parameters, see :func:`_compiled`). ``callback(entry)``
+    sees each history entry.
     """
     names = (names,) if isinstance(names, str) else tuple(names)
+    if mode not in ("reverse", "forward"):
+        raise ValueError(f"mode must be 'reverse' or 'forward', got {mode!r}")
     for name in names:
         params_mod.get(params, name)  # unknown names raise here
     start = {n: float(np.asarray(params_mod.get(params, n)).reshape(-1)[0]) for n in names} | (start or {})
@@ -139,7 +156,7 @@ def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict
         low, high = bounds.get(n, (0.0 if logs[n] else -math.inf, math.inf))
         if not low < start[n] < high:
             raise ValueError(f"the start of {n}, {start[n]}, must lie in ({low}, {high})")
-    value_and_grad = _compiled(loss, names, tuple(maps[n][0] for n in names))
+    value_and_grad = _compiled(loss, names, tuple(maps[n][0] for n in names), mode)
 
     def evaluate(theta):
         value, grad = value_and_grad(jnp.asarray(theta, jnp.result_type(float)), params)

@@ -20,9 +20,11 @@ from .calibrate import calibrate, record_loss, sensor_record
 @dataclasses.dataclass(frozen=True)
 class Case:
     """``build()`` the scene; fit ``parameter`` to the record of ``sensor(final, records)``
-    over ``n_steps`` steps (recorded every ``record_every``); ``measured(times)``: the
-    measured record at the record's times (None: synthetic); ``bounds``: (lo, hi) the fit
-    stays inside (None: any positive value)."""
+    over ``n_steps`` steps (recorded every ``record_every``); ``measured(end)``: the
+    measurement's (times, values) in (0, end] [s], which the record is interpolated to
+    (None: synthetic, the record made at the scene's values); ``bounds``: (lo, hi) the fit
+    stays inside (None: any positive value); ``mode``: how the gradient is taken
+    (:func:`jaxfsi.calibrate.calibrate`)."""
 
     name: str
     build: Callable
@@ -33,6 +35,7 @@ class Case:
     measured: Callable | None = None
     description: str = ""
     bounds: tuple | None = None
+    mode: str = "reverse"
 
 
 def _tip(final, records):
@@ -55,9 +58,21 @@ def _gate_scene(dx=0.005):
     return scenes.elastic_gate(dx=dx)
 
 
-def _antoci_record(times):
+def _antoci_record(end):
     ref = reference.antoci_gate()
-    return np.stack([np.interp(times, ref["t_s"], ref[f"{axis}_m"]) for axis in ("ux", "uy")], axis=1)
+    inside = (ref["t_s"] > 0) & (ref["t_s"] <= end)
+    return ref["t_s"][inside], np.stack([ref["ux_m"][inside], ref["uy_m"][inside]], axis=1)
+
+
+def _at_times(sensor, record_times, times):
+    """``sensor`` interpolated in time (linearly) from the record's times to ``times``."""
+    record_times, times = jnp.asarray(record_times), jnp.asarray(times)
+
+    def at(final, records):
+        values = sensor(final, records)
+        return jax.vmap(lambda c: jnp.interp(times, record_times, c), in_axes=1, out_axes=1)(values)
+
+    return at
 
 
 CASES = {
@@ -81,14 +96,16 @@ CASES = {
     "antoci-gate": Case(
         "antoci-gate", lambda: _gate_scene(dx=0.0025), "solid.E", 0, _solid_probe, record_every=20,
         measured=_antoci_record,
-        description="the gate tip's displacement over its opening, [0, 0.13] s (the measurement's first "
-                    "four points), against Antoci et al.'s measurement (dx 2.5 mm)",
+        description="the gate tip's displacement at the measured times in [0, 0.045] s (the first "
+                    "measured point, 0.043 s, and the start) against Antoci et al.'s measurement (dx "
+                    "2.5 mm): past ~0.045 s the run's record is not a smooth function of E (the jet "
+                    "under the opening gate), and its gradient is no guide (see the README)",
         # above 0.85 x 7.8 MPa (below it the coarse gate's coupling blows up), around the literature's
         # 7.8-12 MPa: every trial of the line search runs
-        bounds=(0.85 * 7.8e6, 2.0 * 7.8e6)),
+        bounds=(0.85 * 7.8e6, 2.0 * 7.8e6), mode="forward"),
 }
 #: end times [s] of the cases whose step count follows from their scene's dt
-_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.13}
+_WINDOWS = {"elastic-gate": 0.05, "dam-break": 0.5, "antoci-gate": 0.045}
 
 
 @functools.lru_cache(maxsize=8)
@@ -103,14 +120,15 @@ def problem(name: str):
     every = case.record_every
     n_steps = case.n_steps or int(math.ceil(_WINDOWS[name] / scene.dt / every)) * every
     value = float(np.asarray(params_mod.get(scene.params, case.parameter)).reshape(-1)[0])
-    times = scene.dt * every * np.arange(1, n_steps // every + 1)
-    record = sensor_record(scene, n_steps, case.sensor, record_every=every)
+    sensor = case.sensor
+    if case.measured is not None:
+        sample_times, target = case.measured(n_steps * scene.dt)
+        record_times = scene.dt * every * np.arange(1, n_steps // every + 1)
+        sensor = _at_times(sensor, record_times, sample_times)
+    record = sensor_record(scene, n_steps, sensor, record_every=every)
     simulated = jax.jit(lambda p: record(p)[0])
-    if case.measured is None:
-        target = simulated(scene.params)
-    else:
-        target = jnp.asarray(case.measured(times), jnp.result_type(float))
-    loss = record_loss(scene, n_steps, case.sensor, target, record_every=every)
+    target = simulated(scene.params) if case.measured is None else jnp.asarray(target, jnp.result_type(float))
+    loss = record_loss(scene, n_steps, sensor, target, record_every=every)
     return case, scene, n_steps, value, simulated, target, loss
 
 
@@ -122,13 +140,13 @@ def run(name: str, start_factor: float = 0.5, *, max_iterations: int = 30, callb
     case, scene, n_steps, truth, simulated, target, loss = problem(name)
     bounds = None if case.bounds is None else {case.parameter: case.bounds}
     result = calibrate(loss, scene.params, case.parameter, start={case.parameter: start_factor * truth},
-                       bounds=bounds, max_iterations=max_iterations, callback=callback)
+                       bounds=bounds, max_iterations=max_iterations, mode=case.mode, callback=callback)
     final = result.final[case.parameter]
     out = {"case": name, "description": case.description, "parameter": case.parameter,
            "true": None if case.measured else truth, "initial": result.initial[case.parameter],
            "final": final, "rel_error": None if case.measured else abs(final - truth) / truth,
            "iterations": result.iterations, "stopped_by": result.reason, "n_steps": n_steps,
-           "dt_s": scene.dt, "record_every": case.record_every, "bounds": case.bounds,
+           "dt_s": scene.dt, "record_every": case.record_every, "bounds": case.bounds, "gradient": case.mode,
            "history": [{"iteration": h["iteration"], "loss": h["loss"], "value": h["values"][case.parameter],
                         "grad_norm": h["grad_norm"]} for h in result.history]}
     if case.measured is not None:
@@ -136,6 +154,8 @@ def run(name: str, start_factor: float = 0.5, *, max_iterations: int = 30, callb
             return float(jnp.sqrt(jnp.mean((simulated(params) - target) ** 2)))
 
         out.update({"literature_value": truth, "literature_range_pa": [7.8e6, 12.0e6],
+                    "measured_times_s": [float(t) for t in case.measured(n_steps * scene.dt)[0]],
+                    "measured_rms_m": float(jnp.sqrt(jnp.mean(target ** 2))),
                     "rms_error_before_m": rms(params_mod.replace(scene.params, case.parameter, truth)),
                     "rms_error_after_m": rms(result.params)})
     return out

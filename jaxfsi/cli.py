@@ -83,7 +83,11 @@ def _write_figures(scene, result, out):
         time_scale = math.sqrt(scene.get("g") / scene.get("H"))
     plot.snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
     written = ["snapshots.png"]
-    if result.solid_frames:
+    if result.crack_frames:  # the cracking solid with its water (an uncut drawing would hide the crack)
+        plot.crack_snapshots(scene.solid, result.crack_frames, out / "crack.png", fluid_frames=result.frames)
+        plot.crack_history(series["crack_length"], out / "crack_length.png")
+        written += ["crack.png", "crack_length.png"]
+    elif result.solid_frames:
         plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png",
                                time_scale=time_scale)
         written.append("fsi.png")

@@ -164,17 +164,22 @@ def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
     plt.close(fig)
 
 
-def crack_snapshots(scene, crack_frames, path, n=3):
+def crack_snapshots(scene, crack_frames, path, n=3, fluid_frames=None):
     """The cracking solid at ``n`` of its frames (the paper's Fig. 17): its quadrature
     points coloured by sigma_xx, the crack path over them; ``crack_frames`` (t, u,
-    topology, cracks) on the host."""
+    topology, cracks) on the host; ``fluid_frames``: a coupled run's fluid frames (t, x,
+    p, active) taken with them, its particles drawn behind the solid."""
     from .nmm import elastic, topology
 
     S = scene.structure
     picks = np.linspace(0, len(crack_frames) - 1, n).round().astype(int)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 4.4), constrained_layout=True, squeeze=False)
+    width = 3.6 if fluid_frames is None else 5.4
+    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.4), constrained_layout=True, squeeze=False)
     for ax, k in zip(axes[0], picks):
         t, u, topo, cracks = crack_frames[k]
+        if fluid_frames is not None:
+            _, x, _, active = fluid_frames[k]
+            ax.scatter(x[active, 0], x[active, 1], s=0.5, c="tab:blue", alpha=0.5)
         used = np.asarray(topo.points.weight) > 0
         x = np.asarray(topology.positions(topo, topo.points))[used]
         sxx = np.asarray(elastic.stress(S.model, scene.params, topo.points, u)[:, 0, 0])[used]

@@ -216,6 +216,10 @@ def make_scene(
         if not wetted:
             raise ValueError("a coupled solid needs its wetted boundary polylines")
         coupling.check_load_model(load_model, wall_model)
+        if solid.fracture is not None and wall_model.hydrostatic:
+            raise ValueError("a solid that may crack needs a wall model without added mass "
+                             "(VirtualParticles(hydrostatic=False)): the added mass of a hydrostatic wall "
+                             "model is built on the uncut elements and cannot follow a crack's cuts")
         inside = solid.cover.contains(x_f)
         if np.any(inside):
             raise ValueError(f"the solid overlaps the fluid: the particle at "
@@ -246,7 +250,8 @@ def make_scene(
     if solid is not None:
         iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
         _warn_if_wetted_through(iface, dx, r_cut)
-        virtual = coupling.virtual_wall(solid.structure.model, iface, solid.u0, solid.v0, 0 * solid.u0)
+        virtual = jax.jit(coupling.virtual_wall, static_argnums=0)(solid.structure.model, iface, solid.u0,
+                                                                   solid.v0, 0 * solid.u0)
         wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     g = float(np.linalg.norm(np.asarray(params.gravity)))

@@ -15,13 +15,14 @@ import time
 import warnings
 from typing import NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import coupling
+from . import compiles, coupling
 from . import params as params_mod
-from .nmm import elastic
+from .nmm import elastic, fracturing, topology
 from .nmm import run as nmm_run
 from .nmm.run import SolidScene
 from .params import Params
@@ -236,15 +237,39 @@ def _observe(S: Structure, params, f: FluidState):
             for name, obs in S.observers}
 
 
+def _in_pieces(iface, solid_state):
+    """The interface with its feet in the solid's current pieces: a cracking solid's
+    (located in the uncut cover) moved into the pieces its cuts have made
+    (:func:`jaxfsi.nmm.topology.relocate`); unchanged otherwise."""
+    if solid_state.fracture is None:
+        return iface
+    return dataclasses.replace(iface, points=topology.relocate(solid_state.fracture.topology, iface.points))
+
+
+def _driven(solid, params, t):
+    """``params`` with the fluid's gravity at time t [s] under the coupled solid's drive
+    (:class:`~jaxfsi.nmm.run.SolidStructure`): g (1 + load_ramp t), less the supports'
+    horizontal acceleration a_g(t) (the tank moves with them; the run is in their frame)."""
+    D = None if solid is None else solid.structure
+    if D is None or not (D.load_ramp or D.ground[0]):
+        return params
+    gravity = params.gravity * D.load_factor(t)
+    if D.ground[0]:
+        a_g = D.ground_acceleration(t)
+        gravity = gravity - jnp.stack([a_g, 0.0 * a_g])
+    return eqx.tree_at(lambda p: p.gravity, params, gravity)
+
+
 def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt):
     """The NMM implicit step under the fluid's loads, then the virtual particles moved to
     the solid (rigid wall rows unchanged); ``material``: the solid's (``params.solid``).
     Returns ``(solid state, wall, felt force, record)``."""
     old = _virtual_rows(S, state.wall)
-    extra, forces = _interface_force(S, solid, iface, old, state.loads)
+    extra, forces = _interface_force(S, solid, _in_pieces(iface, state.solid), old, state.loads)
     new, rec = nmm_run.step(solid, material, state.solid, dt, prebuilt, extra_force=extra,
                             added=iface.added_mass)
-    virtual = coupling.virtual_wall(solid.structure.model, iface, new.solid.u, new.solid.v, new.solid.a)
+    virtual = coupling.virtual_wall(solid.structure.model, _in_pieces(iface, new), new.solid.u, new.solid.v,
+                                    new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
     u0, u1 = state.solid.solid.u, new.solid.u
     model = solid.structure.model
@@ -253,8 +278,9 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
     if iface.added_mass is not None:
         felt = extra + elastic.apply_elements(iface.added_mass, solid.elements, state.solid.solid.a)
 
-    def energy(s):
-        return nmm_run.carried_energy(solid, material, s, prebuilt, iface.added_mass)
+    def energy(s):  # a cracking solid's on its own topology (s: the run's state)
+        body = solid if s.fracture is None else fracturing.view(solid, s.fracture)
+        return nmm_run.carried_energy(body, material, s.solid, prebuilt, iface.added_mass)
 
     gamma = solid.structure.scheme.gamma
 
@@ -263,13 +289,15 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
               "solid_probe_stress": jnp.stack([stress[:, 0, 0], stress[:, 1, 1], stress[:, 0, 1]], axis=1),
               # the step's change of the solid's energy (with the fluid layer M_a it carries),
               # bounded by the fluid's work
-              "solid_energy_change": energy(new.solid) - energy(state.solid.solid),
+              "solid_energy_change": energy(new) - energy(state.solid),
               # weighted as Newmark's velocity update weighs the two ends' accelerations
               "interface_work": jnp.sum(((1 - gamma) * state.felt + gamma * felt) * (u1 - u0)),
               "cg_iterations": rec.info.cg_iterations, "cg_residual": rec.info.cg_residual,
               "cg_converged": rec.info.converged, "virtual_load": forces,
               "interface_load": jnp.sum(forces, axis=0),
               "interface_reaction": jnp.sum(state.loads.reaction, axis=0)}
+    if rec.crack is not None:
+        record["crack"] = rec.crack
     return new, wall, felt, record
 
 
@@ -283,6 +311,7 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
     if S.n_virtual:
         solid_state, wall, felt, solid_record = _solid_step(S, params.solid, solid, iface, state, dt,
                                                             prebuilt)
+        params = _driven(solid, params, state.t + dt)
 
     def rates(aux, x, v, rho):
         nbr, loads, _ = aux
@@ -346,6 +375,8 @@ def _solid_args(scene: Scene, params, dt):
 
     def args(scene, params, dt):
         iface = coupled_interface(scene, params)
+        if scene.solid.fracture is not None:  # a cracking solid carries its own (nmm_run.step)
+            return iface, None
         return iface, nmm_run.prebuilt_system(scene.solid, params.solid, dt, iface.added_mass)
 
     iface, prebuilt = jax.jit(args)(scene, params, dt)  # compiled, not op by op
@@ -485,20 +516,25 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
 
     frames = [_frame(params, state)]
     solid_frames = [_solid_frame(state)] if S.n_virtual else []
+    cracking = S.n_virtual and state.solid.fracture is not None
+    crack_frames = [nmm_run.crack_frame(state.solid)] if cracking else []
     records = []
     t0 = time.perf_counter()
-    for k in range(n_chunks):
-        state, rec = compiled(scene.fluid_volume, params, state, dt, *solid_args)
-        check_state(scene, state)
-        records.append(jax.device_get(rec))
-        frames.append(_frame(params, state))
-        if S.n_virtual:
-            solid_frames.append(_solid_frame(state))
-        if progress:
-            el = time.perf_counter() - t0
-            _progress((k + 1) * chunk, n_steps, float(state.t), S.n_fluid * (k + 1) * chunk / el)
+    with compiles.counting() as recompiles:
+        for k in range(n_chunks):
+            state, rec = compiled(scene.fluid_volume, params, state, dt, *solid_args)
+            check_state(scene, state)
+            records.append(jax.device_get(rec))
+            frames.append(_frame(params, state))
+            if S.n_virtual:
+                solid_frames.append(_solid_frame(state))
+            if cracking:
+                crack_frames.append(nmm_run.crack_frame(state.solid))
+            if progress:
+                el = time.perf_counter() - t0
+                _progress((k + 1) * chunk, n_steps, float(state.t), S.n_fluid * (k + 1) * chunk / el)
     run_s = time.perf_counter() - t0
-    records = {key: np.concatenate([r[key] for r in records]) for key in records[0]}
+    records = jax.tree.map(lambda *r: np.concatenate(r), *records)
 
     excluded = np.asarray(state.status.excluded)
     if excluded.sum() > 0.01 * S.n_fluid:
@@ -530,11 +566,14 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     if S.n_virtual:
         _coupled_summary(scene, records, summary)
         summary["metrics"]["solid_intrusions"] = solid_intrusions(scene, frames, solid_frames)
+        if cracking:
+            nmm_run.crack_summary(scene.solid, records.pop("crack"), state.solid, summary, records,
+                                  recompiles[0])
     if scene.metrics is not None:
         metrics, series = scene.metrics(scene, records, state, frames)
         summary["metrics"].update(metrics)
-        summary["series"] = series
-    return Result(summary, state, frames, records, solid_frames)
+        summary["series"].update(series)
+    return Result(summary, state, frames, records, solid_frames, crack_frames)
 
 
 def _coupled_summary(scene: Scene, records, summary):

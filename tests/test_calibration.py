@@ -74,3 +74,24 @@ def test_a_run_that_blows_up_is_an_infinite_loss_not_a_huge_finite_one():
     assert float(jax.jit(loss)(soft)) == np.inf
     with pytest.raises(FloatingPointError, match="solid.E"):
         calibrate(loss, plate.params, "solid.E", start={"solid.E": 1.0})
+
+
+def test_forward_mode_gradient_is_the_reverse_one_and_recovers_the_modulus():
+    """mode="forward" (one jvp sweep a parameter, no backward pass) gives value-and-grad's
+    gradient in E and rho_s to round-off, and the same fit of E from 0.5x."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from jaxfsi.calibrate import _compiled, calibrate
+
+    case, scene, _, truth, _, _, loss = cases.problem("cantilever")
+    theta = jnp.log(jnp.asarray([0.7 * truth, 1.3 * float(scene.params.rho[0])]))
+    (v_r, g_r), (v_f, g_f) = (_compiled(loss, ("E", "rho"), (jnp.exp, jnp.exp), mode)(theta, scene.params)
+                              for mode in ("reverse", "forward"))
+    assert float(v_f) == pytest.approx(float(v_r), rel=1e-12)
+    assert np.all(np.abs(np.asarray(g_r)) > 0)
+    np.testing.assert_allclose(np.asarray(g_f), np.asarray(g_r), rtol=1e-9)
+    fit = calibrate(loss, scene.params, "E", start={"E": 0.5 * truth}, mode="forward")
+    assert abs(fit.final["E"] - truth) < 0.01 * truth
+    with pytest.raises(ValueError, match="mode"):
+        calibrate(loss, scene.params, "E", mode="sideways")

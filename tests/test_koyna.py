@@ -46,7 +46,7 @@ def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
     from jaxfsi.nmm import run as nmm_run
     from jaxfsi.scenes.koyna_dam import koyna_dam
 
-    scene = koyna_dam(3.0, dt=0.02, t_end=7.0)
+    scene = koyna_dam(3.0, dt=0.02, t_end=7.0, reservoir="hydrostatic")
     result = nmm_run.simulate(scene, progress=False)
     m, series = result.summary["metrics"], result.summary["series"]
     assert result.summary["finite"] and m["n_recompiles"] == 0
@@ -79,6 +79,7 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
     from jaxfsi.scenes.koyna_dam import koyna_dam
 
     scene = koyna_dam(3.0, load_ramp=0.0, ground_amplitude=0.5 * 9.81, ground_frequency=3.0, t_end=1.0,
+                      reservoir="hydrostatic",
                       dt=0.005)
     result = nmm_run.simulate(scene, progress=False)
     m = result.summary["metrics"]
@@ -89,3 +90,35 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
     assert m["tension_fraction"] >= 0.8
     assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")  # measured 5.9e-6
     assert m["ground_acceleration_m_s2"] == pytest.approx(4.905) and "ground acceleration" in m["load"]
+
+
+def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
+    """The coupled scene (issue 6): 100 m of SPH water every 3 m behind the dam (3 m cover,
+    2/s mass-proportional damping) loads the upstream face through virtual particles; at
+    t = 0 that load is the hydrostatic rho g H^2 / 2 (measured 0.998 of it); its gravity
+    ramped at 4/s, the crack grows from the initial crack's tip across the neck and down,
+    in tension, with no NaN, no recompilation and no particle in the dam (measured: first
+    growth at a load factor of 2.6 — the reservoir's acoustic oscillation, +-30 % of the
+    face load, and the dam's response make it earlier than the hydrostatic scene's
+    quasi-static 6.4 —, 15 events to (19.9, 61.2) m). The figures of the CLI are drawn."""
+    from jaxfsi import cli
+    from jaxfsi.scenes.koyna_dam import koyna_dam
+    from jaxfsi.simulate import simulate
+
+    scene = koyna_dam(3.0, dx=3.0, load_ramp=4.0, t_end=1.5, damping=2.0)
+    result = simulate(scene, progress=False)
+    m, series = result.summary["metrics"], result.summary["series"]
+    hydrostatic = 0.5 * 1000.0 * 9.81 * scene.get("water") ** 2
+    assert result.records["interface_load"][0, 0] == pytest.approx(hydrostatic, rel=0.01)
+    assert result.summary["finite"] and m["n_recompiles"] == 0 and m["solid_intrusions"] == 0
+    tip0 = np.asarray(scene.solid.fracture.cracks.tip[0])
+    x, y = np.asarray(series["crack"]["x"]), np.asarray(series["crack"]["y"])
+    assert np.allclose([x[1], y[1]], tip0)
+    face = np.interp(m["crack_end_y_m"], [0.0, NECK], [VERTICES[1, 0], VERTICES[2, 0]])
+    assert m["crack_end_x_m"] >= 0.8 * face and m["crack_end_y_m"] <= NECK - 3.0
+    assert np.all(np.diff(y[1:]) <= 1e-9) and m["tension_fraction"] >= 0.8
+    assert 1.0 < m["load_factor_first_growth"] and "SPH reservoir" in m["load"]
+    assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")
+    assert len(result.crack_frames) == len(result.frames)
+    written = cli._write_figures(scene, result, tmp_path)
+    assert written[:3] == ["snapshots.png", "crack.png", "crack_length.png"]

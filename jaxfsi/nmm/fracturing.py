@@ -93,7 +93,8 @@ def _snap(cover: Cover, line, scale):
     a, b = line[-2], line[-1]
     d = (b - a) / np.linalg.norm(b - a)
     nodes, tri = jnp.asarray(cover.mesh.nodes), jnp.asarray(cover.mesh.triangles)
-    ahead = fracture.exit_point(nodes, tri, jnp.asarray(b - 1e-6 * scale * d), jnp.asarray(d), 1e-9 * scale)
+    ahead = jax.jit(fracture.exit_point)(nodes, tri, jnp.asarray(b - 1e-6 * scale * d), jnp.asarray(d),
+                                         1e-9 * scale)  # compiled: op by op it costs seconds
     if bool(ahead.found):
         line = line.copy()
         line[-1] = np.asarray(ahead.point)

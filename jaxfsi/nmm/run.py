@@ -33,9 +33,10 @@ from .cover import Cover
 class SolidStructure:
     """What is fixed at trace time (the jit key): model, time scheme (None: static),
     solver options, patch count, probe names, the rate [1/s] of the point loads' ramp (they
-    scale by 1 + load_ramp t: an overload analysis) and a horizontal harmonic ground
-    acceleration a_g(t) = amplitude sin(2 pi frequency t) ([m/s^2], [Hz]) of the supports,
-    the run being in their frame (a body force -rho a_g)."""
+    scale by 1 + load_ramp t: an overload analysis; coupled, the fluid's gravity does too)
+    and a horizontal harmonic ground acceleration a_g(t) = amplitude sin(2 pi frequency t)
+    ([m/s^2], [Hz]) of the supports, the run being in their frame (a body force -rho a_g;
+    coupled, on the fluid too: its tank moves with the supports)."""
 
     model: elastic.SolidModel
     scheme: dynamics.Newmark | None
@@ -48,6 +49,12 @@ class SolidStructure:
     def load_factor(self, t):
         """The point loads' factor 1 + load_ramp t at time t [s]."""
         return 1.0 + self.load_ramp * t
+
+    def ground_acceleration(self, t):
+        """The supports' horizontal acceleration a_g(t) = amplitude sin(2 pi frequency t)
+        [m/s^2] at time t [s]."""
+        amplitude, frequency = self.ground
+        return amplitude * jnp.sin(2.0 * math.pi * frequency * t)
 
 
 class SolidScene(eqx.Module):
@@ -212,7 +219,8 @@ def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material:
         pattern = elastic.pattern(elements, cover.n_patches + spare_patches)
     else:  # the cracked topology's; no pattern (it changes as the cracks grow)
         elements, quadrature, pattern = fracture.topology.element_patches, fracture.topology.points, None
-        load_points, probes = (topology.relocate(fracture.topology, p) for p in (load_points, probes))
+        relocate = jax.jit(topology.relocate)  # compiled: op by op it costs seconds
+        load_points, probes = (relocate(fracture.topology, p) for p in (load_points, probes))
     return SolidScene(
         name=name, structure=structure, cover=cover, quadrature=quadrature,
         elements=jnp.asarray(elements, jnp.int32),
@@ -264,9 +272,8 @@ def external_force(scene: SolidScene, params, t=0.0):
     """Gravity (less the supports' ground acceleration) plus the scene's point loads at
     time t [s] (ramped, ``load_ramp``), as generalised forces (n_patches, k)."""
     S = scene.structure
-    amplitude, frequency = S.ground
-    if amplitude:
-        a_g = amplitude * jnp.sin(2.0 * math.pi * frequency * t)
+    if S.ground[0]:
+        a_g = S.ground_acceleration(t)
         params = eqx.tree_at(lambda m: m.gravity, params, params.gravity - jnp.stack([a_g, 0.0 * a_g]))
     f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
     if scene.load_forces.shape[0]:
@@ -486,7 +493,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         compiled = _compiled(S, chunk).lower(scene, params, state, prebuilt).compile()
         compile_s = time.perf_counter() - t0
         frames = [(0.0, np.asarray(state.solid.u))]
-        crack_frames = [_crack_frame(state)] if scene.fracture is not None else []
+        crack_frames = [crack_frame(state)] if scene.fracture is not None else []
         chunks = []
         t0 = time.perf_counter()
         progress = sys.stderr.isatty() if progress is None else progress
@@ -498,7 +505,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
                 chunks.append(rec)
                 frames.append((float(state.t), np.asarray(state.solid.u)))
                 if scene.fracture is not None:
-                    crack_frames.append(_crack_frame(state))
+                    crack_frames.append(crack_frame(state))
                 if progress:
                     sys.stderr.write(f"\rstep {(c + 1) * chunk}/{n_steps}  t = {float(state.t):.4g} s")
         if progress:
@@ -527,7 +534,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         "series": {},
     }
     if state.fracture is not None:
-        _crack_summary(scene, rec.crack, state, summary, records, recompiles[0])
+        crack_summary(scene, rec.crack, state, summary, records, recompiles[0])
     if scene.metrics is not None:
         metrics, series = scene.metrics(scene, records, state, frames)
         summary["metrics"].update(metrics)
@@ -535,13 +542,13 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
     return Result(summary, state, frames, records, crack_frames=crack_frames if S.scheme else [])
 
 
-def _crack_frame(state: State):
+def crack_frame(state: State):
     """``(t, u, topology, cracks)`` on the host: a snapshot of a cracking run."""
     fs = jax.device_get(state.fracture)
     return float(state.t), np.asarray(state.solid.u), fs.topology, fs.cracks
 
 
-def _crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, records, recompiles):
+def crack_summary(scene, rec: fracturing.CrackRecord, state: State, summary, records, recompiles):
     """A cracking run's records, metrics and series (``summary.json``'s crack keys, issue 6),
     after the capacities are checked (a :class:`CapacityError` naming the one that overflowed)."""
     fs = jax.device_get(state.fracture)

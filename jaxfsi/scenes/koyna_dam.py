@@ -6,9 +6,12 @@ change of angle (66.5 m), where the crack of the 1967 earthquake ran.
 solve: the check that the hydrostatic load alone leaves the neck far below the concrete's
 tensile strength, which is why the cracking scene must drive it. ``koyna_dam`` (the CLI's
 ``koyna-dam``): the crack growing inside the step under an overload ramp on the water's
-pressure and/or a harmonic ground acceleration (the water hydrostatic: its SPH reservoir
-is still to come).
+body force and/or a harmonic ground acceleration, the water an SPH reservoir coupled to
+the dam through virtual particles on its upstream face, or (``reservoir="hydrostatic"``)
+the hydrostatic pressure on that face.
 """
+
+import math
 
 import equinox as eqx
 import jax
@@ -18,6 +21,10 @@ from ..nmm import contact as nmm_contact
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
 from ..nmm import run as nmm_run
+from ..params import Params
+from ..scene import make_scene, rectangle
+from ..sph.walls import VirtualParticles
+from .hydrostatic_tank import kernel_choice
 
 #: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
 #: the downstream slope changing at 66.5 m (Chopra & Chakrabarti 1973; some sources give a
@@ -77,19 +84,33 @@ def _base_and_water(cover, model, size, water, rho_w, g):
 
 
 def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, ground_amplitude=0.0,
-              ground_frequency=3.0, t_end=6.0, dt=0.01,
+              ground_frequency=3.0, t_end=6.0, dt=None, reservoir="sph", dx=None, reservoir_length=None,
+              c0=None, alpha=0.05, kernel="wendland",
               rho_w=1000.0, g=9.81, E=CONCRETE["E"], nu=CONCRETE["nu"], rho=CONCRETE["rho"],
               t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
               tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96,
-              contact=True, fracture_energy=None):
+              contact=True, fracture_energy=None, damping=None):
     """The Koyna dam cracking under an overload (paper section 5.3, issue 6): the section on
     a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
-    weight and the water's hydrostatic pressure on the upstream face, ``water`` [m] deep,
-    scaled by the load factor 1 + ``load_ramp`` t (the standard overload analysis: the
-    water's body force ramped), and/or a horizontal harmonic ground acceleration of
-    ``ground_amplitude`` [m/s^2] at ``ground_frequency`` [Hz] (the water's pressure stays
-    hydrostatic: no hydrodynamic part), from the static equilibrium at t = 0; a horizontal
-    crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
+    weight and the water, ``water`` [m] deep, on the upstream face, the water's body force
+    scaled by the load factor 1 + ``load_ramp`` t (the standard overload analysis), and/or
+    a horizontal harmonic ground acceleration of ``ground_amplitude`` [m/s^2] at
+    ``ground_frequency`` [Hz] of the base and the reservoir alike, from the static
+    equilibrium at t = 0.
+
+    ``reservoir="sph"`` (default): the water is a weakly-compressible SPH reservoir
+    ``reservoir_length`` [m] long (default ``water``, rounded to whole spacings) behind the
+    dam, particles every ``dx`` [m] (default ``mesh_size``), loading the upstream face
+    through the paper's virtual particles (eq. 9 as printed, no hydrostatic wall term:
+    that term's added mass is built on the uncut elements and cannot follow a crack) and
+    eq. 10, rigid floor and back wall, ``kernel`` (default Wendland C2), delta-SPH, alpha;
+    c0 [m/s] defaults to 10 sqrt(g_max water) with g_max the largest effective gravity of
+    the run; dt defaults to the fluid's bound, which the solid shares. Returns a coupled
+    :class:`~jaxfsi.scene.Scene`. ``reservoir="hydrostatic"``: the water's pressure on the
+    face, rho_w g (water - y), no hydrodynamic part; dt defaults to 0.01 s; returns the
+    :class:`~jaxfsi.nmm.run.SolidScene`.
+
+    A horizontal crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
     edge) into the upstream face at the neck (66.5 m), growing inside the step by
     Mohr-Coulomb with a tension cut-off (t0, cohesion, phi: the paper's concrete) on the
     mean stress within ``tip_radius`` [m] ahead of the tip, its direction from the mean
@@ -101,14 +122,19 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     [J/m^2]: the grown faces are cohesive (linear softening from t0; None: traction-free
     once cut)."""
     size, width, crack_length = _geometry(mesh_size, water, crack_length, cells_off=0.5)
+    if reservoir not in ("sph", "hydrostatic"):
+        raise ValueError(f"reservoir must be 'sph' or 'hydrostatic', got {reservoir!r}")
+    fluid_dt = dt  # the SPH reservoir's step (None: its bound), which the dam shares
+    if dt is None:
+        dt = 0.01 if reservoir == "hydrostatic" else 1.0  # 1.0: a stand-in until the fluid sets it
     if not (load_ramp >= 0 and dt > 0 and t_end > 0):
         raise ValueError(f"load_ramp must be non-negative and dt, t_end positive, got {load_ramp}, {dt}, "
                          f"{t_end}")
     mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), size)
     cover = nmm_cover.build_cover(mesh, VERTICES)
-    model = elastic.SolidModel(order=0, plane="strain")
+    model = elastic.SolidModel(order=0, plane="strain", damping=damping is not None)
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g), t0=t0, cohesion=cohesion,
-                                phi=np.deg2rad(phi_deg))
+                                phi=np.deg2rad(phi_deg), damping=damping or 0.0)
     fixed, load = _base_and_water(cover, model, size, water, rho_w, g)
     # tol: steps a tip off its edge, well above float32's round-off at the dam's coordinates
     rule = fracturing.GrowthRule(radius=tip_radius, direction_radius=direction_radius, tol=1e-4 * size)
@@ -125,12 +151,45 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
         save_every=max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
               "ground": (ground_amplitude, ground_frequency), "contact": bool(contact),
-              "fracture_energy": fracture_energy})
+              "fracture_energy": fracture_energy, "reservoir": reservoir})
     u0, info = _equilibrium(scene)
     if not bool(info.converged):
         raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
                          f"{float(info.cg_residual):.2g}): run it in float64 (--x64)")
-    return eqx.tree_at(lambda s: s.u0, scene, u0)
+    scene = eqx.tree_at(lambda s: s.u0, scene, u0)
+    if reservoir == "hydrostatic":
+        return scene
+    return _with_reservoir(scene, water, reservoir_length or water, dx or size, rho_w, g, c0, alpha,
+                           kernel, load_ramp, ground_amplitude, t_end, fluid_dt)
+
+
+def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ramp, ground_amplitude, t_end,
+                    dt):
+    """The coupled scene: ``dam`` (its static equilibrium under the hydrostatic face load at
+    t = 0, that load taken off: the water now loads it through its virtual particles on the
+    upstream face) beside an SPH reservoir ``length`` x ``water`` [m] at rest (hydrostatic
+    pressure), rigid floor and back wall."""
+    if not (length > 0 and dx > 0):
+        raise ValueError(f"reservoir_length and dx must be positive, got {length}, {dx}")
+    length = max(round(length / dx), 1) * dx  # a whole number of spacings: the back wall off the lattice
+    dam = eqx.tree_at(lambda s: (s.load_points, s.load_forces), dam,
+                      (jax.tree.map(lambda a: a[:0], dam.load_points), dam.load_forces[:0]))
+    g_max = g * (1.0 + load_ramp * t_end) + abs(ground_amplitude)
+    c0 = 10.0 * math.sqrt(g_max * water) if c0 is None else c0
+    kernel, h_factor = kernel_choice(kernel)
+    top = VERTICES[:, 1].max()
+    margin = 4.0 * dx
+    return make_scene(
+        "koyna-dam", dx=dx, fluid=[rectangle(-length, 0.0, 0.0, water)],
+        walls=[np.array([[-length, top], [-length, 0.0], [0.0, 0.0]])],
+        lower=(-length - margin, -margin), upper=(margin, top + 0.5 * water),
+        params=Params(rho0=rho_w, c0=c0, alpha=alpha, gravity=(0.0, -g)),
+        initial_pressure=lambda x: rho_w * g * (water - x[:, 1]), v_ref=math.sqrt(2.0 * g_max * water),
+        t_end=t_end, dt=dt, kernel=kernel, h_factor=h_factor, wall_model=VirtualParticles(hydrostatic=False),
+        delta_sph=True, solid=dam, wetted=[np.array([[0.0, 0.0], [0.0, top]])], load_model="pressure",
+        metrics=_metrics, info=dict(dam.info) | {"reservoir": "sph", "dx": dx, "reservoir_length": length,
+                                                 "c0": c0},
+    )
 
 
 def _contact_rule(contact, fracture_energy):
@@ -152,8 +211,11 @@ def _equilibrium(scene):
 def _metrics(scene, records, state, frames):
     """The load the run was driven by, stated (issue 6)."""
     ramp, (amplitude, frequency) = scene.get("load_ramp"), scene.get("ground")
-    load = (f"the water's hydrostatic pressure ({scene.get('water')} m deep) times 1 + {ramp} t [1/s] and a "
-            f"horizontal ground acceleration {amplitude} sin(2 pi {frequency} t) [m/s^2], the dam's weight "
-            f"constant, from the static equilibrium at t = 0")
+    depth = scene.get("water")
+    water = (f"the SPH reservoir's gravity ({depth} m of water)" if scene.get("reservoir") == "sph"
+             else f"the water's hydrostatic pressure ({depth} m deep)")
+    load = (f"{water} times 1 + {ramp} t [1/s] and a horizontal ground acceleration {amplitude} "
+            f"sin(2 pi {frequency} t) [m/s^2], the dam's weight constant, from the static equilibrium at "
+            f"t = 0")
     return {"load": load, "load_ramp_per_s": ramp, "ground_acceleration_m_s2": amplitude,
             "ground_frequency_hz": frequency}, {}
