@@ -11,8 +11,18 @@ point load per particle, spread through the weight functions, by one of two mode
 - ``"reaction"``: minus the sum of the pair forces this particle puts on its fluid
   neighbours (``fluid.rates(..., reactions=True)``), so the momentum the fluid gains is
   exactly what the solid loses (to round-off).
+
+A cracking solid's faces (issue 6, build 5): the interface keeps ``per_face`` virtual
+particles on each face of every spare slot's cut chord (:func:`with_crack_faces`), laid
+out in the step from the current topology (:func:`in_pieces`). Each stands for its share
+of the chord and acts on the fluid only where the crack there is open wider than
+``face_opening`` (the particle spacing): then the fluid can enter and push on the faces.
+Closed, it has no length (no force either way) and no reach (it keeps no fluid out), so
+the rows cost a fixed number of wall particles and never change a shape.
 """
 
+import dataclasses
+import math
 from typing import NamedTuple
 
 import equinox as eqx
@@ -20,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .nmm import elastic
+from .nmm import elastic, topology
 from .nmm.cover import Cover
 from .sph.walls import VirtualParticles, WallState, merge_layers
 
@@ -37,7 +47,9 @@ class Interface(eqx.Module):
     particles); ``reach`` (nv,) [m] half the body's thickness behind the foot (fluid
     farther behind the face belongs to the body's other side, ``WallState.reach``);
     ``added_mass``: element matrices (ne, 3k, 3k) [kg/m] of the fluid mass
-    the wall law moves with the boundary (:func:`added_mass`), or None."""
+    the wall law moves with the boundary (:func:`added_mass`), or None. The last
+    ``n_faces`` rows stand on crack faces (:func:`with_crack_faces`), ``per_face`` a face
+    of a cut chord, acting where the crack is open wider than ``face_opening`` [m]."""
 
     points: elastic.Points
     x0: jax.Array
@@ -46,6 +58,9 @@ class Interface(eqx.Module):
     depth: jax.Array
     reach: jax.Array
     added_mass: jax.Array | None = None
+    n_faces: int = eqx.field(static=True, default=0)
+    per_face: int = eqx.field(static=True, default=0)
+    face_opening: float = eqx.field(static=True, default=0.0)
 
     @property
     def n_virtual(self) -> int:
@@ -90,6 +105,74 @@ def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0
     return Interface(elastic.probe(cover, feet), *(jnp.asarray(a, dtype) for a in fields))
 
 
+def with_crack_faces(iface: Interface, cover: Cover, topo: topology.Topology, dx) -> Interface:
+    """``iface`` with rows for the crack faces of a cracking solid (topology ``topo``): two
+    faces a spare slot, each with ceil(longest triangle edge / dx) virtual particles, so
+    that any cut chord gets one every dx at least. Until a slot is cut its rows wait, with
+    no length and no reach, at material points spread through the body (so they crowd no
+    cell of the neighbour search); :func:`in_pieces` moves them onto the chords."""
+    nodes, triangles = np.asarray(topo.nodes), np.asarray(topo.triangles)
+    edges = nodes[triangles] - nodes[np.roll(triangles, -1, axis=1)]
+    per_face = max(int(math.ceil(float(np.max(np.linalg.norm(edges, axis=-1))) / dx)), 1)
+    n = 2 * per_face * (topo.element_triangle.shape[0] - topo.cover_elements)
+    if n == 0:
+        return iface
+    quadrature = np.asarray(topology.positions(topo, topo.points))[np.asarray(topo.points.weight) > 0]
+    waiting = quadrature[np.linspace(0, len(quadrature) - 1, n).round().astype(int)]
+    points = jax.tree.map(lambda a, b: jnp.concatenate([a, b.astype(a.dtype)]), iface.points,
+                          elastic.probe(cover, waiting))
+    dtype = iface.x0.dtype
+    grow = lambda a, b: jnp.concatenate([a, jnp.asarray(b, dtype)])  # noqa: E731
+    zero = np.zeros(n)
+    return Interface(points, grow(iface.x0, waiting), grow(iface.normal0, np.tile([1.0, 0.0], (n, 1))),
+                     grow(iface.size, zero), grow(iface.depth, zero), grow(iface.reach, zero),
+                     iface.added_mass, n, per_face, float(dx))
+
+
+def in_pieces(model, iface: Interface, topo: topology.Topology, u) -> Interface:
+    """The interface in the pieces of the current topology (traced): the feet located in
+    the uncut cover moved into the pieces the cuts have made (:func:`topology.relocate`)
+    and the crack-face rows on the cut chords: on a chord of length L, k = ceil(L / dx)
+    of a face's ``per_face`` rows at the middles of k equal parts (the rest wait), normal
+    into the crack (piece 0's along the chord's normal, piece 1's against it), each
+    acting with length L / k and half the triangle's size as reach where the crack's
+    normal opening there (patch DOFs u [m]) exceeds ``face_opening`` (dx)."""
+    points = topology.relocate(topo, iface.points)
+    n = iface.n_faces
+    if not n:
+        return dataclasses.replace(iface, points=points)
+    m, dx = iface.per_face, iface.face_opening
+    j = jnp.arange(m)
+
+    def sample(length):  # k = ceil(L / dx) parts; rows past k get no share
+        k = jnp.clip(jnp.ceil(length / dx), 1, m)
+        return (jnp.minimum(j, k - 1) + 0.5) / k, jnp.where(j < k, 1.0 / k, 0.0)
+
+    C = topology.chords(topo, sample)
+    K = C.length.shape[0]
+    flat = lambda a: a.reshape((-1,) + a.shape[2:])  # noqa: E731
+    jump = (elastic.displacement(model, jax.tree.map(flat, C.sides[1]), u)
+            - elastic.displacement(model, jax.tree.map(flat, C.sides[0]), u)).reshape(K, m, 2)
+    share = C.sides[0].weight  # (K, m): L / k, 0 for the inert rows
+    is_open = (jnp.sum(jump * C.normal[:, None], axis=-1) > dx) & (share > 0)
+    both = lambda a, b: jnp.stack([a, b], axis=1).reshape((n,) + a.shape[2:])  # noqa: E731  (K, 2, m) rows
+    normal = jnp.broadcast_to(C.normal[:, None], (K, m, 2))
+    size = jnp.where(is_open, share, 0.0)
+    reach = jnp.where(is_open, 0.5 * C.h[:, None], 0.0)
+    faces = (jax.tree.map(both, *C.sides), both(C.x, C.x), both(normal, -normal), both(size, size),
+             both(reach, reach))
+    cut = both(share > 0, share > 0)  # the rows a cut chord uses; the others wait
+    rest = (points, iface.x0, iface.normal0, iface.size, iface.reach)
+
+    def on_faces(a, b):  # the waiting rows of a slot replaced by its chord's where it is cut
+        keep = a[-n:]
+        mask = cut.reshape((n,) + (1,) * (keep.ndim - 1))
+        return jnp.concatenate([a[:-n], jnp.where(mask, b.astype(a.dtype), keep)])
+
+    points, x0, normal0, size, reach = jax.tree.map(on_faces, rest, faces)
+    return dataclasses.replace(iface, points=points, x0=x0, normal0=normal0, size=size, reach=reach)
+
+
 def added_mass(model, iface: Interface, mass, n_elements):
     """Element matrices (ne, 3k, 3k) [kg/m] of the added mass sum_k m_k N_k^T n_k n_k^T N_k:
     ``mass`` (nv,) [kg/m] the fluid mass that each boundary particle's pressure law moves
@@ -110,6 +193,19 @@ def virtual_wall(model, iface: Interface, u, v, a) -> WallState:
     x = iface.x0 + disp - iface.depth[:, None] * n
     return WallState(x, velocity, n, iface.size, iface.depth, elastic.displacement(model, iface.points, a),
                      iface.reach)
+
+
+def initial_pieces(solid, iface: Interface) -> Interface:
+    """The interface of ``solid`` (a :class:`~jaxfsi.nmm.run.SolidScene`) in its pieces at
+    t = 0: a cracking solid's on its initial cracks' topology (:func:`in_pieces`)."""
+    if solid.fracture is None:
+        return iface
+    return in_pieces(solid.structure.model, iface, solid.fracture.topology, solid.u0)
+
+
+def initial_wall(solid, iface: Interface) -> WallState:
+    """The boundary particles where ``solid`` starts (its u0, v0, at rest)."""
+    return virtual_wall(solid.structure.model, initial_pieces(solid, iface), solid.u0, solid.v0, 0 * solid.u0)
 
 
 def pressure_loads(wall: WallState, p):

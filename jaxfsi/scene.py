@@ -136,6 +136,7 @@ def make_scene(
     wetted=(),
     load_model: str = "pressure",
     load_relaxation: float = 1.0,
+    crack_faces: bool = True,
 ) -> Scene:
     """Build a scene from fluid polygons and wall polylines.
 
@@ -163,6 +164,9 @@ def make_scene(
         w times the fluid's new one plus (1 - w) times its last (1: none), which damps the
         period-2 mode of the staggered step (a light solid against a stiff fluid); the
         impulse the solid lags behind the fluid stays (1 - w)/w steps' change of the load.
+        ``crack_faces``: a cracking solid's crack faces get virtual particles where they
+        open wider than dx, so the fluid can enter the crack and push on its faces
+        (:func:`jaxfsi.coupling.with_crack_faces`; False: the fluid stays out).
     """
     _positive("dx", dx)
     _positive("h_factor", h_factor)
@@ -250,8 +254,9 @@ def make_scene(
     if solid is not None:
         iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
         _warn_if_wetted_through(iface, dx, r_cut)
-        virtual = jax.jit(coupling.virtual_wall, static_argnums=0)(solid.structure.model, iface, solid.u0,
-                                                                   solid.v0, 0 * solid.u0)
+        if solid.fracture is not None and crack_faces:
+            iface = coupling.with_crack_faces(iface, solid.cover, solid.fracture.topology, dx)
+        virtual = jax.jit(coupling.initial_wall)(solid, iface)
         wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     g = float(np.linalg.norm(np.asarray(params.gravity)))

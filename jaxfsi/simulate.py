@@ -22,7 +22,7 @@ import numpy as np
 
 from . import compiles, coupling
 from . import params as params_mod
-from .nmm import elastic, fracturing, topology
+from .nmm import elastic, fracturing
 from .nmm import run as nmm_run
 from .nmm.run import SolidScene
 from .params import Params
@@ -84,8 +84,10 @@ def _all_positions(S: Structure, x_f, wall):
     return x_f if S.n_wall == 0 else jnp.concatenate([x_f, wall.x])
 
 
-def _all_active(S: Structure, active_f):
-    return active_f if S.n_wall == 0 else jnp.concatenate([active_f, jnp.ones(S.n_wall, bool)])
+def _all_active(S: Structure, active_f, wall):
+    """The active rows: the fluid's, and the boundary particles that stand for something
+    (a crack face's are of no size until it opens: :mod:`jaxfsi.coupling`)."""
+    return active_f if S.n_wall == 0 else jnp.concatenate([active_f, wall.size > 0])
 
 
 def _is_fluid(S: Structure):
@@ -110,7 +112,7 @@ def _particles(S: Structure, params, x_f, v_f, rho_f, active_f, volume_f, wall, 
         m_w, length = rho_w * wall.size, jnp.zeros(S.n_fluid + S.n_wall, p_f.dtype)
     return fluid.Particles(
         cat([x_f, wall.x]), cat([v_f, wall.v]), cat([rho_f, rho_w]), cat([p_f, p_w]),
-        cat([m_f, m_w]), _all_active(S, active_f), _is_fluid(S), cat([0.0 * x_f, wall.normal]),
+        cat([m_f, m_w]), _all_active(S, active_f, wall), _is_fluid(S), cat([0.0 * x_f, wall.normal]),
         length, cat([zero, wall.depth]), cat([zero, wall.reach]),
     )
 
@@ -120,7 +122,7 @@ def _rates(S: Structure, params, volume_f, wall, active_f, nbr, x_f, v_f, rho_f)
     loads)``, the :class:`fluid.Rates` (their crossings at x_f included where there are
     walls) and in a coupled scene the :class:`coupling.Loads` at the virtual particles
     (else None)."""
-    nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f),
+    nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f, wall),
                            _is_fluid(S))
     P = _particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
     out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], delta_sph=S.delta_sph,
@@ -137,7 +139,7 @@ def _start(scene: Scene, params, wall):
     S = scene.structure
     rho = eos.density(scene.fluid_p, params.rho0, params.c0)
     active = jnp.ones(S.n_fluid, bool)
-    nbr = neighbors.build(S.spec, _all_positions(S, scene.fluid_x, wall), _all_active(S, active),
+    nbr = neighbors.build(S.spec, _all_positions(S, scene.fluid_x, wall), _all_active(S, active, wall),
                           _is_fluid(S))
     nbr, out, loads = _rates(S, params, scene.fluid_volume, wall, active, nbr, scene.fluid_x,
                              scene.fluid_v, rho)
@@ -182,7 +184,8 @@ def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None
     solid = None
     if S.n_virtual:
         iface = coupled_interface(scene, params) if iface is None else iface
-        force = _interface_force(S, scene.solid, iface, _virtual_rows(S, wall), loads)[0]
+        pieces = coupling.initial_pieces(scene.solid, iface)
+        force = _interface_force(S, scene.solid, pieces, _virtual_rows(S, wall), loads)[0]
         solid = nmm_run.initial_state(scene.solid, params.solid, force, iface.added_mass)
         if iface.added_mass is not None:
             a = elastic.displacement(scene.solid.structure.model, iface.points, solid.solid.a)
@@ -237,13 +240,14 @@ def _observe(S: Structure, params, f: FluidState):
             for name, obs in S.observers}
 
 
-def _in_pieces(iface, solid_state):
-    """The interface with its feet in the solid's current pieces: a cracking solid's
-    (located in the uncut cover) moved into the pieces its cuts have made
-    (:func:`jaxfsi.nmm.topology.relocate`); unchanged otherwise."""
+def _in_pieces(solid, iface, solid_state):
+    """The interface in the solid's current pieces (:func:`jaxfsi.coupling.in_pieces`): a
+    cracking solid's feet moved into the pieces its cuts have made and its crack-face
+    rows on the cut chords; unchanged otherwise."""
     if solid_state.fracture is None:
         return iface
-    return dataclasses.replace(iface, points=topology.relocate(solid_state.fracture.topology, iface.points))
+    topo = solid_state.fracture.topology
+    return coupling.in_pieces(solid.structure.model, iface, topo, solid_state.solid.u)
 
 
 def _driven(solid, params, t):
@@ -265,11 +269,11 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
     the solid (rigid wall rows unchanged); ``material``: the solid's (``params.solid``).
     Returns ``(solid state, wall, felt force, record)``."""
     old = _virtual_rows(S, state.wall)
-    extra, forces = _interface_force(S, solid, _in_pieces(iface, state.solid), old, state.loads)
+    extra, forces = _interface_force(S, solid, _in_pieces(solid, iface, state.solid), old, state.loads)
     new, rec = nmm_run.step(solid, material, state.solid, dt, prebuilt, extra_force=extra,
                             added=iface.added_mass)
-    virtual = coupling.virtual_wall(solid.structure.model, _in_pieces(iface, new), new.solid.u, new.solid.v,
-                                    new.solid.a)
+    virtual = coupling.virtual_wall(solid.structure.model, _in_pieces(solid, iface, new), new.solid.u,
+                                    new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
     u0, u1 = state.solid.solid.u, new.solid.u
     model = solid.structure.model
@@ -442,9 +446,9 @@ class Result(NamedTuple):
     """What :func:`simulate` returns: the JSON-ready ``summary``, the ``final`` state,
     ``frames`` (a list of ``(t, x, p, active)`` numpy snapshots of the fluid),
     ``records`` (numpy arrays of every observer, every step) and, in a coupled scene,
-    ``solid_frames`` (a list of ``(t, u)`` snapshots of the solid's patch DOFs, taken with
-    ``frames``); where cracks grow, ``crack_frames`` (``(t, u, topology, cracks)`` on the
-    host, taken with the solid's frames)."""
+    ``solid_frames`` (a list of ``(t, u, boundary)`` snapshots of the solid's patch DOFs
+    and boundary particles, taken with ``frames``); where cracks grow, ``crack_frames``
+    (``(t, u, topology, cracks)`` on the host, taken with the solid's frames)."""
 
     summary: dict
     final: State
@@ -515,7 +519,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     compiled, compile_s = compiled_chunk(S, chunk, scene.fluid_volume, params, state, dt, *solid_args)
 
     frames = [_frame(params, state)]
-    solid_frames = [_solid_frame(state)] if S.n_virtual else []
+    solid_frames = [_solid_frame(S, state)] if S.n_virtual else []
     cracking = S.n_virtual and state.solid.fracture is not None
     crack_frames = [nmm_run.crack_frame(state.solid)] if cracking else []
     records = []
@@ -527,7 +531,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
             records.append(jax.device_get(rec))
             frames.append(_frame(params, state))
             if S.n_virtual:
-                solid_frames.append(_solid_frame(state))
+                solid_frames.append(_solid_frame(S, state))
             if cracking:
                 crack_frames.append(nmm_run.crack_frame(state.solid))
             if progress:
@@ -598,23 +602,25 @@ def _coupled_summary(scene: Scene, records, summary):
 def solid_intrusions(scene: Scene, frames, solid_frames):
     """The most active fluid particles found inside the solid in any saved frame: on the
     solid's side of the nearest foot of a boundary particle on the deformed wetted
-    boundary (within a kernel support of it)."""
-    iface, model = scene.interface, scene.solid.structure.model
-    support = scene.structure.kernel.support * scene.structure.h
+    boundary (within a kernel support of it; crack-face particles where they are open),
+    unless the particle stands in front of another face, over one of its feet (within a
+    spacing of it along the face): beside a corner of the body, in an open crack, the
+    nearest foot may be on the next face."""
+    support, spacing = scene.structure.kernel.support * scene.structure.h, scene.structure.dx
     worst = 0
-    for (_, x, _, active), (_, u) in zip(frames, solid_frames):
-        u = jnp.asarray(u)
-        wall = coupling.virtual_wall(model, iface, u, 0 * u, 0 * u)
-        normal = np.asarray(wall.normal)
-        foot = np.asarray(wall.x) + np.asarray(iface.depth)[:, None] * normal
+    for (_, x, _, active), (_, _, (wall_x, normal, depth, size)) in zip(frames, solid_frames):
+        acting = size > 0
+        foot, normal = (wall_x + depth[:, None] * normal)[acting], normal[acting]
         x = x[active]
         for rows in np.array_split(np.arange(len(x)), max(len(x) // 512, 1)):
             d = x[rows, None, :] - foot[None]
             dist = np.sum(d * d, axis=2)
+            height = np.sum(d * normal[None], axis=2)  # in front of each foot's face (> 0)
             near = np.argmin(dist, axis=1)
-            signed = np.sum(d[np.arange(len(rows)), near] * normal[near], axis=1)
-            close = dist[np.arange(len(rows)), near] < support**2
-            worst = max(worst, int(np.sum(close & (signed < -1e-9 * support)))) if len(rows) else worst
+            at = np.arange(len(rows))
+            behind = (dist[at, near] < support**2) & (height[at, near] < -1e-9 * support)
+            over_a_face = np.any((height >= 0) & (height < support) & (dist - height**2 < spacing**2), axis=1)
+            worst = max(worst, int(np.sum(behind & ~over_a_face))) if len(rows) else worst
     return worst
 
 
@@ -638,5 +644,9 @@ def _frame(params, state: State):
     return (float(state.t), np.asarray(f.x), np.asarray(p), np.asarray(f.active))
 
 
-def _solid_frame(state: State):
-    return float(state.t), np.asarray(state.solid.solid.u)
+def _solid_frame(S: Structure, state: State):
+    """(t, u, boundary): the solid's patch DOFs and its boundary particles (x, normal,
+    depth, size of the virtual rows) as the step left them."""
+    rows = _virtual_rows(S, state.wall)
+    boundary = tuple(np.asarray(a) for a in (rows.x, rows.normal, rows.depth, rows.size))
+    return float(state.t), np.asarray(state.solid.solid.u), boundary

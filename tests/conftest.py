@@ -1,16 +1,26 @@
 """The suite runs in float64 (validation and gradient checks want it; x64 is global to
-the process, so it is set here once, before any array is made)."""
+the process, so it is set here once, before any array is made). Compiled programs go to
+a persistent cache shared by the workers and the command-line runs they start (a step
+compiled by one test is loaded, not compiled again, by the next that builds it: 8 % of
+the solid tests' time)."""
 
-import jax
+import os
+import tempfile
+
+CACHE = os.path.join(tempfile.gettempdir(), "jaxfsi-tests-jax-cache")
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
+
+import jax  # noqa: E402  (after the cache's settings)
 
 jax.config.update("jax_enable_x64", True)
 
 
 def pytest_collection_modifyitems(items):
-    """The longest modules first: the main job's dam break, the coupled scenes, the tank
-    validation; the suite's workers take modules in this order, so the longest runs start
-    at once."""
-    first = ("test_validation", "test_coupled_scenes", "test_validation_tank")
+    """The longest modules first (measured: --durations=0); the suite's workers take
+    modules in this order, so the longest runs start at once."""
+    first = ("test_nmm_solid", "test_coupled_scenes", "test_gradients", "test_crack_growth", "test_coupling",
+             "test_koyna", "test_validation")
 
     def key(item):
         module = item.module.__name__.rsplit(".", 1)[-1]

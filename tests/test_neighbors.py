@@ -1,5 +1,6 @@
 """Cell list against brute force, and overflow reported (after PySPH's NNPS tests)."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -7,6 +8,7 @@ import pytest
 from jaxfsi.sph import neighbors
 
 R_CUT = 0.1
+_build = jax.jit(neighbors.build, static_argnums=0)  # compiled, as the step runs it
 
 
 def _brute(x, active, is_fluid, r):
@@ -50,7 +52,7 @@ def test_cell_list_equals_brute_force(name):
     active = rng.random(n) > 0.1
     is_fluid = rng.random(n) > 0.3
     spec = _spec(x, active, is_fluid)
-    nl = neighbors.build(spec, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
+    nl = _build(spec, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
     assert int(nl.error) == 0
     r_list = spec.r_cut + spec.skin
     assert _listed(nl, n) == _brute(x, active, is_fluid, r_list)
@@ -61,11 +63,12 @@ def test_verlet_list_stays_complete_as_particles_move():
     x = 0.2 + 0.6 * rng.random((300, 2))
     active, is_fluid = np.ones(300, bool), np.ones(300, bool)
     spec = _spec(x, active, is_fluid)
-    nl = neighbors.build(spec, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
+    nl = _build(spec, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
+    update = jax.jit(neighbors.update, static_argnums=0)  # one compile, not 30 op-by-op passes
     builds = []
     for _ in range(30):
         x = x + 0.004 * rng.standard_normal(x.shape)
-        nl = neighbors.update(spec, nl, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
+        nl = update(spec, nl, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
         listed = _listed(nl, 300)
         truth = _brute(x, active, is_fluid, R_CUT)
         assert all(t <= s for t, s in zip(truth, listed))
@@ -78,7 +81,7 @@ def test_neighbor_overflow_is_reported_with_the_value_to_use():
     x = 0.5 + 0.05 * rng.random((50, 2))
     ones = np.ones(50, bool)
     spec = _spec(x, ones, ones, max_neighbors=10)
-    nl = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones))
+    nl = _build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones))
     assert int(nl.error) & neighbors.NEIGHBOR_OVERFLOW
     with pytest.raises(neighbors.CapacityError, match=r"max_neighbors=10 is too small: .*49"):
         neighbors.check(spec, nl)
@@ -91,7 +94,7 @@ def test_cell_overflow_is_reported_with_the_value_to_use():
     spec = _spec(x, ones, ones, cell_capacity=4)
     crowd = x.copy()
     crowd[:30] = 0.55 + 0.01 * rng.random((30, 2))
-    nl = neighbors.build(spec, jnp.asarray(crowd), jnp.asarray(ones), jnp.asarray(ones))
+    nl = _build(spec, jnp.asarray(crowd), jnp.asarray(ones), jnp.asarray(ones))
     assert int(nl.error) & neighbors.CELL_OVERFLOW
     with pytest.raises(neighbors.CapacityError, match=r"cell_capacity=4 is too small"):
         neighbors.check(spec, nl)

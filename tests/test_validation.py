@@ -2,6 +2,9 @@
 
 Dam break (paper 5.2), the README's main job: pressure at Buchner's sensor P1 against
 the measurement; no particle crosses a wall. (The tank: ``test_validation_tank.py``.)
+The suite runs it at H/25 (1250 particles): the main job's H/50 (5000 particles, twice the
+steps) took 5 of the suite's 15 minutes on two cores and meets the same bounds (the
+README's dam-break section: rise at t* = 2.61 against 2.62 measured, no crossing).
 """
 
 import json
@@ -14,17 +17,18 @@ import pytest
 
 @pytest.fixture(scope="module")
 def dam(tmp_path_factory):
-    """The main job of the README, as a user runs it: float32, through the command line."""
+    """The main job of the README, as a user runs it (float32, through the command line),
+    at H/25."""
     out = tmp_path_factory.mktemp("dam-break")
-    subprocess.run([sys.executable, "-m", "jaxfsi.cli", "run", "dam-break", "--out", str(out),
-                    "--no-progress"], check=True)
+    subprocess.run([sys.executable, "-m", "jaxfsi.cli", "run", "dam-break", "--dx", "0.024", "--out",
+                    str(out), "--no-progress"], check=True)
     assert (out / "p1_pressure.png").stat().st_size > 0
     assert (out / "snapshots.png").stat().st_size > 0
     return json.loads((out / "summary.json").read_text())
 
 
 def test_dam_break_no_particle_crosses_a_wall(dam):
-    assert dam["precision"] == "float32" and dam["n_fluid"] == 5000
+    assert dam["precision"] == "float32" and dam["n_fluid"] == 1250
     assert dam["metrics"]["wall_crossings"] == 0
     assert dam["excluded"]["left_domain"] == 0
 
@@ -35,8 +39,8 @@ def test_dam_break_p1_rise_against_buchner(dam):
     assert abs(m["p1_rise_tstar"] - m["p1_rise_tstar_ref"]) <= 0.25
 
 
-@pytest.mark.xfail(strict=True, reason="the P1 mean over t* in [3, 5] reads ~0.39 against the "
-                   "measured 0.55 (28 % low; 0.35 at H/25, 0.42 at H/70), as SPH peers read at "
+@pytest.mark.xfail(strict=True, reason="the P1 mean over t* in [3, 5] reads 0.34 at H/25 against "
+                   "the measured 0.55 (39 % low; 0.39 at H/50, 0.42 at H/70), as SPH peers read at "
                    "0.16 m (TrixiParticles 0.34-0.36 from H/40 to H/320): README, dam break")
 def test_dam_break_p1_plateau_against_buchner(dam):
     assert dam["metrics"]["p1_mean_3_5_pstar_rel_error"] <= 0.15

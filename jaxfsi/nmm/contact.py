@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import elastic, geometry, topology
+from . import elastic, topology
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,60 +110,21 @@ class Faces(NamedTuple):
     history: History
 
 
-def _chord(weights, p, q):
-    """The parameters s0 <= s1 of the line p + s (q - p) inside the triangle whose
-    barycentric functions are ``weights`` (3, 3) (s0 = s1 where it misses it)."""
-    a = weights[:, 0] + weights[:, 1:] @ p
-    b = weights[:, 1:] @ (q - p)
-    safe = jnp.where(b == 0, 1.0, b)
-    lo = jnp.max(jnp.where(b > 0, -a / safe, -jnp.inf))
-    hi = jnp.min(jnp.where(b < 0, -a / safe, jnp.inf))
-    return lo, jnp.maximum(lo, hi)
-
-
 def faces(material, topo: topology.Topology, rule: ContactRule, history: History) -> Faces:
     """The contact points of every cut element of ``topo`` (traced; fixed size: one chord
     a spare slot) with their ``history``."""
-    s_gauss, w_gauss = np.polynomial.legendre.leggauss(rule.points)
-    s_gauss, w_gauss = jnp.asarray(0.5 * (s_gauss + 1)), jnp.asarray(0.5 * w_gauss)
-    E = topo.element_triangle.shape[0]
-    # piece 0 of each piece 1 (the slot whose partner it is)
-    owner = jnp.full(E, -1, jnp.int32).at[jnp.where(topo.element_partner >= 0, topo.element_partner, E)].set(
-        jnp.arange(E, dtype=jnp.int32), mode="drop")
-    slots = jnp.arange(topo.cover_elements, E)
-
-    def one(s):
-        first = owner[s]
-        cut = (first >= 0) & (topo.element_triangle[s] >= 0)
-        e = jnp.maximum(first, 0)
-        tri = jnp.maximum(topo.element_triangle[s], 0)
-        weights, corners = topo.weights[tri], topo.nodes[topo.triangles[tri]]
-        p, q = topo.element_line[s, 0], topo.element_line[s, 1]
-        lo, hi = _chord(weights, p, q)
-        lo, hi = jnp.where(cut, lo, 0.0), jnp.where(cut, hi, 0.0)  # a slot not cut has no line
-        d = q - p
-        length = jnp.sqrt(jnp.sum(d * d))
-        t = d / jnp.where(length > 0, length, 1.0)
-        x = p + (lo + (hi - lo) * s_gauss)[:, None] * d
-        w = jnp.where(cut, (hi - lo) * length * w_gauss, 0.0)
-        mat = topo.element_material[s]
-        side0 = elastic.points_in_triangle(weights, corners, topo.element_patches[e], mat, e, x, w)
-        side1 = elastic.points_in_triangle(weights, corners, topo.element_patches[s], mat, s, x, w)
-        area = 0.5 * jnp.abs(geometry.cross(corners[1] - corners[0], corners[2] - corners[0]))
-        h = jnp.sqrt(2.0 * area)
-        k = jnp.full(rule.points, rule.penalty * material.E[mat] / h)
-        mu = jnp.full(rule.points, jnp.tan(material.phi[mat]))
-        t0 = jnp.full(rule.points, material.t0[mat])
-        normal = jnp.broadcast_to(jnp.stack([t[1], -t[0]]), (rule.points, 2))
-        return side0, side1, normal, jnp.broadcast_to(t, (rule.points, 2)), w, k, mu, t0
-
-    side0, side1, normal, tangent, w, k, mu, t0 = jax.vmap(one)(slots)
+    s, w = np.polynomial.legendre.leggauss(rule.points)
+    C = topology.chords(topo, lambda length: (jnp.asarray(0.5 * (s + 1)), jnp.asarray(0.5 * w)))
     flat = lambda a: a.reshape((-1,) + a.shape[2:])  # noqa: E731
-    side0, side1 = jax.tree.map(flat, side0), jax.tree.map(flat, side1)
-    t0 = flat(t0)
+    each = lambda a: flat(jnp.repeat(a[:, None], rule.points, axis=1))  # noqa: E731  a slot's value, per point
+    side0, side1 = (jax.tree.map(flat, side) for side in C.sides)
+    t0 = each(material.t0[C.material])
     energy = 0.0 if rule.fracture_energy is None else rule.fracture_energy
     w_c = jnp.where(history.cohesive, 2.0 * energy / t0, 0.0)
-    return Faces((side0, side1), flat(normal), flat(tangent), flat(w), flat(k), flat(mu), t0, w_c, history)
+    stiffness = each(rule.penalty * material.E[C.material] / C.h)
+    mu = each(jnp.tan(material.phi[C.material]))
+    return Faces((side0, side1), each(C.normal), each(C.tangent), side0.weight, stiffness, mu, t0, w_c,
+                 history)
 
 
 def gaps(model, F: Faces, u):

@@ -11,6 +11,8 @@ returning, for every patch, the patch its DOFs start from (the field is continuo
 moment of splitting).
 """
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -203,3 +205,66 @@ def relocate(topo: Topology, P: elastic.Points) -> elastic.Points:
     right = cut.side(line, positions(topo, P)) < 0
     slot = jnp.where((partner >= 0) & right, partner, slot).astype(P.element.dtype)
     return eqx.tree_at(lambda p: (p.patches, p.element), P, (topo.element_patches[slot], slot))
+
+
+class Chords(NamedTuple):
+    """Points on the cut line of every spare slot (K of them), ``m`` a slot: ``sides`` the
+    two pieces' :class:`~.elastic.Points` (piece 0 then piece 1, each (K, m)), ``x``
+    (K, m, 2) [m] their positions, unit ``normal`` (K, 2) from piece 0 to piece 1 and
+    ``tangent`` (K, 2) along the line, ``length`` (K,) [m] of the chord through the
+    triangle (0 where the slot holds no cut), ``material`` (K,) and the triangle's size
+    ``h`` = sqrt(2 area) (K,) [m]."""
+
+    sides: tuple
+    x: jax.Array
+    normal: jax.Array
+    tangent: jax.Array
+    length: jax.Array
+    material: jax.Array
+    h: jax.Array
+
+
+def _chord(weights, p, q):
+    """The parameters s0 <= s1 of the line p + s (q - p) inside the triangle whose
+    barycentric functions are ``weights`` (3, 3) (s0 = s1 where it misses it)."""
+    a = weights[:, 0] + weights[:, 1:] @ p
+    b = weights[:, 1:] @ (q - p)
+    safe = jnp.where(b == 0, 1.0, b)
+    lo = jnp.max(jnp.where(b > 0, -a / safe, -jnp.inf))
+    hi = jnp.min(jnp.where(b < 0, -a / safe, jnp.inf))
+    return lo, jnp.maximum(lo, hi)
+
+
+def chords(topo: Topology, sample) -> Chords:
+    """The cut chord of every spare slot's element (traced; fixed size), sampled by
+    ``sample(length) -> (s (m,), weight (m,))``: points at the fractions s of the chord,
+    each carrying weight times the chord's length [m] as its quadrature weight (the crack
+    faces' contact points, their virtual particles)."""
+    E = topo.element_triangle.shape[0]
+    # piece 0 of each piece 1 (the slot whose partner it is)
+    owner = jnp.full(E, -1, jnp.int32).at[jnp.where(topo.element_partner >= 0, topo.element_partner, E)].set(
+        jnp.arange(E, dtype=jnp.int32), mode="drop")
+
+    def one(slot):
+        first = owner[slot]
+        is_cut = (first >= 0) & (topo.element_triangle[slot] >= 0)
+        e = jnp.maximum(first, 0)
+        tri = jnp.maximum(topo.element_triangle[slot], 0)
+        weights, corners = topo.weights[tri], topo.nodes[topo.triangles[tri]]
+        p, q = topo.element_line[slot, 0], topo.element_line[slot, 1]
+        lo, hi = _chord(weights, p, q)
+        lo, hi = jnp.where(is_cut, lo, 0.0), jnp.where(is_cut, hi, 0.0)  # a slot not cut has no line
+        d = q - p
+        line_length = jnp.sqrt(jnp.sum(d * d))
+        t = d / jnp.where(line_length > 0, line_length, 1.0)
+        length = (hi - lo) * line_length
+        s, weight = sample(length)
+        x = p + (lo + (hi - lo) * s)[:, None] * d
+        w = length * weight
+        mat = topo.element_material[slot]
+        side0 = elastic.points_in_triangle(weights, corners, topo.element_patches[e], mat, e, x, w)
+        side1 = elastic.points_in_triangle(weights, corners, topo.element_patches[slot], mat, slot, x, w)
+        area = 0.5 * jnp.abs(geometry.cross(corners[1] - corners[0], corners[2] - corners[0]))
+        return (side0, side1), x, jnp.stack([t[1], -t[0]]), t, length, mat, jnp.sqrt(2.0 * area)
+
+    return Chords(*jax.vmap(one)(jnp.arange(topo.cover_elements, E)))

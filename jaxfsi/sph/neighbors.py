@@ -46,7 +46,8 @@ class NeighborList(NamedTuple):
 
     ``idx`` (n, max_neighbors) int32 with the padding value n; ``x_ref`` (n, 2) [m] the
     positions at the last build; ``error`` bit flags; ``max_cell`` and ``max_count``
-    the largest cell occupancy and neighbour count seen; ``n_builds`` builds so far.
+    the largest cell occupancy and neighbour count seen; ``n_builds`` builds so far;
+    ``active_ref`` (n,) the particles active at the last build.
     """
 
     idx: jax.Array
@@ -55,6 +56,7 @@ class NeighborList(NamedTuple):
     max_cell: jax.Array
     max_count: jax.Array
     n_builds: jax.Array
+    active_ref: jax.Array
 
 
 def _cell_coords(spec, x):
@@ -114,13 +116,16 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
         max_cell = jnp.maximum(max_cell, previous.max_cell)
         max_count = jnp.maximum(max_count, previous.max_count)
         n_builds = previous.n_builds + 1
-    return NeighborList(idx, x, error.astype(jnp.int32), max_cell, max_count, n_builds)
+    return NeighborList(idx, x, error.astype(jnp.int32), max_cell, max_count, n_builds, active)
 
 
 def update(spec: NeighborSpec, neighbors: NeighborList, x, active, is_fluid) -> NeighborList:
-    """Rebuild the Verlet list if an active particle moved more than skin/2 since the last build."""
+    """Rebuild the Verlet list if an active particle moved more than skin/2 since the last
+    build, or a particle was switched on or off (an excluded fluid particle, a crack face
+    that opened)."""
     moved2 = jnp.sum((jax.lax.stop_gradient(x) - neighbors.x_ref) ** 2, axis=1)
-    stale = jnp.max(jnp.where(active, moved2, 0.0)) > (0.5 * spec.skin) ** 2
+    moved = jnp.max(jnp.where(active, moved2, 0.0)) > (0.5 * spec.skin) ** 2
+    stale = moved | jnp.any(active != neighbors.active_ref)
     return jax.lax.cond(
         stale,
         lambda: build(spec, x, active, is_fluid, neighbors),
