@@ -138,10 +138,15 @@ def in_pieces(model, iface: Interface, topo: topology.Topology, u) -> Interface:
     acting with length L / k and half the triangle's size as reach where the crack's
     normal opening there (patch DOFs u [m]) exceeds ``face_opening`` (dx)."""
     points = topology.relocate(topo, iface.points)
-    n = iface.n_faces
-    if not n:
+    if not iface.n_faces:
         return dataclasses.replace(iface, points=points)
-    m, dx = iface.per_face, iface.face_opening
+    with jax.named_scope("crack_faces"):
+        return _on_chords(model, iface, topo, u, points)
+
+
+def _on_chords(model, iface: Interface, topo: topology.Topology, u, points) -> Interface:
+    """:func:`in_pieces`'s crack-face rows (``points``: the feet already relocated)."""
+    n, m, dx = iface.n_faces, iface.per_face, iface.face_opening
     j = jnp.arange(m)
 
     def sample(length):  # k = ceil(L / dx) parts; rows past k get no share

@@ -336,8 +336,9 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
             P = _particles(S, params, x, v, rho, f.active, volume_f, wall, nbr.idx[S.n_fluid:])
             return fluid.shepard_density(S.kernel, S.h, P, nbr.idx[:S.n_fluid])
 
-        due = (state.step + 1) % S.shepard_every == 0
-        rho = jax.lax.cond(due, regularise, lambda r: r, rho)
+        with jax.named_scope("shepard"):
+            due = (state.step + 1) % S.shepard_every == 0
+            rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
     if S.n_virtual:  # a solid that blew up (non-finite, or flung far out of the domain) stops the run

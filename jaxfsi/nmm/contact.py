@@ -110,6 +110,7 @@ class Faces(NamedTuple):
     history: History
 
 
+@jax.named_scope("contact")
 def faces(material, topo: topology.Topology, rule: ContactRule, history: History) -> Faces:
     """The contact points of every cut element of ``topo`` (traced; fixed size: one chord
     a spare slot) with their ``history``."""
@@ -180,6 +181,7 @@ def _spread(model, F: Faces, n_patches, vector):
             - elastic.nodal_force(model, F.sides[0], vector, n_patches))
 
 
+@jax.named_scope("contact")
 def force(model, F: Faces, u):
     """The contact forces' contribution to the residual, d(contact energy)/du (n_patches,
     k) [N/m]: (sigma - p) n + tau t on the gap, times each point's weight."""
@@ -200,6 +202,7 @@ def _stiffness(model, F: Faces, u):
     return kn, kt
 
 
+@jax.named_scope("contact")
 def tangent(model, F: Faces, u):
     """``(w -> K_c w, blocks)``: the contact stiffness at u, k_n n n^T on the closed
     points, the cohesion's secant n n^T on the open ones, k_t t t^T on the sticking ones
@@ -226,6 +229,7 @@ def tangent(model, F: Faces, u):
     return apply, blocks
 
 
+@jax.named_scope("contact")
 def history(model, F: Faces, u) -> History:
     """The :class:`History` after a step ending at u: the anchor slip the tangential gap
     less the elastic part tau / k_t (all of it where the faces are open), the pressure,
@@ -239,6 +243,7 @@ def history(model, F: Faces, u) -> History:
                    F.history.cohesive)
 
 
+@jax.named_scope("contact")
 def penetration(F: Faces, history: History):
     """The deepest interpenetration of closed faces [m] at the end of the step ``history``
     was taken at (p / k_n; 0 where none)."""

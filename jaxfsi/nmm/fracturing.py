@@ -179,6 +179,7 @@ def opening(model, fr: Fracture, topo: topology.Topology, u):
     return jnp.sum((jump[:, 0] - jump[:, 1]) * fr.normals, axis=1)
 
 
+@jax.named_scope("fracture")
 def grow(model, material, fr: Fracture, solid, fs: FractureState, t, rebuild):
     """One growth call after a step (:func:`.growth.grow`): the solid state (u, v, a) and
     the free mask carried over to the split patches; the system rebuilt, ``rebuild(topology,

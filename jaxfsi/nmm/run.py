@@ -352,6 +352,7 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None):
                            damping_coef=S.scheme.gamma * dt * c, invert=scene.fracture is None)
 
 
+@jax.named_scope("nmm")
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
     :func:`prebuilt_system` for this dt and ``added`` (optional; where cracks grow, the

@@ -180,9 +180,10 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
         ax, ay = ax + backstop * q.nx, ay + backstop * q.ny
     terms += [ax, ay]
     if delta_sph:
-        hydro = -params.rho0 * (params.gravity[0] * q.dx + params.gravity[1] * q.dy) / params.c0**2
-        psi = 2.0 * (q.rho - rho_i - hydro) * (-f * r2) / (r2 + eta2)
-        terms.append(jnp.where(q.is_fluid, params.delta * h * params.c0 * vol_j * psi, 0.0))
+        with jax.named_scope("delta_sph"):
+            hydro = -params.rho0 * (params.gravity[0] * q.dx + params.gravity[1] * q.dy) / params.c0**2
+            psi = 2.0 * (q.rho - rho_i - hydro) * (-f * r2) / (r2 + eta2)
+            terms.append(jnp.where(q.is_fluid, params.delta * h * params.c0 * vol_j * psi, 0.0))
     if surface_walls:
         w = jnp.where(q.valid, kernel.w(q.r, h), 0.0)
         wl = jnp.where(q.is_fluid, 0.0, w * q.length)

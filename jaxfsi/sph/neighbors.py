@@ -63,6 +63,7 @@ def _cell_coords(spec, x):
     return jnp.floor((x - jnp.asarray(spec.lower, x.dtype)) / spec.cell_size).astype(jnp.int32)
 
 
+@jax.named_scope("neighbors")
 def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None = None):
     """Build the list from positions ``x`` (n, 2) [m].
 
@@ -119,6 +120,7 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
     return NeighborList(idx, x, error.astype(jnp.int32), max_cell, max_count, n_builds, active)
 
 
+@jax.named_scope("neighbors")
 def update(spec: NeighborSpec, neighbors: NeighborList, x, active, is_fluid) -> NeighborList:
     """Rebuild the Verlet list if an active particle moved more than skin/2 since the last
     build, or a particle was switched on or off (an excluded fluid particle, a crack face

@@ -1,0 +1,105 @@
+"""A step carries only the physics its scene uses (issue 7, build 4): the jaxpr of one
+step, walked into every sub-jaxpr (conds, loops, nested jits), holds no trace of what the
+scene leaves out. The parts are found by their primitives (the CG solve is a ``while``
+loop, the cell list a ``sort``) and by the named scopes the modules open (``nmm``,
+``neighbors``, ``fracture``, ``contact``, ``crack_faces``, ``delta_sph``, ``shepard``);
+each absence is checked beside a scene where the part is present, so the check can fail.
+"""
+
+import collections
+import importlib
+
+import jax
+import jax.extend
+import jax.numpy as jnp
+import numpy as np
+
+import jaxfsi
+from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
+from jaxfsi.nmm import run as nmm_run
+
+simulate = importlib.import_module("jaxfsi.simulate")
+
+
+def _contents(closed):
+    """(primitive counts, named scopes) of a closed jaxpr and all its sub-jaxprs."""
+    primitives, scopes = collections.Counter(), set()
+
+    def walk(jaxpr):
+        for eqn in jaxpr.eqns:
+            primitives[eqn.primitive.name] += 1
+            scopes.update(str(eqn.source_info.name_stack).split("/"))
+            for value in eqn.params.values():
+                for sub in value if isinstance(value, (list, tuple)) else [value]:
+                    if isinstance(sub, jax.extend.core.ClosedJaxpr):
+                        walk(sub.jaxpr)
+                    elif isinstance(sub, jax.extend.core.Jaxpr):
+                        walk(sub)
+
+    walk(closed.jaxpr)
+    return primitives, scopes
+
+
+def _coupled_step(scene):
+    params, dt = scene.params, jnp.asarray(scene.dt)
+    solid, iface, prebuilt = simulate._solid_args(scene, params, dt)
+    state = jax.jit(simulate.initial_state)(scene, params, iface)
+
+    def step(s):
+        return simulate.step(scene.structure, scene.fluid_volume, params, s, dt, solid, iface, prebuilt)
+
+    return _contents(jax.make_jaxpr(step)(state))
+
+
+def _solid_step(scene):
+    params, dt = scene.params, jnp.asarray(scene.dt)
+    start = jax.jit(lambda: (nmm_run.initial_state(scene, params), nmm_run._prebuilt(scene, params)))
+    state, prebuilt = start()
+    return _contents(jax.make_jaxpr(lambda s: nmm_run.step(scene, params, s, dt, prebuilt))(state))
+
+
+def _cracked_block():
+    """A small dynamic solid with a crack right through it and contact on its faces."""
+    mesh = cover.structured_mesh((0.0, 0.0), (1.0, 0.6), 0.1)
+    body = cover.build_cover(mesh, jaxfsi.rectangle(0.0, 0.0, 1.0, 0.6))
+    fixed = np.zeros((body.n_patches, 2), bool)
+    fixed[nmm_run.patches_on(body, (0, 0), (1, 0))] = True
+    material = elastic.Material(E=1e10, nu=0.25, rho=2000.0, gravity=(0.0, -9.81), t0=1e6, cohesion=1e6,
+                                phi=0.5)
+    return nmm_run.make_solid_scene(
+        "block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
+        fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-3, t_end=0.01,
+        cracks=[np.array([[-0.05, 0.35], [0.5, 0.35]])], growth_rule=fracturing.GrowthRule(0.15, 0.4, 1e-9),
+        spare_elements=20, spare_patches=30, contact=contact.ContactRule())
+
+
+def test_a_fluid_only_step_has_no_solver_loop_and_no_solid():
+    primitives, scopes = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid"))
+    assert primitives["sort"] >= 1 and "neighbors" in scopes  # the cell list is there
+    assert primitives["while"] == 0 and primitives["custom_linear_solve"] == 0  # no CG
+    assert not {"nmm", "fracture", "contact", "crack_faces"} & scopes
+
+
+def test_a_solid_only_step_has_no_neighbour_search():
+    primitives, scopes = _solid_step(jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True))
+    assert primitives["while"] >= 1 and "nmm" in scopes  # the CG solve is there
+    assert primitives["sort"] == 0 and "neighbors" not in scopes
+    assert not {"fracture", "contact"} & scopes
+
+
+def test_a_step_without_cracks_has_no_fracture_contact_or_crack_faces():
+    _, plain = _coupled_step(jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland"))
+    assert "nmm" in plain and not {"fracture", "contact", "crack_faces"} & plain
+    _, cracking = _solid_step(_cracked_block())
+    assert {"fracture", "contact"} <= cracking
+    _, dam = _coupled_step(jaxfsi.scenes.koyna_dam(mesh_size=6.0, t_end=0.01))
+    assert {"fracture", "contact", "crack_faces"} <= dam
+
+
+def test_switched_off_fluid_terms_leave_no_trace():
+    _, on = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid", delta_sph=True,
+                                                         shepard_every=30))
+    assert {"delta_sph", "shepard"} <= on
+    _, off = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid", delta_sph=False,
+                                                          shepard_every=0))
+    assert not {"delta_sph", "shepard"} & off
