@@ -117,7 +117,8 @@ def with_crack_faces(iface: Interface, cover: Cover, topo: topology.Topology, dx
     n = 2 * per_face * (topo.element_triangle.shape[0] - topo.cover_elements)
     if n == 0:
         return iface
-    quadrature = np.asarray(topology.positions(topo, topo.points))[np.asarray(topo.points.weight) > 0]
+    quadrature, weight, _ = cover.quadrature(2)  # interior points (host, float64)
+    quadrature = quadrature[weight > 0]
     waiting = quadrature[np.linspace(0, len(quadrature) - 1, n).round().astype(int)]
     points = jax.tree.map(lambda a, b: jnp.concatenate([a, b.astype(a.dtype)]), iface.points,
                           elastic.probe(cover, waiting))

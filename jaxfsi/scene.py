@@ -50,6 +50,8 @@ class Structure:
     load_model: str = "pressure"
     #: the solid's load each step: w times the fluid's new one plus (1 - w) times the last
     load_relaxation: float = 1.0
+    #: Monaghan's artificial viscosity traced (alpha), or left out of the step
+    artificial_viscosity: bool = True
 
 
 class Scene(eqx.Module):
@@ -137,6 +139,7 @@ def make_scene(
     load_model: str = "pressure",
     load_relaxation: float = 1.0,
     crack_faces: bool = True,
+    artificial_viscosity: bool = True,
 ) -> Scene:
     """Build a scene from fluid polygons and wall polylines.
 
@@ -153,6 +156,8 @@ def make_scene(
       h_factor: smoothing length h = h_factor dx.
       shepard_every: density regularisation every this many steps (0: never).
       delta_sph: add delta-SPH density diffusion (coefficient ``params.delta``).
+      artificial_viscosity: Monaghan's artificial viscosity (coefficient ``params.alpha``);
+        False leaves it out of the step (and of the time-step bound).
       skin: Verlet-list skin [m] (default a quarter of the kernel support; 0 rebuilds the
         list every step); cell_capacity, max_neighbors: the neighbour search's capacities
         (default: measured on the initial state, times 1.5).
@@ -261,7 +266,7 @@ def make_scene(
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     g = float(np.linalg.norm(np.asarray(params.gravity)))
     bound, which = stable_dt(h=h, c0=float(params.c0), v_max=v_ref, g=g, nu=float(params.nu),
-                             alpha=float(params.alpha))
+                             alpha=float(params.alpha) if artificial_viscosity else 0.0)
     if dt is None:
         dt = bound
     else:
@@ -281,7 +286,7 @@ def make_scene(
         dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
         shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
         n_virtual=0 if iface is None else iface.n_virtual, load_model=load_model,
-        load_relaxation=float(load_relaxation),
+        load_relaxation=float(load_relaxation), artificial_viscosity=bool(artificial_viscosity),
     )
     if solid is not None:  # stepped with the fluid: one dt, one end time
         solid = dataclasses.replace(solid, dt=float(dt), t_end=float(t_end))

@@ -126,6 +126,7 @@ def _rates(S: Structure, params, volume_f, wall, active_f, nbr, x_f, v_f, rho_f)
                            _is_fluid(S))
     P = _particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
     out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], delta_sph=S.delta_sph,
+                      artificial_viscosity=S.artificial_viscosity,
                       surface_walls=S.n_wall > 0 and S.walls.surface,
                       spacing=S.dx if S.n_wall else None, reactions=S.n_virtual > 0)
     if not S.n_virtual:

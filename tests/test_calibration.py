@@ -73,7 +73,8 @@ def test_a_run_that_blows_up_is_an_infinite_loss_not_a_huge_finite_one():
     soft = params.replace(plate.params, "solid.E", 1.0)
     assert float(jax.jit(loss)(soft)) == np.inf
     with pytest.raises(FloatingPointError, match="solid.E"):
-        calibrate(loss, plate.params, "solid.E", start={"solid.E": 1.0})
+        # forward mode: the cheaper compile (one tangent sweep); the start's check is the same
+        calibrate(loss, plate.params, "solid.E", start={"solid.E": 1.0}, mode="forward")
 
 
 def test_forward_mode_gradient_is_the_reverse_one():

@@ -7,48 +7,20 @@ apart with its hydrostatic pressure (time-averaged: the falling block sends pres
 of +-30 kPa through the weakly compressible water, against 2.5 kPa at the crack's depth).
 """
 
-import math
-
 import numpy as np
 import pytest
 
 import jaxfsi
-from jaxfsi.nmm import cover, dynamics, elastic, fracturing
-from jaxfsi.nmm import run as nmm_run
-from jaxfsi.params import Params
-from jaxfsi.scene import make_scene, rectangle
-from jaxfsi.sph.kernels import WendlandC2
-from jaxfsi.sph.walls import VirtualParticles
+from jaxfsi.scenes.hanging_block import BLOCK, CRACK, PROBES, TANK
 
-DX, WIDTH, DEPTH, TOP = 0.02, 0.8, 0.8, 0.9  # particle spacing, tank, water depth, walls' top [m]
-X0, X1, Y0, Y1, CRACK = 0.24, 0.54, 0.4, 0.7, 0.55  # the block and its crack's height [m]
-G, RHO_W, RHO_S, T_END = 9.81, 1000.0, 7800.0, 0.25
-PROBES = {"block": 0.5 * (X0 + X1), "block_left": X0 + 0.05, "block_right": X1 - 0.05}  # [m], mid-height
+DX = 0.02
+(_, DEPTH, _), (X0, X1, Y0, Y1) = TANK, BLOCK
+G, RHO_W = 9.81, 1000.0
 
 
 @pytest.fixture(scope="module")
 def fall():
-    mesh = cover.structured_mesh((X0, Y0), (X1, Y1), 0.1, origin=(X0, Y0))  # the crack runs mid-cell
-    body = cover.build_cover(mesh, rectangle(X0, Y0, X1, Y1))
-    material = elastic.Material(E=1e9, nu=0.3, rho=RHO_S, gravity=(0.0, -G), t0=1e15, cohesion=1e15,
-                                phi=0.5)  # strong: the crack does not grow
-    fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (X0, Y1), (X1, Y1))] = True
-    solid = nmm_run.make_solid_scene(
-        "hanging-block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
-        fixed=fixed, probes=[(name, (x, 0.5 * (Y0 + CRACK))) for name, x in PROBES.items()],
-        scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=T_END,
-        cracks=[np.array([[X0 - 0.05, CRACK], [X1 + 0.05, CRACK]])],
-        growth_rule=fracturing.GrowthRule(0.15, 0.4, 1e-9), spare_elements=8, spare_patches=12)
-    fluid = [rectangle(0, 0, WIDTH, Y0), rectangle(0, Y0, X0, Y1), rectangle(X1, Y0, WIDTH, Y1),
-             rectangle(0, Y1, WIDTH, DEPTH)]
-    scene = make_scene(
-        "hanging-block", dx=DX, fluid=fluid, walls=[np.array([[0, TOP], [0, 0], [WIDTH, 0], [WIDTH, TOP]])],
-        lower=(-0.1, -0.1), upper=(WIDTH + 0.1, TOP + 0.1),
-        params=Params(rho0=RHO_W, c0=10 * math.sqrt(G * DEPTH), alpha=0.05, gravity=(0.0, -G)),
-        initial_pressure=lambda x: RHO_W * G * (DEPTH - x[:, 1]), v_ref=math.sqrt(2 * G * DEPTH),
-        t_end=T_END, kernel=WendlandC2(), h_factor=2.0, wall_model=VirtualParticles(hydrostatic=False),
-        delta_sph=True, solid=solid, wetted=[np.array([[X0, Y0], [X0, Y1], [X1, Y1], [X1, Y0], [X0, Y0]])])
+    scene = jaxfsi.scenes.hanging_block(dx=DX)
     return scene, jaxfsi.simulate(scene, progress=False)
 
 

@@ -2,7 +2,8 @@
 step, walked into every sub-jaxpr (conds, loops, nested jits), holds no trace of what the
 scene leaves out. The parts are found by their primitives (the CG solve is a ``while``
 loop, the cell list a ``sort``) and by the named scopes the modules open (``nmm``,
-``neighbors``, ``fracture``, ``contact``, ``crack_faces``, ``delta_sph``, ``shepard``);
+``neighbors``, ``fracture``, ``contact``, ``crack_faces``, ``delta_sph``, ``shepard``,
+``artificial_viscosity``);
 each absence is checked beside a scene where the part is present, so the check can fail.
 """
 
@@ -92,14 +93,21 @@ def test_a_step_without_cracks_has_no_fracture_contact_or_crack_faces():
     assert "nmm" in plain and not {"fracture", "contact", "crack_faces"} & plain
     _, cracking = _solid_step(_cracked_block())
     assert {"fracture", "contact"} <= cracking
-    _, dam = _coupled_step(jaxfsi.scenes.koyna_dam(mesh_size=6.0, t_end=0.01))
-    assert {"fracture", "contact", "crack_faces"} <= dam
+    _, block = _coupled_step(jaxfsi.scenes.hanging_block(t_end=0.01))
+    assert {"fracture", "crack_faces"} <= block and "contact" not in block  # its faces only part
+
+
+def _column(**switches):
+    """A small water column in a box (rigid walls), its optional terms set by ``switches``."""
+    box = np.array([[0.0, 0.5], [0.0, 0.0], [0.4, 0.0], [0.4, 0.5]])
+    return jaxfsi.make_scene("column", dx=0.05, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.2)], walls=[box],
+                             lower=(-0.1, -0.1), upper=(0.5, 0.6), v_ref=2.0, t_end=0.01,
+                             params=jaxfsi.Params(gravity=(0.0, -9.81)), **switches)
 
 
 def test_switched_off_fluid_terms_leave_no_trace():
-    _, on = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid", delta_sph=True,
-                                                         shepard_every=30))
-    assert {"delta_sph", "shepard"} <= on
-    _, off = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid", delta_sph=False,
-                                                          shepard_every=0))
-    assert not {"delta_sph", "shepard"} & off
+    terms = {"delta_sph", "shepard", "artificial_viscosity"}
+    _, on = _coupled_step(_column(delta_sph=True, shepard_every=30, artificial_viscosity=True))
+    assert terms <= on
+    _, off = _coupled_step(_column(delta_sph=False, shepard_every=0, artificial_viscosity=False))
+    assert not terms & off

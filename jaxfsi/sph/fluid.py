@@ -125,12 +125,14 @@ class Rates(NamedTuple):
 
 
 def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta_sph: bool,
-          surface_walls: bool, spacing: float | None, reactions: bool = False) -> Rates:
+          surface_walls: bool, spacing: float | None, reactions: bool = False,
+          artificial_viscosity: bool = True) -> Rates:
     """Time derivatives of the first ``idx.shape[0]`` (fluid) rows, a :class:`Rates`:
     - continuity, eq. (5): ``drho_i/dt = rho_i sum_j (m_j / rho_j) v_ij . grad_i W_ij``;
     - momentum, eq. (6) with sigma = -p I: ``-sum_j m_j (p_i + p_j)/(rho_i rho_j) grad_i W_ij``,
       plus Monaghan's artificial viscosity ``Pi_ij = -alpha c0 mu_ij / rho_ij`` (approaching
-      pairs only), the laminar viscosity of Morris et al. (1997) and gravity;
+      pairs only; not traced without ``artificial_viscosity``), the laminar viscosity of
+      Morris et al. (1997) and gravity;
     - with ``delta_sph``, the density diffusion of Molteni & Colagrossi (2009) between fluid
       pairs, ``delta h c0 sum_j V_j psi_ij . grad_i W_ij``, with the hydrostatic part of the
       density difference removed (Fourtakas et al. 2019) so a resting column stays at rest;
@@ -163,10 +165,13 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
     vol_j = q.m / q.rho
 
     terms = [rho_i * vol_j * (vx * gx + vy * gy)]  # eq. (5)
-    v_dot_x = vx * q.dx + vy * q.dy
-    mu = h * v_dot_x / (r2 + eta2)
-    viscous = jnp.where(v_dot_x < 0, -params.alpha * params.c0 * mu / (0.5 * (rho_i + q.rho)), 0.0)
-    scalar = q.m * ((p_i + q.p) / (rho_i * q.rho) + viscous)
+    scalar = q.m * (p_i + q.p) / (rho_i * q.rho)
+    if artificial_viscosity:
+        with jax.named_scope("artificial_viscosity"):
+            v_dot_x = vx * q.dx + vy * q.dy
+            mu = h * v_dot_x / (r2 + eta2)
+            viscous = jnp.where(v_dot_x < 0, -params.alpha * params.c0 * mu / (0.5 * (rho_i + q.rho)), 0.0)
+            scalar = scalar + q.m * viscous
     # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
     laminar = q.m * 4.0 * params.nu * f * r2 / ((rho_i + q.rho) * (r2 + eta2))
     ax, ay = -scalar * gx + laminar * vx, -scalar * gy + laminar * vy  # eq. (6)
