@@ -86,7 +86,8 @@ def _dam_break_with_a_block(dx):
         initial_pressure=lambda x: 1000.0 * 9.81 * (H - x[:, 1]),
         v_ref=2.0 * (9.81 * H) ** 0.5, t_end=plain.t_end, dt=plain.dt, kernel=S.kernel,
         h_factor=S.h / S.dx, shepard_every=S.shepard_every, delta_sph=S.delta_sph,
-        wall_model=jaxfsi.VirtualParticles(hydrostatic=False), solid=block, wetted=[ring])
+        wall_model=S.walls, load_model="pressure" if S.walls.surface else "reaction", solid=block,
+        wetted=[ring])  # the plain scene's wall model
 
 
 def _cantilever_in_a_puddle():
