@@ -15,32 +15,11 @@ timed side by side in one process (alternating repeats, best of each). Writes
 """
 
 import argparse
-import importlib
 import time
 
 import _results
 import numpy as np
-
-
-def _fluid_runner(scene, n_steps):
-    """A compiled chunk of ``n_steps`` coupled/fluid steps and a function timing it [s]."""
-    import jax
-
-    sim = importlib.import_module("jaxfsi.simulate")
-    dt = jax.numpy.asarray(scene.dt, scene.fluid_x.dtype)
-    args = sim._solid_args(scene, scene.params, dt)
-    state0 = jax.jit(sim.initial_state)(scene, scene.params, args[1])
-    compiled, _ = sim.compiled_chunk(scene.structure, n_steps, scene.fluid_volume, scene.params, state0, dt,
-                                     *args)
-
-    def timed():
-        t0 = time.perf_counter()
-        state, _ = compiled(scene.fluid_volume, scene.params, state0, dt, *args)
-        jax.block_until_ready(state)
-        sim.check_state(scene, state)
-        return time.perf_counter() - t0
-
-    return timed
+from coupled_step import _runner  # a compiled chunk of fluid/coupled steps and its timer
 
 
 def _solid_runner(scene, n_steps):
@@ -121,9 +100,9 @@ def main():
 
     beam, beam_coupled = _cantilever_in_a_puddle()
     pairs = {
-        f"dam break H/{per_h} (fluid only)": (_fluid_runner(jaxfsi.scenes.dam_break(dx=0.6 / per_h), n_steps),
-                                              _fluid_runner(_dam_break_with_a_block(0.6 / per_h), n_steps)),
-        "cantilever (solid only)": (_solid_runner(beam, n_steps), _fluid_runner(beam_coupled, n_steps)),
+        f"dam break H/{per_h} (fluid only)": (_runner(jaxfsi.scenes.dam_break(dx=0.6 / per_h), n_steps)[0],
+                                              _runner(_dam_break_with_a_block(0.6 / per_h), n_steps)[0]),
+        "cantilever (solid only)": (_solid_runner(beam, n_steps), _runner(beam_coupled, n_steps)[0]),
     }
     best = {name: [float("inf"), float("inf")] for name in pairs}
     for _ in range(repeats):  # alternating, so both see the same machine
