@@ -21,9 +21,11 @@ def provenance() -> dict:
             "jax_version": jax.__version__}
 
 
-def save(name: str, result: dict, lines=None) -> None:
-    """Write ``result`` to ``NAME.json`` and, given, the markdown ``lines`` to ``NAME.md``."""
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(result, indent=2))
+def save(name: str, result: dict, lines=None, directory=RESULTS) -> None:
+    """Write ``result`` to ``NAME.json`` and, given, the markdown ``lines`` to ``NAME.md``
+    (in ``directory``, ``benchmarks/results`` unless given)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / f"{name}.json").write_text(json.dumps(result, indent=2))
     if lines is not None:
-        (RESULTS / f"{name}.md").write_text("\n".join(lines) + "\n")
+        (directory / f"{name}.md").write_text("\n".join(lines) + "\n")

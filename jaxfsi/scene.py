@@ -198,9 +198,9 @@ def make_scene(
     if not (upper[0] > lower[0] and upper[1] > lower[1]):
         raise ValueError(f"domain upper {upper} must exceed lower {lower}")
 
-    for name, observer in observers:
+    for label, observer in observers:
         if not isinstance(observer, AbstractObserver):
-            raise TypeError(f"observer {name!r} must be an AbstractObserver, got {type(observer).__name__}")
+            raise TypeError(f"observer {label!r} must be an AbstractObserver, got {type(observer).__name__}")
         observer.check(lower, upper)
 
     h = h_factor * dx

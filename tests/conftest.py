@@ -20,7 +20,7 @@ def pytest_collection_modifyitems(items):
     """The longest modules first (measured: --durations=0); the suite's workers take
     modules in this order, so the longest runs start at once."""
     first = ("test_nmm_solid", "test_coupled_scenes", "test_gradients", "test_crack_growth", "test_coupling",
-             "test_koyna", "test_validation")
+             "test_koyna", "test_validation", "test_stability")
 
     def key(item):
         module = item.module.__name__.rsplit(".", 1)[-1]

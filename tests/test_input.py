@@ -63,6 +63,7 @@ def test_cli_run_writes_the_summary_contract_and_figures(tmp_path):
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
+    assert summary["scene"] == "hydrostatic-tank"  # (was the last observer's name: "energy")
     assert summary["finite"] is True and summary["n_fluid"] == 10 * 6
     assert {"bottom_pressure_pa", "bottom_pressure_ref_pa", "bottom_pressure_rel_error",
             "rms_speed_m_s"} <= set(summary["metrics"])

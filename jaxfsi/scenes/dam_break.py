@@ -120,6 +120,8 @@ def _metrics(scene, records, final, frames):
     metrics["impact_height_m"] = float(np.max(run_up))
     every = max(len(t_star) // 4000, 1)
     front = np.asarray(records["front"])
+    metrics.update(front_against_martin_moyce(np.asarray(records["t"]), front, scene.get("L"), g,
+                                              scene.get("tank_length")))
     series = {
         "p1": {"t_star": t_star[::every].tolist(), "p_star": p_star[::every].tolist()},
         "front": {"t_star": t_star[::every].tolist(), "x_over_H": (front / H)[::every].tolist()},
@@ -135,6 +137,21 @@ def _metrics(scene, records, final, frames):
                                        "ux_m": top[::every, 0].tolist(), "uy_m": top[::every, 1].tolist(),
                                        "root_sigma_yy_pa": root[::every].tolist()}
     return metrics, series
+
+
+def front_against_martin_moyce(t, front, L, g, tank_length):
+    """Mean relative error of the surge front ``front`` [m] at times ``t`` [s] against Martin &
+    Moyce (1952) at their measured times, in their units (column width a = L: t sqrt(g/a),
+    x/a), over the points before the front reaches the far wall. Their column was twice as
+    high as wide (n^2 = 2); the paper's is half as high (H/L = 0.5), so the comparison says
+    how far the collapse's shape, not only the solver, is from theirs."""
+    measured = reference.martin_moyce_front()
+    t_a = t * math.sqrt(g / L)
+    keep = (measured["x_star"] * L < tank_length) & (measured["t_star"] <= t_a[-1])
+    ours = np.interp(measured["t_star"][keep], t_a, front / L)
+    rel = np.abs(ours - measured["x_star"][keep]) / measured["x_star"][keep]
+    return {"front_martin_moyce_rel_error": float(np.mean(rel)) if rel.size else None,
+            "front_martin_moyce_points": int(rel.size)}
 
 
 def dam_break_elastic(**kwargs):

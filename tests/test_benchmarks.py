@@ -1,0 +1,51 @@
+"""The benchmark command lines refuse bad input before running anything (issue 7): an
+unknown scene or precision, and a resolution ladder too fine for this machine's memory
+(refused with the estimate)."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _run(script, *args, timeout=120):
+    return subprocess.run([sys.executable, str(BENCHMARKS / script), *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=BENCHMARKS.parent)
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--scenes", "no-such-scene"), "unknown scene no-such-scene; the scenes are: hydrostatic-tank"),
+    (("--precision", "float16"), "invalid choice: 'float16'"),
+    (("--ladder", "cantilever=0.05,-0.1"), "resolutions must be positive"),
+    (("--ladder", "nowhere=0.1"), "unknown scene 'nowhere'"),
+])
+def test_error_vs_runtime_refuses_bad_arguments(args, message, tmp_path):
+    done = _run("error_vs_runtime.py", *args, "--out", str(tmp_path))
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr
+    assert not any(tmp_path.iterdir())  # nothing ran, nothing written
+
+
+def test_error_vs_runtime_refuses_a_ladder_too_fine_for_memory(tmp_path):
+    """H/1200 is ~5e6 particles: the estimate (from the H/12.5 rung's counts) is refused."""
+    done = _run("error_vs_runtime.py", "--scenes", "dam-break", "--ladder", "dam-break=0.0005",
+                "--out", str(tmp_path))
+    assert done.returncode == 1, done.stderr
+    assert "dam-break at dx = 0.0005 needs an estimated" in done.stderr
+    assert "GiB (half this machine's memory); refused before running" in done.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_readme_result_blocks_are_generated_from_the_results_files():
+    """The README's "Accuracy and cost" table and figure are ``benchmarks/readme.py``'s output
+    from ``benchmarks/results``, never typed: regenerating them changes nothing."""
+    spec = importlib.util.spec_from_file_location("readme", BENCHMARKS / "readme.py")
+    readme = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(readme)
+    text = (BENCHMARKS.parent / "README.md").read_text()
+    assert "<!-- results:error_vs_runtime -->" in text
+    assert readme.render(text) == text
