@@ -423,6 +423,10 @@ def plot(result, path):
     fig, ax = plt.subplots(figsize=(9, 6))
     orders = {(s["scene"], s["quantity"], s["precision"]): (s["order"], s["difference_order"])
               for s in result["summary"]}
+    scenes = list(dict.fromkeys(k[0] for k in orders))  # a colour a scene, a marker a quantity
+    markers = {}
+    for scene, quantity, _ in orders:
+        markers.setdefault((scene, quantity), "osd^v"[sum(k[0] == scene for k in markers) % 5])
     for (scene, quantity, precision), (order, by_differences) in orders.items():
         pts = sorted((r["run_s"], r["error"]) for r in result["rows"]
                      if (r["scene"], r["quantity"], r["precision"]) == (scene, quantity, precision)
@@ -431,14 +435,15 @@ def plot(result, path):
             continue
         label = (f"{scene}: {quantity} ({precision})" + (f", order {order:.2f}" if order is not None else "")
                  + (f" ({by_differences:.2f} by differences)" if by_differences is not None else ""))
-        ax.loglog(*zip(*pts), "o-" if precision == "float64" else "s--", label=label, ms=4)
+        ax.loglog(*zip(*pts), marker=markers[(scene, quantity)], ls="-" if precision == "float64" else "--",
+                  color=plt.cm.tab10(scenes.index(scene) % 10), label=label, ms=4)
     ax.set_xlabel("run time [s] (compile excluded)")
     ax.set_ylabel("relative error")
-    ax.set_title("Error against run time (observed order in resolution in the legend)")
+    ax.set_title("Error against run time (a colour a scene; float64 solid, float32 dashed)", fontsize=10)
     ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.0, 0.5))
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 

@@ -239,6 +239,62 @@ def column_on_steel_case():
     return Case("10 m water column on a 0.05 m steel plate", build, _plate_check, info={"group": "load"})
 
 
+#: the thin-plate impact: a 0.6 m column 0.4 m wide breaking on a steel plate 0.3 m tall, 6 mm thick
+#: (less than the particle spacing, 0.02 m), clamped at the floor of a 1.6 m tank
+THIN = {"dx": 0.02, "x": 1.0, "thickness": 0.006, "height": 0.3, "tank": (1.6, 1.0), "column": (0.4, 0.6)}
+
+
+def _thin_plate_scene():
+    from jaxfsi.nmm import cover as nmm_cover
+    from jaxfsi.nmm import dynamics, elastic
+
+    x0, t, top = THIN["x"], THIN["thickness"], THIN["height"]
+    (length, height), (width, water), dx = THIN["tank"], THIN["column"], THIN["dx"]
+    mesh = nmm_cover.structured_mesh((x0, 0.0), (x0 + t, top), t, origin=(x0, 0.0))
+    body = nmm_cover.build_cover(mesh, jaxfsi.rectangle(x0, 0.0, x0 + t, top))
+    model = elastic.SolidModel(order=0, plane="strain")
+    fixed = np.zeros((body.n_patches, 2), bool)
+    fixed[nmm_run.patches_on(body, (x0, 0.0), (x0 + t, 0.0))] = True
+    c0 = 10.0 * math.sqrt(9.81 * water)
+    solid = nmm_run.make_solid_scene(
+        "thin-plate", cover=body, model=model, material=elastic.Material(E=2e11, nu=0.3, rho=7850.0),
+        fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=1.0)
+    face = np.array([[x0, 0.0], [x0, top], [x0 + t, top], [x0 + t, 0.0]])
+    tank = np.array([[0.0, height], [0.0, 0.0], [length, 0.0], [length, height]])
+    return jaxfsi.make_scene(
+        "thin-plate-impact", dx=dx, fluid=[jaxfsi.rectangle(0.0, 0.0, width, water)],
+        walls=[tank[:2], np.array([[0.0, 0.0], [x0, 0.0]]), np.array([[x0 + t, 0.0], [length, 0.0]]),
+               tank[2:]],
+        lower=(-0.1, -0.1), upper=(length + 0.1, height + 0.1),
+        params=jaxfsi.Params(c0=c0, alpha=0.05, gravity=(0.0, -9.81)),
+        initial_pressure=lambda x: 1000.0 * 9.81 * np.clip(water - x[:, 1], 0.0, None),
+        v_ref=2.0 * math.sqrt(9.81 * water), t_end=0.8, kernel=jaxfsi.WendlandC2(), h_factor=1.3,
+        wall_model=jaxfsi.DummyParticles(), delta_sph=True, solid=solid, wetted=[face],
+        load_model="reaction", save_every=10)
+
+
+def thin_plate_case():
+    """Particles that cross the plate below its top (between two saved frames, 10 steps apart,
+    from one side of it to the other with neither end above its top less a spacing): a count
+    the run does not report, so any is a silent failure."""
+    def check(scene, result):
+        x0, t, top, dx = THIN["x"], THIN["thickness"], THIN["height"], THIN["dx"]
+        crossed = 0
+        for (_, a, _, on_a), (_, b, _, on_b) in zip(result.frames, result.frames[1:]):
+            a, b = np.asarray(a), np.asarray(b)
+            low = (a[:, 1] < top - dx) & (b[:, 1] < top - dx) & np.asarray(on_a) & np.asarray(on_b)
+            crossed += int(np.sum(low & (((a[:, 0] < x0) & (b[:, 0] > x0 + t)) |
+                                         ((a[:, 0] > x0 + t) & (b[:, 0] < x0)))))
+        intruded = result.summary["metrics"]["solid_intrusions"]
+        if crossed or intruded:
+            return float(crossed), (f"{crossed} particle crossings through the plate and {intruded} "
+                                    "inside it, not reported")
+        return 0.0, ""
+
+    return Case("a steel plate thinner than the spacing under a breaking column", _thin_plate_scene, check,
+                info={"group": "load"})
+
+
 def crack_through_case(t_end, name):
     def build():
         return jaxfsi.scenes.hanging_block(t_end=t_end)
@@ -256,7 +312,7 @@ def cases(quick):
     everything += [plate_case(None, 0.1, False), plate_case(None, 0.1, True)]
     everything += [dt_case(f, False) for f in (0.5, 0.9, 1.0, 1.5)]
     everything += [dt_case(f, True) for f in (1.5, 2.0, 3.0)]
-    everything += [coincident_case(), one_cell_case(), column_on_steel_case(),
+    everything += [coincident_case(), one_cell_case(), column_on_steel_case(), thin_plate_case(),
                    crack_through_case(0.25, "crack cutting the whole structure (hanging block)"),
                    crack_through_case(0.6, "the cut piece falling out of the domain (hanging block)")]
     solids = [poisson_case(nu) for nu in (0.3, 0.45, 0.49, 0.499)]
@@ -338,13 +394,20 @@ def main(argv=None):
     args = parser.parse_args(argv)
     fluid, solids = cases(args.quick)
     rows = []
+
+    def save():  # after every case: a run cut short keeps what it measured
+        result = {"benchmark": "stability", **_results.provenance(), "precision": "float64",
+                  "quick": args.quick, "rows": rows, "remedy_cost": remedy_cost(rows)}
+        _results.save("stability", result, markdown(result), directory=args.out)
+        return result
+
     for case in fluid:
         rows.append(run(case))
         print(f"{case.name}: {rows[-1]['outcome']} {rows[-1]['cause'][:100]}", file=sys.stderr, flush=True)
+        jax.clear_caches()  # each case is its own program: dozens of them exhaust the process's mappings
+        save()
     rows += [_solid_run(case) for case in solids]
-    result = {"benchmark": "stability", **_results.provenance(), "precision": "float64", "quick": args.quick,
-              "rows": rows, "remedy_cost": remedy_cost(rows)}
-    _results.save("stability", result, markdown(result), directory=args.out)
+    result = save()
     plot(rows, args.out / "stability.png")
     print("\n".join(markdown(result)))
     return 1 if any(r["outcome"] == "silent_failure" for r in rows) else 0
