@@ -28,11 +28,14 @@ The cases (float64):
 """
 
 import argparse
+import json
 import math
 import re
+import subprocess
 import sys
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,22 +77,30 @@ def _step_of(message):
 
 
 def _finite_frames(result):
-    """'' if every saved frame of the fluid and the solid is finite, else what is not."""
-    for t, x, p, active in result.frames:
-        if not (np.all(np.isfinite(np.asarray(x)[np.asarray(active)])) and
-                np.all(np.isfinite(np.asarray(p)[np.asarray(active)]))):
-            return f"a non-finite fluid particle in the frame at t = {t:.4g} s"
+    """'' if every saved frame of the fluid (its active particles) and the solid is finite,
+    else what is not."""
+    for t, *fields in result.frames:  # (t, x, p, active) of a fluid; (t, u) of a solid alone
+        if len(fields) == 3:
+            active = np.asarray(fields[2])
+            fields = [np.asarray(a)[active] for a in fields[:2]]
+        if not all(np.all(np.isfinite(np.asarray(a))) for a in fields):
+            return f"a non-finite value in the frame at t = {t:.4g} s"
     for t, u, _ in result.solid_frames:
         if not np.all(np.isfinite(np.asarray(u))):
             return f"a non-finite solid displacement in the frame at t = {t:.4g} s"
     return ""
 
 
+def _row(case: Case, **values) -> dict:
+    row = {"case": case.name, **(case.info or {}), "outcome": None, "cause": "", "step": None,
+           "error": None, "run_s": None, "n_steps": None, "step_s": None}
+    return {**row, **values}
+
+
 def run(case: Case) -> dict:
     """Run ``case``; its row: ``case``, ``outcome``, ``cause``, ``step``, ``error``, ``run_s``,
     ``n_steps``, ``step_s`` and the case's ``info``."""
-    row = {"case": case.name, **(case.info or {}), "outcome": None, "cause": "", "step": None,
-           "error": None, "run_s": None, "n_steps": None, "step_s": None}
+    row = _row(case)
     try:
         scene = case.build()
     except ValueError as err:
@@ -103,7 +114,8 @@ def run(case: Case) -> dict:
             return {**row, "outcome": "stopped", "cause": str(err), "step": _step_of(str(err)),
                     "run_s": time.perf_counter() - start}
     s = result.summary
-    row.update(run_s=s["run_s"], n_steps=s["n_steps"], step_s=s["run_s"] / max(s["n_steps"], 1))
+    row.update(run_s=s["run_s"], n_steps=s["n_steps"], step_s=s["run_s"] / max(s["n_steps"], 1),
+               excluded=sum(s.get("excluded", {}).values()))
     problem = "" if s["finite"] else "the summary says non-finite"
     problem = problem or _finite_frames(result)
     error = None
@@ -138,23 +150,39 @@ def _plate_check(scene, result):
     return error, ""
 
 
-#: the remedy for a light structure: the paper's single layer and eq. 10 loads
-EQ10 = {"wall_model": "virtual", "load_model": "pressure"}
+#: what a light structure needs, by name: the fluid's impedance taken implicitly in the
+#: solid's step (the fast wet modes, rho_s t < rho_f c0 dt), and with it the paper's single
+#: layer with eq. 10 loads and more of Newmark's dissipation (gamma 0.7 for the scene's 0.6:
+#: the one-step lag of the water's compressibility, a negative damping ~ k_f dt, against
+#: Newmark's ~ (gamma - 1/2) dt k_s, for the slow modes of a soft plate)
+REMEDIES = {
+    "none": {},
+    "impedance": {"interface_impedance": True},
+    "eq. 10 + impedance, gamma 0.7": {"wall_model": "virtual", "load_model": "pressure",
+                                      "interface_impedance": True, "newmark_gamma": 0.7},
+}
+
+
+def static_sag(E, rho_s):
+    """Plate theory's mid-span deflection [m] of the map's plate (its static answer)."""
+    from jaxfsi.scenes.hydrostatic_plate import midspan_deflection
+
+    return midspan_deflection(PLATE["width"], PLATE["water"], 0.05, E, 0.3, 1000.0, rho_s, 9.81)
 
 
 def plate_case(stiffness, density, remedy):
     """The hydrostatic plate at E = stiffness rho_f c0^2 (None: the scene's aluminium, 3.4e4)
-    and rho_s = density rho_f; ``remedy``: eq. 10 loads on virtual particles instead of the
-    default dummy particles' reactions."""
+    and rho_s = density rho_f, with the ``remedy`` named in :data:`REMEDIES`."""
     E = 67.5e9 if stiffness is None else stiffness * 1000.0 * _plate_c0() ** 2
     rho_s = density * 1000.0
     stiffness = E / (1000.0 * _plate_c0() ** 2)
-    name = f"plate E/(rho c0^2)={stiffness:.3g} rho_s/rho_f={density:g}" + (" eq. 10" if remedy else "")
-    options = {"E": E, "rho_s": rho_s, **(EQ10 if remedy else {}), **PLATE}
+    name = f"plate E/(rho c0^2)={stiffness:.3g} rho_s/rho_f={density:g}" + ("" if remedy == "none" else
+                                                                           f" {remedy}")
+    options = {"E": E, "rho_s": rho_s, **REMEDIES[remedy], **PLATE}
     return Case(name, lambda: jaxfsi.scenes.hydrostatic_plate(**options), _plate_check,
                 fast=(E, density) == (67.5e9, 0.1),
                 info={"group": "map", "stiffness_ratio": stiffness, "density_ratio": density,
-                      "remedy": "eq. 10 loads" if remedy else "none"})
+                      "remedy": remedy, "static_sag_m": static_sag(E, rho_s)})
 
 
 # -- the solid alone: nearly incompressible -----------------------------------------------------------
@@ -164,25 +192,10 @@ def poisson_case(nu):
         return jaxfsi.scenes.cantilever(nu=nu, plane="strain", mesh_size=0.025)
 
     def check(scene, result):
-        return result.summary["metrics"]["tip_deflection_rel_error"], ""
+        error = result.summary["metrics"]["tip_deflection_rel_error"]
+        return error, "" if np.isfinite(error) else "a non-finite tip deflection, not reported"
 
-    return Case(f"cantilever nu={nu}", build, check, info={"group": "poisson", "nu": nu})
-
-
-def _solid_run(case: Case) -> dict:
-    """A solid-only case (``nmm_run.simulate``): stable with its error, or stopped."""
-    row = {"case": case.name, **(case.info or {}), "outcome": "stable", "cause": "", "step": None,
-           "error": None, "run_s": None, "n_steps": None, "step_s": None}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        s = nmm_run.simulate(case.build()).summary
-    finite = all(np.isfinite(v) for v in s["metrics"].values() if isinstance(v, float))
-    said = "; ".join(str(w.message) for w in caught if not issubclass(w.category, DeprecationWarning))
-    row.update(error=s["metrics"]["tip_deflection_rel_error"], run_s=s["run_s"], n_steps=s["n_steps"],
-               cause=f"warned: {said}" if said else "")
-    if not finite:
-        row.update(outcome="silent_failure", cause="a non-finite metric")
-    return row
+    return Case(f"cantilever nu={nu}", build, check, fast=nu == 0.3, info={"group": "poisson", "nu": nu})
 
 
 # -- the time step ------------------------------------------------------------------------------------
@@ -203,7 +216,7 @@ def dt_case(factor, force):
         return m["p1_rise_tstar_rel_error"], ""
 
     label = f"dam break dt={factor}x bound" + (" forced" if force else "")
-    return Case(label, build, check, fast=factor == 1.5, info={"group": "dt", "dt_factor": factor})
+    return Case(label, build, check, fast=factor in (1.5, 3.0), info={"group": "dt", "dt_factor": factor})
 
 
 # -- degenerate particle sets ------------------------------------------------------------------------
@@ -259,7 +272,8 @@ def _thin_plate_scene():
     solid = nmm_run.make_solid_scene(
         "thin-plate", cover=body, model=model, material=elastic.Material(E=2e11, nu=0.3, rho=7850.0),
         fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=1.0)
-    face = np.array([[x0, 0.0], [x0, top], [x0 + t, top], [x0 + t, 0.0]])
+    # each side its own layers (the plate is thinner than dx); its 6 mm top, shorter than dx, gets none
+    faces = [np.array([[x0, 0.0], [x0, top]]), np.array([[x0 + t, top], [x0 + t, 0.0]])]
     tank = np.array([[0.0, height], [0.0, 0.0], [length, 0.0], [length, height]])
     return jaxfsi.make_scene(
         "thin-plate-impact", dx=dx, fluid=[jaxfsi.rectangle(0.0, 0.0, width, water)],
@@ -269,8 +283,32 @@ def _thin_plate_scene():
         params=jaxfsi.Params(c0=c0, alpha=0.05, gravity=(0.0, -9.81)),
         initial_pressure=lambda x: 1000.0 * 9.81 * np.clip(water - x[:, 1], 0.0, None),
         v_ref=2.0 * math.sqrt(9.81 * water), t_end=0.8, kernel=jaxfsi.WendlandC2(), h_factor=1.3,
-        wall_model=jaxfsi.DummyParticles(), delta_sph=True, solid=solid, wetted=[face],
-        load_model="reaction", save_every=10)
+        wall_model=jaxfsi.DummyParticles(), delta_sph=True, solid=solid, wetted=faces,
+        load_model="reaction", save_every=10, max_neighbors=90, cell_capacity=40)
+
+
+def _inside_thin_plate(scene, result):
+    """The most fluid particles inside the deformed plate in a saved frame: between its two
+    faces (each sampled every millimetre of height and moved by the solid's displacement
+    there) and below its top. Geometry, not ``solid_intrusions``, which counts the
+    particles passing just over the plate's unwetted 6 mm top (shorter than dx, so it has no
+    boundary particles) as inside."""
+    from jaxfsi.nmm import elastic
+
+    x0, t, top = THIN["x"], THIN["thickness"], THIN["height"]
+    y = np.linspace(0.0, top, int(top / 1e-3) + 1)
+    faces = [np.stack([np.full_like(y, x), y], 1) for x in (x0 + 1e-9, x0 + t - 1e-9)]
+    model = scene.solid.structure.model
+    points = [elastic.probe(scene.solid.cover, f) for f in faces]
+    worst = 0
+    for (_, x, _, active), (_, u, _) in zip(result.frames, result.solid_frames):
+        left, right = (f + np.asarray(elastic.displacement(model, P, u)) for f, P in zip(faces, points))
+        x = np.asarray(x)[np.asarray(active)]
+        low = x[x[:, 1] < top]
+        lo = np.interp(low[:, 1], left[:, 1], left[:, 0])
+        hi = np.interp(low[:, 1], right[:, 1], right[:, 0])
+        worst = max(worst, int(np.sum((low[:, 0] > lo) & (low[:, 0] < hi))))
+    return worst
 
 
 def thin_plate_case():
@@ -285,7 +323,7 @@ def thin_plate_case():
             low = (a[:, 1] < top - dx) & (b[:, 1] < top - dx) & np.asarray(on_a) & np.asarray(on_b)
             crossed += int(np.sum(low & (((a[:, 0] < x0) & (b[:, 0] > x0 + t)) |
                                          ((a[:, 0] > x0 + t) & (b[:, 0] < x0)))))
-        intruded = result.summary["metrics"]["solid_intrusions"]
+        intruded = _inside_thin_plate(scene, result)
         if crossed or intruded:
             return float(crossed), (f"{crossed} particle crossings through the plate and {intruded} "
                                     "inside it, not reported")
@@ -307,18 +345,15 @@ def crack_through_case(t_end, name):
 
 
 def cases(quick):
-    everything = [plate_case(s, d, c) for c in (False, True)
-                  for d in DENSITY_RATIOS for s in STIFFNESS_RATIOS]
-    everything += [plate_case(None, 0.1, False), plate_case(None, 0.1, True)]
+    everything = [plate_case(s, d, c) for c in REMEDIES for d in DENSITY_RATIOS for s in STIFFNESS_RATIOS]
+    everything += [plate_case(None, 0.1, c) for c in REMEDIES]
     everything += [dt_case(f, False) for f in (0.5, 0.9, 1.0, 1.5)]
     everything += [dt_case(f, True) for f in (1.5, 2.0, 3.0)]
     everything += [coincident_case(), one_cell_case(), column_on_steel_case(), thin_plate_case(),
                    crack_through_case(0.25, "crack cutting the whole structure (hanging block)"),
                    crack_through_case(0.6, "the cut piece falling out of the domain (hanging block)")]
-    solids = [poisson_case(nu) for nu in (0.3, 0.45, 0.49, 0.499)]
-    if quick:
-        return [c for c in everything if c.fast], solids[:1]
-    return everything, solids
+    everything += [poisson_case(nu) for nu in (0.3, 0.45, 0.49, 0.499)]
+    return [c for c in everything if c.fast or not quick]
 
 
 def markdown(result):
@@ -333,15 +368,42 @@ def markdown(result):
         lines.append(f"| {r['case']} | {r['outcome']} | {step} | {err} | {ms} | {r['cause'][:160]} |")
     counts = {o: sum(r["outcome"] == o for r in result["rows"]) for o in OUTCOMES}
     lines += ["", "Outcomes: " + ", ".join(f"{v} {k}" for k, v in counts.items()) + "."]
+    light = sorted((r for r in result["rows"] if r.get("group") == "map" and r["density_ratio"] == 0.1),
+                   key=lambda r: r["stiffness_ratio"])
+    stiffness = sorted({r["stiffness_ratio"] for r in light})
+    if light:
+        lines += ["", "The light plate (rho_s / rho_f = 0.1) by remedy, stiffness ratio across (outcome, "
+                  "error against the plate alone; plate theory's static sag in the last row):", "",
+                  "| remedy | " + " | ".join(f"{s:.3g}" for s in stiffness) + " |",
+                  "|---" * (1 + len(stiffness)) + "|"]
+        for remedy in REMEDIES:
+            cells = [_cell(r) for r in light if r["remedy"] == remedy]
+            lines.append(f"| {remedy} | " + " | ".join(cells) + " |")
+        sags = {r["stiffness_ratio"]: r["static_sag_m"] for r in light}
+        lines.append("| static sag [m] | " + " | ".join(f"{sags[s]:.2g}" for s in stiffness) + " |")
+    timing = result.get("remedy_timing") or {}
+    if "ratio" in timing:
+        lines += ["", f"Each remedy's cost, step time side by side in one process ({timing['scene']}, the "
+                  "fastest of 3 interleaved runs):", "", "| remedy | step [ms] | ratio to none |",
+                  "|---|---|---|"]
+        for name, step_s in timing["step_s"].items():
+            lines.append(f"| {name} | {1e3 * step_s:.3f} | {timing['ratio'][name]:.3f} |")
     if result.get("remedy_cost"):
-        lines += ["", "The remedy's cost where the plate runs both ways (step time with eq. 10 loads over "
-                  "the default's, and the deflection's error against the plate alone both ways):", "",
-                  "| stiffness ratio | density ratio | step ratio | error without | error with |",
-                  "|---|---|---|---|---|"]
+        lines += ["", "Where the plate runs both with a remedy and without, the deflection's error against "
+                  "the plate alone both ways (and the step-time ratio of the two map runs: cases ran two at "
+                  "a time, so it is noisy; the side-by-side figure is above):", "",
+                  "| remedy | stiffness ratio | density ratio | step ratio | error without | error with |",
+                  "|---|---|---|---|---|---|"]
         for c in result["remedy_cost"]:
-            lines.append(f"| {c['stiffness_ratio']:g} | {c['density_ratio']:g} | {c['step_ratio']:.3f} | "
-                         f"{c['error_without']:.3g} | {c['error_with']:.3g} |")
+            lines.append(f"| {c['remedy']} | {c['stiffness_ratio']:.3g} | {c['density_ratio']:g} | "
+                         f"{c['step_ratio']:.3f} | {c['error_without']:.3g} | {c['error_with']:.3g} |")
     return lines
+
+
+def _cell(row):
+    if row["outcome"] == "stable":
+        return f"stable {row['error']:.2g}"
+    return f"{row['outcome']} (step {row['step']})"
 
 
 def remedy_cost(rows):
@@ -353,9 +415,9 @@ def remedy_cost(rows):
             continue
         p = plain.get((r["stiffness_ratio"], r["density_ratio"]))
         if p and p["outcome"] == r["outcome"] == "stable" and p["step_s"] and r["step_s"]:
-            out.append({"stiffness_ratio": r["stiffness_ratio"], "density_ratio": r["density_ratio"],
-                        "step_ratio": r["step_s"] / p["step_s"], "error_without": p["error"],
-                        "error_with": r["error"]})
+            out.append({"remedy": r["remedy"], "stiffness_ratio": r["stiffness_ratio"],
+                        "density_ratio": r["density_ratio"], "step_ratio": r["step_s"] / p["step_s"],
+                        "error_without": p["error"], "error_with": r["error"]})
     return out
 
 
@@ -366,8 +428,10 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     colours = {"stable": "tab:green", "stopped": "tab:orange", "silent_failure": "tab:red"}
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
-    for ax, remedy in zip(axes, ("none", "eq. 10 loads")):
+    titles = {"none": "dummy particles, reactions", "impedance": "dummy particles, reactions, impedance",
+              "eq. 10 + impedance, gamma 0.7": "virtual particles, eq. 10, impedance, gamma 0.7"}
+    fig, axes = plt.subplots(1, len(REMEDIES), figsize=(5.2 * len(REMEDIES), 4.5), sharey=True)
+    for ax, remedy in zip(axes, REMEDIES):
         for r in rows:
             if r.get("group") == "map" and r["remedy"] == remedy:
                 ax.scatter(r["stiffness_ratio"], r["density_ratio"], s=120, c=colours[r["outcome"]],
@@ -375,42 +439,109 @@ def plot(rows, path):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("stiffness ratio E_s / (rho_f c0^2)")
-        ax.set_title("hydrostatic plate, " + ("dummy particles, reactions" if remedy == "none"
-                                              else "virtual particles, eq. 10 loads"))
+        ax.set_title(titles[remedy], fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("density ratio rho_s / rho_f")
     for name, colour in colours.items():
-        axes[1].scatter([], [], c=colour, edgecolors="k", label=name)
-    axes[1].legend(loc="upper left", fontsize=8)
+        axes[-1].scatter([], [], c=colour, edgecolors="k", label=name)
+    axes[-1].legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
+def remedy_timing(repeats=3, n_steps=400):
+    """Each remedy's step time on the aluminium plate (rho_s / rho_f = 2.7, where all of them
+    run), measured side by side in this one process (the runs interleaved, the fastest of
+    ``repeats`` kept): ``{remedy: step_s}`` and each one's ratio to the default's."""
+    scenes = {name: jaxfsi.scenes.hydrostatic_plate(**{**PLATE, **options})
+              for name, options in REMEDIES.items()}
+    best = {name: math.inf for name in scenes}
+    for _ in range(repeats):
+        for name, scene in scenes.items():
+            s = jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary
+            best[name] = min(best[name], s["run_s"] / s["n_steps"])
+    return {"scene": "hydrostatic plate, aluminium (E/(rho c0^2) 3.4e4, rho_s/rho_f 2.7), dx 0.1",
+            "step_s": best, "ratio": {name: best[name] / best["none"] for name in best}}
+
+
+def worker(index, quick):
+    """Run case ``index`` of :func:`cases` in this process; print its row as one JSON line."""
+    print(json.dumps(run(cases(quick)[index])), flush=True)
+
+
+def run_in_process(index, case, quick, timeout):
+    """Case ``index``'s row from a process of its own (each case compiles its own programs:
+    dozens in one process exhaust its code mappings); a process that dies is a row saying so."""
+    command = [sys.executable, __file__, "--worker", str(index)] + (["--quick"] if quick else [])
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+        out, err = done.stdout, done.stderr or f"exit code {done.returncode}"
+    except subprocess.TimeoutExpired:
+        out, err = "", f"timed out after {timeout} s"
+    lines = [line for line in out.splitlines() if line.startswith("{")]
+    if lines:
+        return json.loads(lines[-1])
+    tail = err.strip().splitlines()[-1:] or ["no output"]
+    return _row(case, outcome="stopped", cause=f"process ended: {tail[0]}")
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the fast cases only")
     parser.add_argument("--out", type=Path, default=_results.RESULTS, help="results folder")
+    parser.add_argument("--jobs", type=int, default=1, help="cases run at once (default 1)")
+    parser.add_argument("--timeout", type=float, default=1800.0, help="seconds a case may take")
+    parser.add_argument("--worker", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--timing", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--merge", metavar="TEXT",
+                        help="rerun only the cases whose name contains TEXT; their rows replace those in "
+                             "the results already there (the rest, and the timing, kept)")
     args = parser.parse_args(argv)
-    fluid, solids = cases(args.quick)
-    rows = []
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    if args.worker is not None:
+        return worker(args.worker, args.quick)
+    if args.timing:
+        print(json.dumps(remedy_timing()), flush=True)
+        return 0
+    todo = cases(args.quick)
+    rows = [None] * len(todo)
+    timing = {}
+    if args.merge is not None:
+        before = json.loads((args.out / "stability.json").read_text())
+        kept = {r["case"]: r for r in before["rows"]}
+        timing = before.get("remedy_timing", {})
+        rows = [None if args.merge in c.name else kept.get(c.name) for c in todo]
+        if all(r is not None for r in rows):
+            parser.error(f"no case's name contains {args.merge!r}")
 
     def save():  # after every case: a run cut short keeps what it measured
+        done = [r for r in rows if r is not None]
         result = {"benchmark": "stability", **_results.provenance(), "precision": "float64",
-                  "quick": args.quick, "rows": rows, "remedy_cost": remedy_cost(rows)}
+                  "quick": args.quick, "jobs": args.jobs, "rows": done, "remedy_cost": remedy_cost(done),
+                  "remedy_timing": timing}
         _results.save("stability", result, markdown(result), directory=args.out)
         return result
 
-    for case in fluid:
-        rows.append(run(case))
-        print(f"{case.name}: {rows[-1]['outcome']} {rows[-1]['cause'][:100]}", file=sys.stderr, flush=True)
-        jax.clear_caches()  # each case is its own program: dozens of them exhaust the process's mappings
-        save()
-    rows += [_solid_run(case) for case in solids]
+    with ThreadPoolExecutor(args.jobs) as pool:
+        futures = {pool.submit(run_in_process, i, c, args.quick, args.timeout): i for i, c in enumerate(todo)
+                   if rows[i] is None}
+        for future in as_completed(futures):
+            i = futures[future]
+            rows[i] = future.result()
+            print(f"{todo[i].name}: {rows[i]['outcome']} {rows[i]['cause'][:100]}", file=sys.stderr,
+                  flush=True)
+            save()
+    if not (args.quick or args.merge):  # alone on the machine, after the cases
+        done = subprocess.run([sys.executable, __file__, "--timing"], capture_output=True, text=True)
+        timing.update(json.loads(done.stdout.splitlines()[-1]) if done.returncode == 0 else
+                      {"error": (done.stderr.strip().splitlines() or ["no output"])[-1]})
     result = save()
-    plot(rows, args.out / "stability.png")
+    plot(result["rows"], args.out / "stability.png")
     print("\n".join(markdown(result)))
-    return 1 if any(r["outcome"] == "silent_failure" for r in rows) else 0
+    return 1 if any(r["outcome"] == "silent_failure" for r in result["rows"]) else 0
 
 
 if __name__ == "__main__":

@@ -47,7 +47,9 @@ class Interface(eqx.Module):
     particles); ``reach`` (nv,) [m] half the body's thickness behind the foot (fluid
     farther behind the face belongs to the body's other side, ``WallState.reach``);
     ``added_mass``: element matrices (ne, 3k, 3k) [kg/m] of the fluid mass
-    the wall law moves with the boundary (:func:`added_mass`), or None. The last
+    the wall law moves with the boundary (:func:`added_mass`), or None; ``impedance``:
+    element matrices [kg/(m s)] of the fluid's acoustic impedance on it (:func:`impedance`),
+    or None. The last
     ``n_faces`` rows stand on crack faces (:func:`with_crack_faces`), ``per_face`` a face
     of a cut chord, acting where the crack is open wider than ``face_opening`` [m]."""
 
@@ -58,6 +60,7 @@ class Interface(eqx.Module):
     depth: jax.Array
     reach: jax.Array
     added_mass: jax.Array | None = None
+    impedance: jax.Array | None = None
     n_faces: int = eqx.field(static=True, default=0)
     per_face: int = eqx.field(static=True, default=0)
     face_opening: float = eqx.field(static=True, default=0.0)
@@ -74,7 +77,8 @@ def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0
     :class:`~jaxfsi.sph.walls.DummyParticles` model puts layers on the fluid's lattice
     (``origin``) to the kernel ``support`` [m] behind them, each on the normal through a
     foot on the boundary (so a solid thinner than the support still gets them all); those
-    whose foot is off the body are left out before the polylines' layers are merged. Each
+    whose foot is off the body are left out before the polylines' layers are merged (a
+    polyline left with none raises: one wrapped round a body thinner than dx). Each
     acts on the fluid within half the body's thickness behind its face, so the faces of a
     thin solid can all be wetted without reaching through it. A polyline off the body
     raises."""
@@ -95,6 +99,10 @@ def interface(cover: Cover, wetted, dx, wall_model=None, support=None, origin=(0
         for line in lines:
             x, normal, depth = wall_model.layers(line, dx, support, origin)
             on_body = cover.contains(x + depth[:, None] * normal)
+            if not np.any(on_body):
+                raise ValueError(f"the wetted polyline from {line[0].tolist()} to {line[-1].tolist()} gets "
+                                 "no dummy particle behind it (a body thinner than dx wetted on more than "
+                                 "one side: give each face a polyline of its own)")
             layers.append((x[on_body], normal[on_body], depth[on_body]))
         x, normal, depth = merge_layers(layers, dx, origin)
         size = np.full(len(x), dx * dx)
@@ -127,7 +135,7 @@ def with_crack_faces(iface: Interface, cover: Cover, topo: topology.Topology, dx
     zero = np.zeros(n)
     return Interface(points, grow(iface.x0, waiting), grow(iface.normal0, np.tile([1.0, 0.0], (n, 1))),
                      grow(iface.size, zero), grow(iface.depth, zero), grow(iface.reach, zero),
-                     iface.added_mass, n, per_face, float(dx))
+                     iface.added_mass, iface.impedance, n, per_face, float(dx))
 
 
 def in_pieces(model, iface: Interface, topo: topology.Topology, u) -> Interface:
@@ -185,6 +193,18 @@ def added_mass(model, iface: Interface, mass, n_elements):
     with its normal acceleration (Adami's moving-wall term, measured by
     :func:`jaxfsi.simulate.added_mass`), at its foot, along its normal."""
     return elastic.normal_mass_matrices(model, iface.points, mass, iface.normal0, n_elements)
+
+
+def impedance(model, iface: Interface, rho0, c0, length, n_elements):
+    """Element matrices (ne, 3k, 3k) [kg/(m s)] of the acoustic impedance Z = sum_k rho0 c0
+    l_k N_k^T n_k n_k^T N_k of the fluid on the wetted boundary: the pressure rho0 c0 v_n
+    [Pa] a compressible fluid answers a boundary's normal velocity v_n with (a plane wave's,
+    the fast wet modes' limit), ``length`` l_k (nv,) [m] the boundary length each particle
+    stands for (``AbstractWallModel.boundary_length``). Taken implicitly in the solid's step
+    (:func:`jaxfsi.nmm.dynamics.newmark_step`), it removes the staggered coupling's
+    one-step lag from that part of the load, which a structure lighter than the fluid a
+    sound wave crosses in a step (rho_s t < rho0 c0 dt) cannot bear explicitly."""
+    return elastic.normal_mass_matrices(model, iface.points, rho0 * c0 * length, iface.normal0, n_elements)
 
 
 def virtual_wall(model, iface: Interface, u, v, a) -> WallState:

@@ -52,6 +52,10 @@ class Structure:
     load_relaxation: float = 1.0
     #: Monaghan's artificial viscosity traced (alpha), or left out of the step
     artificial_viscosity: bool = True
+    #: the fluid's acoustic impedance on a coupled solid taken implicitly (light structures)
+    interface_impedance: bool = False
+    #: a run that has excluded more than this fraction of its fluid stops (a blow-up)
+    max_excluded_fraction: float = 0.1
 
 
 class Scene(eqx.Module):
@@ -140,6 +144,8 @@ def make_scene(
     load_relaxation: float = 1.0,
     crack_faces: bool = True,
     artificial_viscosity: bool = True,
+    interface_impedance: bool = False,
+    max_excluded_fraction: float = 0.1,
 ) -> Scene:
     """Build a scene from fluid polygons and wall polylines.
 
@@ -172,9 +178,19 @@ def make_scene(
         ``crack_faces``: a cracking solid's crack faces get virtual particles where they
         open wider than dx, so the fluid can enter the crack and push on its faces
         (:func:`jaxfsi.coupling.with_crack_faces`; False: the fluid stays out).
+        ``interface_impedance``: the solid's step takes the part of the fluid's load that
+        answers its normal velocity, rho0 c0 v_n, implicitly (:func:`jaxfsi.coupling.impedance`):
+        a solid lighter than the fluid a sound wave crosses in a step (areal mass rho_s t
+        below rho0 c0 dt) needs it, or its wet modes near omega dt ~ 1 grow; it adds
+        rho0 c0 dt of mass per unit boundary length to the slow modes (an O(dt) error).
+      max_excluded_fraction: the run stops (``SimulationError``, naming the step and the
+        causes) once it has excluded more than this fraction of its fluid particles (left
+        the domain, density out of bounds, moved too far in a step): a flow that blew up.
     """
     _positive("dx", dx)
     _positive("h_factor", h_factor)
+    if not 0 < max_excluded_fraction <= 1:
+        raise ValueError(f"max_excluded_fraction must be in (0, 1], got {max_excluded_fraction}")
     if not 0 < load_relaxation <= 1:
         raise ValueError(f"load_relaxation must be in (0, 1], got {load_relaxation}")
     _positive("t_end", t_end)
@@ -189,6 +205,9 @@ def make_scene(
     params = Params() if params is None else params
     if not isinstance(params, Params):
         raise TypeError(f"params must be a Params, got {type(params).__name__}")
+    if solid is None and interface_impedance:
+        raise ValueError("interface_impedance is the fluid's impedance on a coupled solid: the scene "
+                         "has none")
     if solid is None and params.solid is not None:
         raise ValueError("params.solid is set but the scene has no solid")
     if solid is not None and params.solid is None:  # the coupled run's one parameter tree
@@ -225,6 +244,9 @@ def make_scene(
         if not wetted:
             raise ValueError("a coupled solid needs its wetted boundary polylines")
         coupling.check_load_model(load_model, wall_model)
+        if solid.fracture is not None and interface_impedance:
+            raise ValueError("interface_impedance is built on the uncut elements and cannot follow a crack's "
+                             "cuts: a solid that may crack runs without it")
         if solid.fracture is not None and wall_model.hydrostatic:
             raise ValueError("a solid that may crack needs a wall model without added mass "
                              "(VirtualParticles(hydrostatic=False)): the added mass of a hydrostatic wall "
@@ -287,6 +309,7 @@ def make_scene(
         shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
         n_virtual=0 if iface is None else iface.n_virtual, load_model=load_model,
         load_relaxation=float(load_relaxation), artificial_viscosity=bool(artificial_viscosity),
+        interface_impedance=bool(interface_impedance), max_excluded_fraction=float(max_excluded_fraction),
     )
     if solid is not None:  # stepped with the fluid: one dt, one end time
         solid = dataclasses.replace(solid, dt=float(dt), t_end=float(t_end))

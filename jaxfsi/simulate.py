@@ -35,6 +35,7 @@ EXCLUSION_CAUSES = ("left_domain", "density", "speed")
 NONFINITE_FIELDS = ("position", "velocity", "density")
 SOLID_NONFINITE = 1 << len(NONFINITE_FIELDS)  # the status bit of a non-finite solid
 SOLID_RUNAWAY = SOLID_NONFINITE << 1  # a boundary particle farther outside the domain than its size
+FLUID_LOST = SOLID_RUNAWAY << 1  # more than Structure.max_excluded_fraction of the fluid excluded
 
 
 class FluidState(NamedTuple):
@@ -50,12 +51,14 @@ class FluidState(NamedTuple):
 
 
 class Status(NamedTuple):
-    """Guards: particles excluded per cause (3,), non-finite field bits and the first
-    step where a non-finite value appeared (-1: none)."""
+    """Guards: particles excluded per cause (3,), non-finite field bits, the first step
+    where a non-finite value appeared and the first where a neighbour capacity overflowed
+    (-1: none)."""
 
     excluded: jax.Array
     nonfinite: jax.Array
     nonfinite_step: jax.Array
+    overflow_step: jax.Array
 
 
 class State(NamedTuple):
@@ -156,8 +159,15 @@ def coupled_interface(scene: Scene, params: Params) -> coupling.Interface:
     that its pressure law (Adami's moving-wall term, eq. 27, hydrostatic wall models)
     moves with the particle's normal acceleration, measured at t = 0 as minus the change
     of the load on the solid per unit normal acceleration (a forward derivative), so that
-    the staggered step takes it implicitly (:func:`jaxfsi.nmm.dynamics.newmark_step`)."""
+    the staggered step takes it implicitly (:func:`jaxfsi.nmm.dynamics.newmark_step`);
+    and, where the scene asks for it (``interface_impedance``), the fluid's acoustic
+    impedance on the boundary (:func:`jaxfsi.coupling.impedance`), taken implicitly too."""
     S, iface = scene.structure, scene.interface
+    model, n_elements = scene.solid.structure.model, scene.solid.elements.shape[0]
+    if S.interface_impedance:
+        length = S.walls.boundary_length(iface.size, S.dx, S.spec.r_cut)
+        iface = dataclasses.replace(iface, impedance=coupling.impedance(model, iface, params.rho0, params.c0,
+                                                                        length, n_elements))
     if not S.walls.hydrostatic:
         return iface
     normal = iface.normal0
@@ -168,9 +178,7 @@ def coupled_interface(scene: Scene, params: Params) -> coupling.Interface:
 
     _, change = jax.jvp(load, (jnp.zeros_like(normal),), (normal,))
     mass = jnp.maximum(-jnp.sum(change * normal, axis=1), 0.0)
-    model = scene.solid.structure.model
-    return dataclasses.replace(iface, added_mass=coupling.added_mass(model, iface, mass,
-                                                                     scene.solid.elements.shape[0]))
+    return dataclasses.replace(iface, added_mass=coupling.added_mass(model, iface, mass, n_elements))
 
 
 def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None = None) -> State:
@@ -192,7 +200,8 @@ def initial_state(scene: Scene, params: Params, iface: coupling.Interface | None
             a = elastic.displacement(scene.solid.structure.model, iface.points, solid.solid.a)
             wall = _with_wall_acceleration(S, wall, a)
             f, nbr, loads = _start(scene, params, wall)
-    status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1))
+    overflow = jnp.where(nbr.error != 0, 0, -1).astype(jnp.int32)
+    status = Status(jnp.zeros(3, jnp.int32), jnp.int32(0), jnp.int32(-1), overflow)
     felt = force if S.n_virtual else None  # (M + M_a) a0 + f_int(u0) = felt
     return State(f, wall, nbr, status, jnp.int32(0), jnp.zeros((), scene.fluid_x.dtype), solid, loads, felt)
 
@@ -229,9 +238,11 @@ def _guard(S: Structure, params, f_old: FluidState, f_new: FluidState, status: S
     bits = [jnp.any(active[:, None] & ~jnp.isfinite(q.reshape(q.shape[0], -1)))
             for q in (f_new.x, f_new.v, f_new.rho)]
     nonfinite = sum(jnp.where(b, 1 << k, 0) for k, b in enumerate(bits)).astype(jnp.int32)
+    excluded = status.excluded + jnp.sum(causes, axis=1).astype(jnp.int32)
+    lost = jnp.sum(excluded) > S.max_excluded_fraction * S.n_fluid  # a flow that blew up or left
+    nonfinite = nonfinite | jnp.where(lost, FLUID_LOST, 0).astype(jnp.int32)
     first = jnp.where((status.nonfinite_step < 0) & (nonfinite > 0), step, status.nonfinite_step)
-    status = Status(status.excluded + jnp.sum(causes, axis=1).astype(jnp.int32),
-                    status.nonfinite | nonfinite, first)
+    status = status._replace(excluded=excluded, nonfinite=status.nonfinite | nonfinite, nonfinite_step=first)
     return f_new._replace(x=x, v=v, rho=rho, active=active), status
 
 
@@ -272,16 +283,19 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
     old = _virtual_rows(S, state.wall)
     extra, forces = _interface_force(S, solid, _in_pieces(solid, iface, state.solid), old, state.loads)
     new, rec = nmm_run.step(solid, material, state.solid, dt, prebuilt, extra_force=extra,
-                            added=iface.added_mass)
+                            added=iface.added_mass, impedance=iface.impedance)
     virtual = coupling.virtual_wall(solid.structure.model, _in_pieces(solid, iface, new), new.solid.u,
                                     new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
     u0, u1 = state.solid.solid.u, new.solid.u
     model = solid.structure.model
-    # the step solves (M + M_a) a1 + f_int(u1) = felt, the fluid's load plus M_a a0
+    # the step solves (M + M_a) a1 + f_int(u1) = felt, the fluid's load plus M_a a0 less Z (v1 - v0)
     felt = extra
     if iface.added_mass is not None:
         felt = extra + elastic.apply_elements(iface.added_mass, solid.elements, state.solid.solid.a)
+    if iface.impedance is not None:
+        dv = new.solid.v - state.solid.solid.v
+        felt = felt - elastic.apply_elements(iface.impedance, solid.elements, dv)
 
     def energy(s):  # a cracking solid's on its own topology (s: the run's state)
         body = solid if s.fracture is None else fracturing.view(solid, s.fracture)
@@ -342,6 +356,8 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
             rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
+    overflowed = (status.overflow_step < 0) & (nbr.error != 0)
+    status = status._replace(overflow_step=jnp.where(overflowed, state.step + 1, status.overflow_step))
     if S.n_virtual:  # a solid that blew up (non-finite, or flung far out of the domain) stops the run
         lo, hi = jnp.asarray(S.lower), jnp.asarray(S.upper)
         far = jnp.any((wall.x[-S.n_virtual:] < 2 * lo - hi) | (wall.x[-S.n_virtual:] > 2 * hi - lo))
@@ -383,7 +399,8 @@ def _solid_args(scene: Scene, params, dt):
         iface = coupled_interface(scene, params)
         if scene.solid.fracture is not None:  # a cracking solid carries its own (nmm_run.step)
             return iface, None
-        return iface, nmm_run.prebuilt_system(scene.solid, params.solid, dt, iface.added_mass)
+        return iface, nmm_run.prebuilt_system(scene.solid, params.solid, dt, iface.added_mass,
+                                              iface.impedance)
 
     iface, prebuilt = jax.jit(args)(scene, params, dt)  # compiled, not op by op
     return scene.solid, iface, prebuilt
@@ -471,13 +488,19 @@ def check_state(scene: Scene, state: State) -> None:
             what.append("non-finite displacement of the solid")
         if bits & SOLID_RUNAWAY:
             what.append("a runaway solid (a boundary particle farther outside the domain than its size)")
+        if bits & FLUID_LOST:
+            excluded = dict(zip(EXCLUSION_CAUSES, np.asarray(status.excluded).tolist()))
+            what.append(f"more than {scene.structure.max_excluded_fraction:.0%} of the fluid excluded "
+                        f"({sum(excluded.values())} of {scene.structure.n_fluid} by step {int(state.step)}: "
+                        f"{excluded})")
         step = int(status.nonfinite_step)
         raise SimulationError(f"{' and '.join(what)} at step {step} (t = {step * scene.dt:.6g} s) in scene "
                               f"{scene.name!r}")
     try:
         neighbors.check(scene.structure.spec, state.neighbors)
     except neighbors.CapacityError as err:
-        raise neighbors.CapacityError(f"scene {scene.name!r} at step {int(state.step)}: {err}") from None
+        step = int(status.overflow_step) if int(status.overflow_step) >= 0 else int(state.step)
+        raise neighbors.CapacityError(f"scene {scene.name!r} at step {step}: {err}") from None
 
 
 def _progress(done, total, t, rate):

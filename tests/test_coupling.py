@@ -201,9 +201,11 @@ def test_plate_under_a_water_column_deflects_as_plate_theory_and_as_the_solid_al
 def test_average_acceleration_plate_under_water_is_unstable_staggered():
     # the one-step lag of the fluid's load feeds the plate's high modes when the solid's
     # scheme is neutral: why the coupled scenes step the solid with dissipative Newmark
-    # (it grows without bound: by 0.14 s the plate is flung out of the domain, which stops the run)
+    # (it grows without bound: by 0.13 s it has squeezed 40 % of the water out of its density
+    # bounds, which stops the run, before it is flung out of the domain at 0.14 s)
     scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1, newmark_gamma=0.5, t_end=0.3)
-    with pytest.raises(jaxfsi.SimulationError, match="runaway solid|non-finite displacement of the solid"):
+    with pytest.raises(jaxfsi.SimulationError,
+                       match="runaway solid|non-finite displacement of the solid|of the fluid excluded"):
         jaxfsi.simulate(scene, progress=False)
 
 
@@ -216,6 +218,49 @@ def test_a_solid_that_blows_up_stops_the_run_naming_it(v0, message):
     scene = eqx.tree_at(lambda s: s.solid.v0, scene, scene.solid.v0.at[5, 1].set(v0))
     with pytest.raises(jaxfsi.SimulationError, match=rf"{message}.* at step 1 "):
         jaxfsi.simulate(scene, progress=False)
+
+
+@pytest.mark.parametrize("wall_model", [jaxfsi.VirtualParticles(), jaxfsi.DummyParticles()])
+def test_impedance_is_rho_c_per_unit_length_along_the_normal(wall_model):
+    # a uniform velocity of the block (1 m of wetted top face, normal +y) meets rho0 c0 v_n
+    # per unit length: the translation DOFs collect rho0 c0 L v_y, nothing along the face
+    body, model = _block()
+    dx, support = 0.05, 0.15
+    iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], dx, wall_model, support)
+    length = wall_model.boundary_length(iface.size, dx, support)
+    assert float(jnp.sum(length)) == pytest.approx(1.0)
+    Z = coupling.impedance(model, iface, 1000.0, 20.0, length, body.element_patches.shape[0])
+    for v, expected in (([0.0, 0.5], [0.0, 1000.0 * 20.0 * 0.5]), ([2.0, 0.0], [0.0, 0.0])):
+        w = jnp.zeros((body.n_patches, 6)).at[:, :2].set(jnp.asarray(v))
+        f = elastic.apply_elements(Z, jnp.asarray(body.element_patches), w)
+        np.testing.assert_allclose(jnp.sum(f[:, :2], axis=0), expected, atol=1e-9)
+
+
+def test_a_step_with_the_impedance_solves_its_equation():
+    # M a1 + K u1 = f - Z (v1 - v0), Newmark's relations: built once (the coupled run's
+    # prebuilt system) or in the step, one Newton iteration meets it (linear elasticity)
+    body, model = _block()
+    scene = _solid(body, model)
+    params = scene.params
+    iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)
+    ne = scene.elements.shape[0]
+    Z = coupling.impedance(model, iface, 1000.0, 50.0, iface.size, ne)
+    state = nmm_run.initial_state(scene, params)
+    v0 = scene.free * jnp.zeros_like(state.solid.v).at[:, 1].set(-0.3)  # moving down, supports at rest
+    state = state._replace(solid=state.solid._replace(v=v0))
+    push = jnp.zeros_like(state.solid.u).at[:, 1].set(-1e4)
+    dt = 1e-4
+    M = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 0.0, 1.0)
+    K = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 1.0, 0.0)
+    for prebuilt in (nmm_run.prebuilt_system(scene, params, dt, impedance=Z), None):
+        new, _ = nmm_run.step(scene, params, state, dt, prebuilt, extra_force=push, impedance=Z)
+        s0, s1 = state.solid, new.solid
+        f = nmm_run.external_force(scene, params, dt) + push
+        r = (elastic.apply_elements(M, scene.elements, s1.a) + elastic.apply_elements(K, scene.elements, s1.u)
+             - f + elastic.apply_elements(Z, scene.elements, s1.v - s0.v))
+        damped = elastic.apply_elements(Z, scene.elements, s1.v - s0.v)
+        assert float(jnp.max(jnp.abs(damped * scene.free))) > 1e-3 * float(jnp.max(jnp.abs(push)))
+        assert float(jnp.max(jnp.abs(r * scene.free))) < 1e-8 * float(jnp.max(jnp.abs(push)))
 
 
 def test_bad_coupled_input_is_refused_before_any_compute():
@@ -234,3 +279,11 @@ def test_bad_coupled_input_is_refused_before_any_compute():
     with pytest.raises(ValueError, match="load_model"):
         jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], wetted=[top],
                           load_model="magic", **kw)
+    thin = nmm_cover.build_cover(nmm_cover.structured_mesh((0.5, -0.2), (0.506, 0.0), 0.006),
+                                 jaxfsi.rectangle(0.5, -0.2, 0.506, 0.0))  # 6 mm, thinner than dx
+    wrapped = np.array([[0.5, -0.2], [0.5, 0.0], [0.506, 0.0], [0.506, -0.2]])
+    with pytest.raises(ValueError, match="gets no dummy particle"):
+        coupling.interface(thin, [wrapped], 0.05, jaxfsi.DummyParticles(), 0.15)
+    with pytest.raises(ValueError, match="interface_impedance.*has none"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], interface_impedance=True,
+                          **{k: v for k, v in kw.items() if k != "solid"})

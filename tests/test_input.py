@@ -104,6 +104,13 @@ def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, ca
     assert "rerun with max_neighbors >=" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("fraction", [0.0, -0.1, 1.5])
+def test_a_lost_fluid_fraction_outside_0_1_is_refused(fraction):
+    with pytest.raises(ValueError, match="max_excluded_fraction"):
+        jaxfsi.make_scene("x", dx=0.1, fluid=[jaxfsi.rectangle(0, 0, 1, 1)], lower=(-1, -1), upper=(2, 2),
+                          v_ref=1.0, t_end=0.1, max_excluded_fraction=fraction)
+
+
 @pytest.mark.parametrize("w", [0.0, -0.5, 1.5])
 def test_a_load_relaxation_outside_0_1_is_refused(w):
     with pytest.raises(ValueError, match="load_relaxation"):

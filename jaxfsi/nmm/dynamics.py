@@ -156,12 +156,13 @@ def _lumped_damping(model, material, Q, lumped):
 
 def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
            keep_parts=False, stiffness_coef=1.0, added=None, dense_max_dofs=0,
-           pattern: elastic.Pattern | None = None, damping_coef=0.0, invert=True) -> System:
+           pattern: elastic.Pattern | None = None, damping_coef=0.0, invert=True, impedance=None) -> System:
     """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) +
-    damping_coef C at u (C = damping M where the model is damped; for
+    damping_coef (C + Z) at u (C = damping M where the model is damped; for
     linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
-    ``added``: element matrices of an added mass M_a (a fluid's, :mod:`jaxfsi.coupling`),
-    kept out of the parts; with ``aggregates``, the coarse space too; with at most
+    ``added``: element matrices of an added mass M_a, ``impedance``: of an added damping
+    Z (a fluid's, :mod:`jaxfsi.coupling`), both kept out of the parts; with ``aggregates``,
+    the coarse space too; with at most
     ``dense_max_dofs`` DOFs, its dense Cholesky factor (and, with ``keep_parts`` and
     ``invert``, the inverse: a product a step for a system built once a run, not where a
     crack rebuilds it) instead of the coarse space."""
@@ -182,6 +183,8 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
         A = A + damping_coef * C
     if added is not None:
         A = A + mass_coef * added
+    if impedance is not None:
+        A = A + damping_coef * impedance
     diagonal = None if consistent else mass_coef * lumped
     lumped_c = _lumped_damping(model, material, Q, lumped)
     if lumped_c is not None:
@@ -277,7 +280,8 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
             force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
-            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0, extra: ExtraForce | None = None):
+            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0, extra: ExtraForce | None = None,
+            impedance=None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
     damping_coef C),
     applied element by element. Each correction is solved to rtol times the larger of its
@@ -287,7 +291,8 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     past corrections (:mod:`.recycle`) and joins them. A system built here with at most
     ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
     norm, basis)``. ``extra``: a nonsmooth force already in ``residual``, its tangent added
-    to the matrix's at each iterate (and as many iterations as it needs)."""
+    to the matrix's at each iterate (and as many iterations as it needs); ``impedance``: an
+    added damping Z's element matrices in the matrix built here."""
     iterations = options.newton_iterations if extra is None else max(options.newton_iterations,
                                                                        extra.iterations)
 
@@ -295,7 +300,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
         S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
                                                          mass_coef, lumped, aggregates, added=added,
                                                          pattern=pattern, damping_coef=damping_coef,
-                                                         dense_max_dofs=dense_max_dofs)
+                                                         dense_max_dofs=dense_max_dofs, impedance=impedance)
         if extra is not None:
             tangent, extra_blocks = extra.tangent(u)
         if extra is not None and S.factor is None:  # the block preconditioner with its blocks
@@ -368,7 +373,7 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
 
 def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
                  options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
-                 added=None, pattern=None, extra: ExtraForce | None = None):
+                 added=None, pattern=None, extra: ExtraForce | None = None, impedance=None):
     """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
     where the model is damped). Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
@@ -376,7 +381,10 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     matrices of an added mass M_a for a load f_ext that lags a step behind the solid's
     motion (a partitioned fluid's): M a1 + f_int(u1) = f_ext - M_a (a1 - a0) takes the
     load's change with the acceleration implicitly (the added-mass stabilisation of
-    partitioned FSI) and leaves a steady or converged answer unchanged. ``extra``: a
+    partitioned FSI) and leaves a steady or converged answer unchanged. ``impedance``:
+    element matrices of an added damping Z for the part of that load that answers the
+    solid's velocity (a compressible fluid's pressure, rho c v_n): f_ext - Z (v1 - v0)
+    takes it implicitly (``prebuilt`` built with the same Z). ``extra``: a
     nonsmooth force (:class:`ExtraForce`, crack-face contact) on the left, M a1 + f_int(u1)
     + f_extra(u1) = f_ext (no recycled guess: the matrix changes with its active set)."""
     beta, gamma = scheme.beta, scheme.gamma
@@ -399,6 +407,8 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
             r = r + c_times(velocity(accel(u1)))
         if added is not None:
             r = r + elastic.apply_elements(added, elements, accel(u1) - a0)
+        if impedance is not None:
+            r = r + elastic.apply_elements(impedance, elements, velocity(accel(u1)) - state.v)
         if extra is not None:
             r = r + extra.force(u1)
         return r
@@ -411,7 +421,7 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
                                    pattern, damping_coef=gamma * dt * c,
-                                   dense_max_dofs=options.dense_max_dofs, extra=extra)
+                                   dense_max_dofs=options.dense_max_dofs, extra=extra, impedance=impedance)
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis

@@ -338,10 +338,10 @@ def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> St
                  jnp.zeros((), scene.u0.dtype), fs)
 
 
-def prebuilt_system(scene: SolidScene, params, dt, added=None):
+def prebuilt_system(scene: SolidScene, params, dt, added=None, impedance=None):
     """The Newmark system matrix when it is the same every step (linear elasticity), so a
     run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration).
-    ``added``: the element matrices of an added mass (:func:`step`)."""
+    ``added``, ``impedance``: the element matrices of an added mass and damping (:func:`step`)."""
     S = scene.structure
     if S.model.kinematics != "linear":
         return None
@@ -349,17 +349,20 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None):
     return dynamics.system(S.model, params, scene.quadrature, scene.elements, scene.free, scene.u0, c,
                            _lumped(S, scene, params), scene.aggregates, keep_parts=True, added=added,
                            dense_max_dofs=S.options.dense_max_dofs, pattern=scene.pattern,
-                           damping_coef=S.scheme.gamma * dt * c, invert=scene.fracture is None)
+                           damping_coef=S.scheme.gamma * dt * c, invert=scene.fracture is None,
+                           impedance=impedance)
 
 
 @jax.named_scope("nmm")
-def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None):
+def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None,
+         impedance=None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
     :func:`prebuilt_system` for this dt and ``added`` (optional; where cracks grow, the
     state's own); ``extra_force`` (n_patches, k): loads of this step on top of the scene's
-    (a coupled fluid's, lagging a step: ``added`` the element matrices of its added mass,
-    :func:`dynamics.newmark_step`). Where cracks grow, a growth call follows the step
-    (:func:`fracturing.grow`), and faces in contact push on each other (:mod:`.contact`)."""
+    (a coupled fluid's, lagging a step: ``added`` and ``impedance`` the element matrices of
+    its added mass and damping, :func:`dynamics.newmark_step`). Where cracks grow, a growth
+    call follows the step (:func:`fracturing.grow`), and faces in contact push on each
+    other (:mod:`.contact`)."""
     S = scene.structure
     fs = state.fracture
     current, faces, extra = scene, None, None
@@ -377,7 +380,7 @@ def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force
     lumped = _lumped(S, current, params)
     solid, info = dynamics.newmark_step(S.model, S.scheme, params, current.quadrature, current.elements,
                                         current.free, f_ext, state.solid, dt, S.options, lumped, prebuilt,
-                                        current.aggregates, added, current.pattern, extra)
+                                        current.aggregates, added, current.pattern, extra, impedance)
     crack_record = penetration = None
     if faces is not None:
         fs = fs._replace(faces=contact_mod.history(S.model, faces, solid.u))

@@ -24,7 +24,8 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
                       rho0=1000.0, g=9.81, c0=None, alpha=0.05, t_end=0.5, dt=None, force_dt=False,
                       shepard_every=30, delta_sph=True, kernel="gaussian", wall_model="dummy",
                       load_model="reaction", mesh_size=None, order=1, newmark_gamma=0.6,
-                      max_neighbors=None, cell_capacity=None, skin=None, rtol=None):
+                      max_neighbors=None, cell_capacity=None, skin=None, rtol=None,
+                      interface_impedance=False):
     """Water ``water`` [m] deep over a plate ``width`` x ``thickness`` [m] clamped at both
     ends (aluminium: E [Pa], nu, rho_s [kg/m^3]), rigid side walls; spacing ``dx`` [m].
 
@@ -36,7 +37,9 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
     the plate flat, so the plate rings about its static deflection. Metrics: the mean
     mid-span deflection over t in [0.25, 0.5] s against :func:`midspan_deflection` and
     :func:`solid_alone_deflection`. ``rtol``: the CG tolerance (default
-    :class:`~jaxfsi.nmm.dynamics.SolverOptions`').
+    :class:`~jaxfsi.nmm.dynamics.SolverOptions`'). ``interface_impedance``: the water's
+    impedance taken implicitly (:func:`~jaxfsi.scene.make_scene`; a plate lighter than
+    rho0 c0 dt per unit area needs it).
     """
     for name, value in (("width", width), ("water", water), ("thickness", thickness)):
         if not value > 0:
@@ -62,6 +65,7 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
         info={"ref": ref, "width": width, "water": water, "thickness": thickness, "g": g},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
         solid=solid, wetted=[np.array([[0.0, 0.0], [width, 0.0]])], load_model=load_model,
+        interface_impedance=interface_impedance,
     )
 
 

@@ -77,6 +77,12 @@ class AbstractWallModel(eqx.Module):
         )
         return jnp.maximum(p, 0.0)
 
+    def boundary_length(self, size, dx, depth):
+        """The boundary length [m] each particle of ``size`` stands for (a virtual
+        particle's own; a dummy particle's volume over its layers' thickness, ``depth`` [m]
+        the kernel support)."""
+        return size
+
     def density(self, params, p_wall):
         """Wall-particle density [kg/m^3] from its pressure, by the inverse of eq. (7)."""
         return eos.density(p_wall, params.rho0, params.c0)
@@ -123,10 +129,18 @@ class DummyParticles(AbstractWallModel):
         x, normals, depth = merge_layers(layers, dx, origin)
         return _wall_state(x, normals, np.full(len(x), dx * dx), depth)
 
+    def thickness(self, dx, depth):
+        """The layers' thickness [m]: ``n_layers`` spacings, or the support ``depth`` [m]
+        rounded up to whole spacings."""
+        return (self.n_layers or int(math.ceil(depth / dx - 1e-9))) * dx
+
+    def boundary_length(self, size, dx, depth):
+        return size / self.thickness(dx, depth)
+
     def layers(self, polyline, dx, depth, origin):
         """The lattice points behind one polyline: positions (k, 2) [m], the normals of
         their nearest segments (k, 2) and their depths below it (k,) [m]."""
-        thickness = (self.n_layers or int(math.ceil(depth / dx - 1e-9))) * dx
+        thickness = self.thickness(dx, depth)
         line = np.asarray(polyline, np.float64)
         lo, hi = line.min(axis=0) - thickness, line.max(axis=0) + thickness
         points = geometry.lattice(lo, hi, dx, origin)

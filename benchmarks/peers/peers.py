@@ -1,0 +1,199 @@
+"""jaxfsi against the codes a user would pick instead (issue 7, build 2): PySPH 1.0b2
+(serial and OpenMP) and jax-sph 0.1.0, each in its own environment (``setup.sh``), on the
+same dam break at the same resolution, measured in one run: the column of Martin & Moyce's
+n^2 = 2 case (PySPH's own example: 1 m wide, 2 m high, g = 9.81 m/s^2, c = 10 sqrt(2 g H),
+in a 4 m x 4 m tank) at dx = a / 25 (0.04 m) by default, to t = 1 s. Each code's surge
+front (the fluid's largest x within 3 dx of the floor) against Martin & Moyce's
+measurement (:func:`jaxfsi.scenes.dam_break.front_against_martin_moyce`, the mean relative
+error over their points before the far wall), its run time and fluid particle-steps per
+second. Writes ``benchmarks/results/peers.{json,md,png}`` (error against run time, one
+point a code and resolution). A peer whose environment is missing is skipped with a
+message; one that fails is a row saying why.
+
+    bash benchmarks/peers/setup.sh              # once: the peers' environments
+    python benchmarks/peers/peers.py            # dx 0.04
+    python benchmarks/peers/peers.py --dx 0.04,0.02 --threads 2
+"""
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # benchmarks/_results
+import _results  # noqa: E402
+
+G, H, A, TANK = 9.81, 2.0, 1.0, 4.0
+C0 = 10.0 * math.sqrt(2 * G * H)
+
+
+def peers_root():
+    return Path(os.environ.get("JAXFSI_PEERS", Path.home() / ".cache" / "jaxfsi-peers"))
+
+
+def jaxfsi_run(dx, tf, precision):
+    """jaxfsi's dam break on the same column, in a process of its own (its precision fixed
+    when JAX starts)."""
+    code = f"""
+import json, jax
+jax.config.update("jax_enable_x64", {precision == "float64"})
+import numpy as np, jaxfsi
+scene = jaxfsi.scenes.dam_break(H={H}, L={A}, tank_length={TANK}, tank_height={TANK}, dx={dx}, c0={C0},
+                                t_end={tf})
+r = jaxfsi.simulate(scene, progress=False)
+print(json.dumps({{"code": "jaxfsi", "threads": 1, "precision": "{precision}",
+                  "n_fluid": r.summary["n_fluid"], "n_steps": r.summary["n_steps"],
+                  "run_s": r.summary["run_s"], "compile_s": r.summary["compile_s"],
+                  "t": np.asarray(r.records["t"]).tolist(),
+                  "front": np.asarray(r.records["front"]).tolist()}}))
+"""
+    return [sys.executable, "-c", code], {}
+
+
+def pysph_run(dx, tf, out, threads):
+    python = peers_root() / "pysph" / "bin" / "python"
+    if not python.exists():
+        return None, (f"PySPH skipped: no environment at {python.parent.parent} "
+                      "(bash benchmarks/peers/setup.sh pysph)")
+    command = [str(python), str(HERE / "pysph_dam_break.py"), "--dx", str(dx), "--tf", str(tf), "--out", out]
+    if threads > 1:
+        command.append("--openmp")
+    return command, {"OMP_NUM_THREADS": str(threads)}
+
+
+def jax_sph_run(dx, tf, out, precision):
+    env = peers_root() / "jax-sph"
+    python = env / "bin" / "python"
+    if not python.exists() or not (env / "src" / "cases" / "db.py").exists():
+        return None, f"jax-sph skipped: no environment with its v0.1.0 source at {env} " \
+                     "(bash benchmarks/peers/setup.sh jax-sph)"
+    return [str(python), str(HERE / "jaxsph_dam_break.py"), "--src", str(env / "src"), "--dx", str(dx),
+            "--tf", str(tf), "--out", out, "--dtype", precision], {}
+
+
+def measure(command, extra_env, timeout):
+    """The JSON line a run prints, or a row saying why there is none."""
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
+                              env={**os.environ, **extra_env})
+    except subprocess.TimeoutExpired:
+        return {"outcome": "failed", "cause": f"timed out after {timeout} s"}
+    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
+    if done.returncode or not lines:
+        tail = (done.stderr or done.stdout).strip().splitlines()[-1:] or [f"exit code {done.returncode}"]
+        return {"outcome": "failed", "cause": tail[0][:300]}
+    return {"outcome": "ran", **json.loads(lines[-1])}
+
+
+def score(row, dx):
+    """Front error against Martin & Moyce and fluid particle-steps per second."""
+    import numpy as np
+
+    from jaxfsi.scenes.dam_break import front_against_martin_moyce
+
+    t, front = np.asarray(row.pop("t")), np.asarray(row.pop("front"))
+    row.update(front_against_martin_moyce(t, front, A, G, TANK))
+    row["particle_steps_per_s"] = row["n_fluid"] * row["n_steps"] / row["run_s"]
+    row["dx"] = dx
+    row["front_series"] = {"t_s": t.tolist(), "x_m": front.tolist()}
+    return row
+
+
+def markdown(result):
+    lines = ["# jaxfsi against PySPH and jax-sph on the same dam break", "",
+             f"{result['date']}, {result['machine']}; the Martin & Moyce n^2 = 2 column (a = {A} m, "
+             f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t = {result['t_end']} s; front "
+             "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
+             "| code | precision | threads | dx [m] | fluid particles | steps | run [s] | particle-steps/s "
+             "| front error |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        if r["outcome"] != "ran":
+            lines.append(f"| {r['code']} | | | {r['dx']} | | | | | {r['outcome']}: {r['cause'][:120]} |")
+            continue
+        err = "" if r["front_martin_moyce_rel_error"] is None else f"{r['front_martin_moyce_rel_error']:.3g}"
+        lines.append(f"| {r['code']} | {r['precision']} | {r['threads']} | {r['dx']} | {r['n_fluid']} | "
+                     f"{r['n_steps']} | {r['run_s']:.1f} | {r['particle_steps_per_s']:.3g} | {err} |")
+    for message in result["skipped"]:
+        lines += ["", f"- {message}"]
+    return lines
+
+
+def plot(result, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    by_code = {}
+    for r in result["rows"]:
+        if r["outcome"] == "ran" and r["front_martin_moyce_rel_error"] is not None:
+            by_code.setdefault(f"{r['code']} ({r['precision']})", []).append(r)
+    for label, rows in by_code.items():
+        rows.sort(key=lambda r: r["run_s"])
+        ax.loglog([r["run_s"] for r in rows], [r["front_martin_moyce_rel_error"] for r in rows], "o-",
+                  label=label)
+        for r in rows:
+            ax.annotate(f"dx {r['dx']}", (r["run_s"], r["front_martin_moyce_rel_error"]), fontsize=7)
+    ax.set_xlabel("run time [s] (compilation excluded)")
+    ax.set_ylabel("front error against Martin & Moyce")
+    ax.set_title("dam break, n^2 = 2 column, same machine, one run", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
+    parser.add_argument("--t-end", type=float, default=1.0, help="end time [s] (default 1)")
+    parser.add_argument("--threads", type=int, default=os.cpu_count(), help="PySPH OpenMP threads")
+    parser.add_argument("--precision", choices=("float32", "float64"), default="float32",
+                        help="jaxfsi's and jax-sph's precision (PySPH runs in double)")
+    parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
+    parser.add_argument("--out", type=Path, default=_results.RESULTS, help="results folder")
+    args = parser.parse_args(argv)
+    try:
+        spacings = [float(v) for v in args.dx.split(",")]
+    except ValueError:
+        parser.error(f"--dx must be comma-separated numbers, got {args.dx!r}")
+    if not all(0 < s <= 0.2 for s in spacings):
+        parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
+    if args.threads < 1:
+        parser.error(f"--threads must be at least 1, got {args.threads}")
+    rows, skipped = [], []
+    with tempfile.TemporaryDirectory() as scratch:
+        for dx in spacings:
+            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, args.precision)),
+                    ("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)),
+                    ("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}", args.precision))]
+            if args.threads > 1:
+                runs.insert(2, ("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
+                                                                 args.threads)))
+            for code, command, extra in runs:
+                if command is None:
+                    if extra not in skipped:
+                        print(extra, file=sys.stderr)
+                        skipped.append(extra)
+                    continue
+                print(f"{code}, dx {dx} ...", file=sys.stderr, flush=True)
+                row = measure(command, extra, args.timeout)
+                row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
+                rows.append(row)
+    result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
+              "skipped": skipped}
+    _results.save("peers", result, markdown(result), directory=args.out)
+    plot(result, args.out / "peers.png")
+    print("\n".join(markdown(result)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
