@@ -1,6 +1,7 @@
 """The benchmark command lines refuse bad input before running anything (issue 7): an
-unknown scene or precision, and a resolution ladder too fine for this machine's memory
-(refused with the estimate)."""
+unknown scene or precision, a resolution ladder too fine for this machine's memory
+(refused with the estimate), a bad spacing for the peers; a peer not installed is skipped
+with a message."""
 
 import importlib.util
 import subprocess
@@ -37,6 +38,30 @@ def test_error_vs_runtime_refuses_a_ladder_too_fine_for_memory(tmp_path):
     assert done.returncode == 1, done.stderr
     assert "dam-break at dx = 0.0005 needs an estimated" in done.stderr
     assert "GiB (half this machine's memory); refused before running" in done.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
+    """No peer environment: each peer is skipped with a message saying how to set it up, and
+    jaxfsi's own row (the n^2 = 2 column at dx 0.08 to 0.1 s) is measured and scored."""
+    import json
+    import os
+
+    env = {**os.environ, "JAXFSI_PEERS": str(tmp_path / "none")}
+    done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.08",
+                           "--t-end", "0.1", "--out", str(tmp_path)], capture_output=True, text=True,
+                          timeout=600, env=env)
+    assert done.returncode == 0, done.stderr
+    assert "PySPH skipped: no environment" in done.stderr and "jax-sph skipped: no environment" in done.stderr
+    result = json.loads((tmp_path / "peers.json").read_text())
+    (row,) = result["rows"]
+    assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 300
+    assert row["particle_steps_per_s"] > 0 and (tmp_path / "peers.png").exists()
+
+
+def test_peers_refuse_a_bad_spacing(tmp_path):
+    done = _run("peers/peers.py", "--dx", "0.04,-1", "--out", str(tmp_path))
+    assert done.returncode == 2 and "--dx must lie in (0, 0.2]" in done.stderr
     assert not any(tmp_path.iterdir())
 
 

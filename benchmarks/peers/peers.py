@@ -46,7 +46,7 @@ import numpy as np, jaxfsi
 scene = jaxfsi.scenes.dam_break(H={H}, L={A}, tank_length={TANK}, tank_height={TANK}, dx={dx}, c0={C0},
                                 t_end={tf})
 r = jaxfsi.simulate(scene, progress=False)
-print(json.dumps({{"code": "jaxfsi", "threads": 1, "precision": "{precision}",
+print(json.dumps({{"code": "jaxfsi", "threads": {os.cpu_count()}, "precision": "{precision}",
                   "n_fluid": r.summary["n_fluid"], "n_steps": r.summary["n_steps"],
                   "run_s": r.summary["run_s"], "compile_s": r.summary["compile_s"],
                   "t": np.asarray(r.records["t"]).tolist(),
@@ -109,6 +109,8 @@ def markdown(result):
              f"{result['date']}, {result['machine']}; the Martin & Moyce n^2 = 2 column (a = {A} m, "
              f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t = {result['t_end']} s; front "
              "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
+             "threads: what the code may use (PySPH's OpenMP threads; jaxfsi and jax-sph: the CPUs, "
+             "XLA's runtime choosing its own).", "",
              "| code | precision | threads | dx [m] | fluid particles | steps | run [s] | particle-steps/s "
              "| front error |", "|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
