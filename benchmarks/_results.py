@@ -6,6 +6,7 @@ import datetime
 import json
 import os
 import platform
+import subprocess
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -19,6 +20,23 @@ def provenance() -> dict:
             "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
                        f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
             "jax_version": jax.__version__}
+
+
+def json_lines(command, timeout, env=None):
+    """Run ``command`` (a worker process) and read the JSON objects it printed, one a line:
+    ``(objects, why)``, ``why`` the last line of its error output (or its exit code, or the
+    timeout) where it failed, else None. A run that timed out keeps what it printed."""
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
+                              env=None if env is None else {**os.environ, **env})
+        out, why = done.stdout, None
+        if done.returncode:
+            tail = (done.stderr or done.stdout).strip().splitlines()[-1:]
+            why = tail[0] if tail else f"exit code {done.returncode}"
+    except subprocess.TimeoutExpired as exc:
+        out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
+        why = f"timed out after {timeout} s"
+    return [json.loads(line) for line in out.splitlines() if line.startswith("{")], why
 
 
 def save(name: str, result: dict, lines=None, directory=RESULTS) -> None:

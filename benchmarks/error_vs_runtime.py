@@ -24,7 +24,6 @@ import csv
 import json
 import math
 import os
-import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -212,16 +211,9 @@ def worker(name, precision, rungs):
 def run_ladder(name, precision, rungs, timeout):
     """The rungs' results from a worker process (a worker that dies is a row saying so)."""
     command = [sys.executable, __file__, "--worker", name, precision, ",".join(map(str, rungs))]
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
-        out, err, code = done.stdout, done.stderr, done.returncode
-    except subprocess.TimeoutExpired as exc:
-        out, err, code = exc.stdout or "", f"timed out after {timeout} s", None
-        out = out.decode() if isinstance(out, bytes) else out
-    rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    rows, why = _results.json_lines(command, timeout)
     for r in rungs[len(rows):]:  # what the worker did not reach
-        tail = (err or "").strip().splitlines()[-1:] or [f"exit code {code}"]
-        rows.append({"resolution": r, "outcome": "stopped", "cause": f"worker ended: {tail[0]}"})
+        rows.append({"resolution": r, "outcome": "stopped", "cause": f"worker ended: {why or 'no output'}"})
     return rows
 
 

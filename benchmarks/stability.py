@@ -31,7 +31,6 @@ import argparse
 import json
 import math
 import re
-import subprocess
 import sys
 import time
 import warnings
@@ -474,16 +473,10 @@ def run_in_process(index, case, quick, timeout):
     """Case ``index``'s row from a process of its own (each case compiles its own programs:
     dozens in one process exhaust its code mappings); a process that dies is a row saying so."""
     command = [sys.executable, __file__, "--worker", str(index)] + (["--quick"] if quick else [])
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
-        out, err = done.stdout, done.stderr or f"exit code {done.returncode}"
-    except subprocess.TimeoutExpired:
-        out, err = "", f"timed out after {timeout} s"
-    lines = [line for line in out.splitlines() if line.startswith("{")]
-    if lines:
-        return json.loads(lines[-1])
-    tail = err.strip().splitlines()[-1:] or ["no output"]
-    return _row(case, outcome="stopped", cause=f"process ended: {tail[0]}")
+    rows, why = _results.json_lines(command, timeout)
+    if rows:
+        return rows[-1]
+    return _row(case, outcome="stopped", cause=f"process ended: {why or 'no output'}")
 
 
 def main(argv=None):
@@ -535,9 +528,8 @@ def main(argv=None):
                   flush=True)
             save()
     if not (args.quick or args.merge):  # alone on the machine, after the cases
-        done = subprocess.run([sys.executable, __file__, "--timing"], capture_output=True, text=True)
-        timing.update(json.loads(done.stdout.splitlines()[-1]) if done.returncode == 0 else
-                      {"error": (done.stderr.strip().splitlines() or ["no output"])[-1]})
+        measured, why = _results.json_lines([sys.executable, __file__, "--timing"], None)
+        timing.update(measured[-1] if measured and why is None else {"error": why or "no output"})
     result = save()
     plot(result["rows"], args.out / "stability.png")
     print("\n".join(markdown(result)))

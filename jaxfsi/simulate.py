@@ -219,6 +219,12 @@ def _interface_force(S: Structure, solid, iface, virtual, loads):
     return coupling.generalised_force(model, iface, forces, solid.structure.n_patches), forces
 
 
+def _first(recorded, happened, step):
+    """The first step something happened at: ``recorded`` (-1 until then), else ``step``
+    where ``happened``."""
+    return jnp.where((recorded < 0) & happened, step, recorded)
+
+
 def _guard(S: Structure, params, f_old: FluidState, f_new: FluidState, status: Status, step):
     """Exclude particles that left the domain, whose density left its bounds or that moved
     more than ``max_cells_per_step`` cells (DualSPHysics' rules); flag non-finite values."""
@@ -241,8 +247,8 @@ def _guard(S: Structure, params, f_old: FluidState, f_new: FluidState, status: S
     excluded = status.excluded + jnp.sum(causes, axis=1).astype(jnp.int32)
     lost = jnp.sum(excluded) > S.max_excluded_fraction * S.n_fluid  # a flow that blew up or left
     nonfinite = nonfinite | jnp.where(lost, FLUID_LOST, 0).astype(jnp.int32)
-    first = jnp.where((status.nonfinite_step < 0) & (nonfinite > 0), step, status.nonfinite_step)
-    status = status._replace(excluded=excluded, nonfinite=status.nonfinite | nonfinite, nonfinite_step=first)
+    status = status._replace(excluded=excluded, nonfinite=status.nonfinite | nonfinite,
+                             nonfinite_step=_first(status.nonfinite_step, nonfinite > 0, step))
     return f_new._replace(x=x, v=v, rho=rho, active=active), status
 
 
@@ -356,15 +362,14 @@ def step(S: Structure, volume_f, params: Params, state: State, dt, solid=None, i
             rho = jax.lax.cond(due, regularise, lambda r: r, rho)
     f_new, status = _guard(S, params, f, FluidState(x, v, rho, f.active, dv, drho),
                            state.status, state.step + 1)
-    overflowed = (status.overflow_step < 0) & (nbr.error != 0)
-    status = status._replace(overflow_step=jnp.where(overflowed, state.step + 1, status.overflow_step))
+    status = status._replace(overflow_step=_first(status.overflow_step, nbr.error != 0, state.step + 1))
     if S.n_virtual:  # a solid that blew up (non-finite, or flung far out of the domain) stops the run
         lo, hi = jnp.asarray(S.lower), jnp.asarray(S.upper)
         far = jnp.any((wall.x[-S.n_virtual:] < 2 * lo - hi) | (wall.x[-S.n_virtual:] > 2 * hi - lo))
         bits = (jnp.where(~jnp.all(jnp.isfinite(solid_state.solid.u)), SOLID_NONFINITE, 0)
                 | jnp.where(far, SOLID_RUNAWAY, 0))
-        first = jnp.where((status.nonfinite_step < 0) & (bits > 0), state.step + 1, status.nonfinite_step)
-        status = status._replace(nonfinite=status.nonfinite | bits, nonfinite_step=first)
+        status = status._replace(nonfinite=status.nonfinite | bits,
+                                 nonfinite_step=_first(status.nonfinite_step, bits > 0, state.step + 1))
     new = State(f_new, wall, nbr, status, state.step + 1, state.t + dt, solid_state, loads, felt)
     record = _observe(S, params, f_new)
     record.update(solid_record)

@@ -16,10 +16,8 @@ message; one that fails is a row saying why.
 """
 
 import argparse
-import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -78,16 +76,10 @@ def jax_sph_run(dx, tf, out, precision):
 
 def measure(command, extra_env, timeout):
     """The JSON line a run prints, or a row saying why there is none."""
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
-                              env={**os.environ, **extra_env})
-    except subprocess.TimeoutExpired:
-        return {"outcome": "failed", "cause": f"timed out after {timeout} s"}
-    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
-    if done.returncode or not lines:
-        tail = (done.stderr or done.stdout).strip().splitlines()[-1:] or [f"exit code {done.returncode}"]
-        return {"outcome": "failed", "cause": tail[0][:300]}
-    return {"outcome": "ran", **json.loads(lines[-1])}
+    rows, why = _results.json_lines(command, timeout, extra_env)
+    if why is not None or not rows:
+        return {"outcome": "failed", "cause": (why or "no output")[:300]}
+    return {"outcome": "ran", **rows[-1]}
 
 
 def score(row, dx):
