@@ -1,14 +1,17 @@
-"""What the parts a scene does not use would cost (issue 7, build 4): each scene's step as
-the builder prunes it against the same physics with the unused part forced on but inert,
-timed side by side in one process (alternating repeats, best of each). Writes
-``benchmarks/results/pruning.{json,md}``, rows ``scene``, ``pruned_step_s``,
-``general_step_s``, ``ratio``.
+"""What a step pays for (issue 7, build 4), timed side by side in one process (alternating
+repeats, best of each). Writes ``benchmarks/results/pruning.{json,md}``:
 
-- fluid only: the dam break (rigid walls) against the same dam break with a small NMM
-  block held in the air above the water (a coupled step: Newmark, CG, virtual particles
-  that meet no fluid);
-- solid only: the dynamic cantilever against the same cantilever in a coupled scene with
-  a puddle of water far from it (a fluid step, cell list and all, on a few particles).
+- ``rows`` (``scene``, ``pruned_step_s``, ``general_step_s``, ``ratio``): each scene's step
+  as the builder prunes it against the same physics with the unused part forced on but
+  inert: the dam break (rigid walls) beside a small NMM block held in the air above the
+  water (a coupled step: Newmark, CG, virtual particles that meet no fluid); the dynamic
+  cantilever in a coupled scene with a puddle of water far from it (a fluid step, cell
+  list and all, on a few particles). What pruning saves.
+- ``purpose_built`` (``scene``, ``builder_step_s``, ``purpose_built_step_s``, ``ratio``,
+  ``max_difference``): the builder's step of a fluid-only and a solid-only scene against a
+  step written out by hand for that scene alone (``benchmarks/purpose_built.py``), which
+  reproduces the builder's run (``max_difference``, relative); the issue's bound: within
+  5 %. What the builder's generality costs.
 
     python benchmarks/pruning.py           # dam break H/50, 1000 steps, 3 repeats (float64)
     python benchmarks/pruning.py --quick   # H/25, 200 steps, 2 repeats
@@ -19,24 +22,73 @@ import time
 
 import _results
 import numpy as np
+import purpose_built
 from coupled_step import _runner  # a compiled chunk of fluid/coupled steps and its timer
 
 
-def _solid_runner(scene, n_steps):
-    """A compiled chunk of ``n_steps`` solid-only Newmark steps and a function timing it [s]."""
+def _timer(run, *args):
+    """``run`` compiled (jitted, called once) and a function timing one call of it [s]."""
     import jax
 
-    from jaxfsi.nmm import run as nmm_run
-
-    run = jax.jit(lambda p: nmm_run.rollout(scene, p, n_steps)[0])
-    jax.block_until_ready(run(scene.params))  # compiled
+    run = jax.jit(run)
+    jax.block_until_ready(run(*args))
 
     def timed():
         t0 = time.perf_counter()
-        jax.block_until_ready(run(scene.params))
+        jax.block_until_ready(run(*args))
         return time.perf_counter() - t0
 
     return timed
+
+
+def _best(pairs, repeats):
+    """The best time of each of each pair's two timers, alternating so all see the same machine."""
+    best = {name: [float("inf"), float("inf")] for name in pairs}
+    for _ in range(repeats):
+        for name, timers in pairs.items():
+            for k, timed in enumerate(timers):
+                best[name][k] = min(best[name][k], timed())
+    return best
+
+
+def _difference(a, b):
+    """max |a - b| / max |b| over matching arrays."""
+    import numpy as np
+
+    return max(float(np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300))
+               for x, y in zip(map(np.asarray, a), map(np.asarray, b)))
+
+
+def _against_purpose_built(fluid_scene, solid_scene, n_fluid_steps, n_solid_steps, repeats, label):
+    """``purpose_built`` rows: the builder's run (``jaxfsi.rollout``) of each scene against
+    the purpose-built one, from the same state."""
+    import importlib
+
+    import jax
+
+    import jaxfsi
+    from jaxfsi.nmm import run as nmm_run
+
+    sim = importlib.import_module("jaxfsi.simulate")
+    fluid0 = jax.jit(sim.initial_state)(fluid_scene, fluid_scene.params)
+    solid0 = jax.jit(nmm_run.initial_state)(solid_scene, solid_scene.params)
+    cases = {f"dam break {label} (fluid only)": (fluid_scene, fluid0, n_fluid_steps,
+                                                 purpose_built.fluid_rollout,
+                                                 lambda s: (s.fluid.x, s.fluid.v, s.fluid.rho)),
+             "dynamic cantilever (solid only)": (solid_scene, solid0, n_solid_steps,
+                                                 purpose_built.solid_rollout,
+                                                 lambda s: (s.solid.u, s.solid.v, s.solid.a))}
+    pairs, differences, steps = {}, {}, {}
+    for name, (scene, state, n, purpose, fields) in cases.items():
+        def builder(s, scene=scene, n=n):
+            return jaxfsi.rollout(scene, None, n, s)
+
+        by_hand = purpose(scene, n)
+        differences[name] = _difference(jax.jit(by_hand)(state)[0], fields(jax.jit(builder)(state)[0]))
+        pairs[name], steps[name] = (_timer(builder, state), _timer(by_hand, state)), n
+    return [{"scene": name, "builder_step_s": b / steps[name], "purpose_built_step_s": p / steps[name],
+             "ratio": b / p, "max_difference": differences[name]}
+            for name, (b, p) in _best(pairs, repeats).items()]
 
 
 def _dam_break_with_a_block(dx):
@@ -97,32 +149,45 @@ def main():
 
     jax.config.update("jax_enable_x64", True)  # the cantilever's first-order covers need it
     import jaxfsi
+    from jaxfsi.nmm import run as nmm_run
 
     beam, beam_coupled = _cantilever_in_a_puddle()
+    dam_break = jaxfsi.scenes.dam_break(dx=0.6 / per_h)
+    solid0 = jax.jit(nmm_run.initial_state)(beam, beam.params)
     pairs = {
-        f"dam break H/{per_h} (fluid only)": (_runner(jaxfsi.scenes.dam_break(dx=0.6 / per_h), n_steps)[0],
+        f"dam break H/{per_h} (fluid only)": (_runner(dam_break, n_steps)[0],
                                               _runner(_dam_break_with_a_block(0.6 / per_h), n_steps)[0]),
-        "cantilever (solid only)": (_solid_runner(beam, n_steps), _runner(beam_coupled, n_steps)[0]),
+        "cantilever (solid only)": (_timer(lambda s: jaxfsi.rollout(beam, None, n_steps, s)[0], solid0),
+                                    _runner(beam_coupled, n_steps)[0]),
     }
-    best = {name: [float("inf"), float("inf")] for name in pairs}
-    for _ in range(repeats):  # alternating, so both see the same machine
-        for name, runners in pairs.items():
-            for k, timed in enumerate(runners):
-                best[name][k] = min(best[name][k], timed())
     rows = [{"scene": name, "pruned_step_s": p / n_steps, "general_step_s": g / n_steps, "ratio": g / p}
-            for name, (p, g) in best.items()]
+            for name, (p, g) in _best(pairs, repeats).items()]
+    # the solid's steps are 100x cheaper: 10x as many, and more repeats, for as steady a figure
+    purpose = _against_purpose_built(dam_break, beam, n_steps, 10 * n_steps, 3 * repeats, f"H/{per_h}")
     result = {"benchmark": "pruning", **_results.provenance(), "quick": args.quick,
               "precision": "float64" if jax.config.jax_enable_x64 else "float32", "n_steps": n_steps,
-              "rows": rows}
-    lines = ["# A step as pruned against the same physics with the unused part forced on (inert)", "",
-             f"{result['date']}, {result['machine']}, jax {result['jax_version']}, {result['precision']}"
-             + (" (--quick)" if args.quick else ""), "",
-             "| scene | pruned step [ms] | general step [ms] | ratio |", "|---|---|---|---|"]
+              "rows": rows, "purpose_built": purpose, "bound": 1.05}
+    stamp = (f"{result['date']}, {result['machine']}, jax {result['jax_version']}, {result['precision']}"
+             + (" (--quick)" if args.quick else ""))
+    lines = ["# What a step pays for", "", stamp, "",
+             "The general step builder against a step written out by hand for the scene alone "
+             "(`benchmarks/purpose_built.py`; the issue's bound: within 5 %):", "",
+             "| scene | builder step [ms] | purpose-built step [ms] | ratio | runs agree to |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r['scene']} | {1e3 * r['builder_step_s']:.3f} | {1e3 * r['purpose_built_step_s']:.3f} | "
+              f"{r['ratio']:.3f} | {r['max_difference']:.1e} |" for r in purpose]
+    lines += ["", "A step as the builder prunes it against the same physics with the unused part forced on "
+              "(inert): what pruning saves:", "",
+              "| scene | pruned step [ms] | general step [ms] | ratio |", "|---|---|---|---|"]
     lines += [f"| {r['scene']} | {1e3 * r['pruned_step_s']:.3f} | {1e3 * r['general_step_s']:.3f} | "
               f"{r['ratio']:.2f} |" for r in rows]
-    lines += ["", f"Best of {repeats} alternating repeats of {n_steps} steps, one process. General: the dam "
-              "break with an NMM block held above the water; the cantilever beside a puddle of four "
-              "particles; float64 (the cantilever's first-order covers need it)."]
+    lines += ["", f"Best of alternating repeats in one process: {repeats} of {n_steps} steps (the cantilever "
+              f"against its purpose-built step: {3 * repeats} of {10 * n_steps}). General: the dam break "
+              "with an NMM block held above the water; the cantilever beside a puddle of four particles. The "
+              "purpose-built fluid step leaves out the builder's guards (domain, density bounds, movement, "
+              "finite values) and run status; the solid's its Newton loop and the hooks for cracks, fluid "
+              "loads, added mass and time-varying loads. Float64 (the cantilever's first-order covers need "
+              "it)."]
     _results.save("pruning", result, lines)
     print("\n".join(lines))
 

@@ -74,3 +74,35 @@ def test_readme_result_blocks_are_generated_from_the_results_files():
     text = (BENCHMARKS.parent / "README.md").read_text()
     assert "<!-- results:error_vs_runtime -->" in text
     assert readme.render(text) == text
+
+
+def test_purpose_built_steps_reproduce_the_builders_runs():
+    """The pruned path ``benchmarks/pruning.py`` times the builder against does the same
+    work: the purpose-built fluid step (the dam break: 60 steps, Shepard's density twice)
+    and solid step (the dynamic cantilever: 200 steps) reproduce ``jaxfsi.rollout``'s run
+    and records to round-off, from the same state."""
+    import jax
+    import numpy as np
+
+    import jaxfsi
+    from jaxfsi.nmm import run as nmm_run
+
+    sys.path.insert(0, str(BENCHMARKS))
+    import purpose_built
+
+    sim = importlib.import_module("jaxfsi.simulate")
+    dam_break = jaxfsi.scenes.dam_break(dx=0.06)
+    state = jax.jit(sim.initial_state)(dam_break, dam_break.params)
+    (x, v, rho), records = jax.jit(purpose_built.fluid_rollout(dam_break, 60))(state)
+    end, expected = jaxfsi.rollout(dam_break, None, 60, state)
+    assert np.abs(x - end.fluid.x).max() < 1e-12 and np.abs(rho - end.fluid.rho).max() < 1e-9 * 1000.0
+    assert np.abs(v - end.fluid.v).max() < 1e-10
+    np.testing.assert_allclose(records["p1"], expected["p1"], rtol=1e-9, atol=1e-6)
+
+    beam = jaxfsi.scenes.cantilever(mesh_size=0.1, dynamic=True)
+    state = jax.jit(nmm_run.initial_state)(beam, beam.params)
+    (u, _, _), (probes, energy, _) = jax.jit(purpose_built.solid_rollout(beam, 200))(state)
+    end, expected = jaxfsi.rollout(beam, None, 200, state)
+    assert np.abs(u - end.solid.u).max() < 1e-9 * np.abs(end.solid.u).max()
+    np.testing.assert_allclose(probes, expected.probes, rtol=1e-8, atol=1e-9 * np.abs(expected.probes).max())
+    np.testing.assert_allclose(energy, expected.energy, rtol=1e-8)

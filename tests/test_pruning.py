@@ -54,9 +54,10 @@ def _coupled_step(scene):
 
 def _solid_step(scene):
     params, dt = scene.params, jnp.asarray(scene.dt)
-    start = jax.jit(lambda: (nmm_run.initial_state(scene, params), nmm_run._prebuilt(scene, params)))
-    state, prebuilt = start()
-    return _contents(jax.make_jaxpr(lambda s: nmm_run.step(scene, params, s, dt, prebuilt))(state))
+    start = jax.jit(lambda: (nmm_run.initial_state(scene, params), nmm_run._run_constants(scene, params)))
+    state, (prebuilt, loads) = start()
+    return _contents(jax.make_jaxpr(lambda s: nmm_run.step(scene, params, s, dt, prebuilt,
+                                                           loads=loads))(state))
 
 
 def _cracked_block():

@@ -40,28 +40,27 @@ def pcg(matvec, b, precondition, *, rtol, atol, max_iter):
     b = b / scale
     b_norm = jnp.sqrt(_dot(b, b))
     tol = jnp.maximum(rtol * b_norm, atol / scale)
-    x0 = jnp.zeros_like(b)
-    z0 = precondition(b)
-    rz0 = _dot(b, z0)
 
     def cond(c):
         _, r, _, _, k = c
         return (jnp.sqrt(_dot(r, r)) > tol) & (k < max_iter)
 
-    def body(c):
+    def body(c):  # preconditioned at the top, so the last iteration applies no unused one
         x, r, p, rz, k = c
-        Ap = matvec(p)
-        pAp = _dot(p, Ap)
-        alpha = jnp.where(pAp > 0, rz / jnp.where(pAp > 0, pAp, 1.0), 0.0)
-        x = x + alpha * p
-        r = r - alpha * Ap
         z = precondition(r)
         rz_new = _dot(r, z)
-        beta = jnp.where(rz > 0, rz_new / jnp.where(rz > 0, rz, 1.0), 0.0)
-        return x, r, z + beta * p, rz_new, k + 1
+        beta = jnp.where((k > 0) & (rz > 0), rz_new / jnp.where(rz > 0, rz, 1.0), 0.0)
+        p = z + beta * p
+        Ap = matvec(p)
+        pAp = _dot(p, Ap)
+        alpha = jnp.where(pAp > 0, rz_new / jnp.where(pAp > 0, pAp, 1.0), 0.0)
+        return x + alpha * p, r - alpha * Ap, p, rz_new, k + 1
 
-    x, r_rec, _, _, k = jax.lax.while_loop(cond, body, (x0, b, z0, rz0, jnp.int32(0)))
-    r = b - matvec(x)
+    zero = jnp.zeros_like(b)
+    start = (zero, b, zero, jnp.zeros((), b.dtype), jnp.int32(0))
+    x, r_rec, _, _, k = jax.lax.while_loop(cond, body, start)
+    # the true residual; after at most one iteration (x = alpha p) the recursion's is it
+    r = jax.lax.cond(k > 1, lambda: b - matvec(x), lambda: r_rec)
     res = jnp.sqrt(_dot(r, r))
     tiny = jnp.finfo(b.dtype).tiny
     rel = jnp.where(b_norm > 0, res / jnp.maximum(b_norm, tiny), res)

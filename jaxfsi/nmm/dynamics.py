@@ -56,8 +56,9 @@ class SolverOptions:
     1e-10 in float64 and 1e-5 in float32 (where 1e-10 is below round-off); ``recycle``:
     past corrections a linear dynamic run projects each step's guess on (0: none);
     ``dense_max_dofs``: a dynamic step's system with at most this many DOFs is factorised
-    (dense Cholesky), and the factor is CG's guess and preconditioner, so that CG meets
-    the tolerance in an iteration or two, forward and in the adjoint: a linear run
+    (dense Cholesky), and the factor is CG's preconditioner, so that CG meets the
+    tolerance in an iteration or two, forward and in the adjoint (no recycled basis
+    there: :meth:`recycles`): a linear run
     factorises once and keeps the inverse (one product a step; the 1e3-DOF cantilever's
     step 1.9 -> 0.6 ms), St. Venant-Kirchhoff every Newton iteration (0: never; static
     solves always use the matrix-free PCG)."""
@@ -76,6 +77,14 @@ class SolverOptions:
         if not (self.rtol > 0 and self.atol >= 0 and self.max_iter > 0 and self.newton_iterations > 0
                 and self.recycle >= 0 and self.dense_max_dofs >= 0):
             raise ValueError(f"invalid solver options {self}")
+
+    def dense(self, n_dof):
+        """Whether a dynamic step's system of ``n_dof`` DOFs is factorised."""
+        return 0 < n_dof <= self.dense_max_dofs
+
+    def recycles(self, n_dof):
+        """Whether a linear run of ``n_dof`` DOFs keeps past corrections (an iterative solve)."""
+        return self.recycle > 0 and not self.dense(n_dof)
 
 
 class SolidState(NamedTuple):
@@ -315,37 +324,34 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
         # with or without the basis; a b already within it gets no correction.
         reference = jnp.maximum(force_scale, _norm(b))
         atol = options.atol + options.rtol * reference
-        dense = S.factor is not None
-        recycled = basis is not None and first and not dense
+        # an exact (dense) preconditioner makes CG's first iteration the direct solve
+        recycled = basis is not None and first and S.factor is None
         x0 = jnp.zeros_like(b)
-        if dense:  # the exact solve's answer (none where b is within the tolerance already
-            # or a singular system left it non-finite); CG only checks it
-            guess = _dense_solve(S, b)
-            use = (_norm(b) > atol) & jnp.all(jnp.isfinite(guess))
-            x0 = jax.lax.stop_gradient(jnp.where(use, guess, x0))
         if recycled:  # the guess carries no gradient; the true residual b - A x0 carries A's
             x0 = jnp.where(_norm(b) > atol, jax.lax.stop_gradient(recycle.project(basis, b)), x0)
-        rhs = b - matvec(x0) if recycled or dense else b
+        rhs = b - matvec(x0) if recycled else b
         du, solve_info = cg.solve(matvec, rhs, precondition, rtol=options.rtol, atol=atol,
                                   max_iter=options.max_iter)
         du = x0 + du
         if recycled:  # A du = b to the CG tolerance: the image without a product
             basis = recycle.extend(basis, jax.lax.stop_gradient(du), jax.lax.stop_gradient(b))
-        # ||b - A du|| relative to the stopping test's reference (<= rtol: met)
-        tiny = jnp.finfo(b.dtype).tiny
-        solve_info = solve_info._replace(
-            residual=solve_info.residual * _norm(rhs) / jnp.maximum(reference, tiny))
-        return u + free * du, solve_info, basis
+        # ||b - A du|| [N/m] and relative to the stopping test's reference (<= rtol: met)
+        left = solve_info.residual * _norm(rhs)
+        solve_info = solve_info._replace(residual=left / jnp.maximum(reference, jnp.finfo(b.dtype).tiny))
+        return u + free * du, solve_info, basis, left
 
-    u, info, basis = iterate(u, basis, True)
+    u, info, basis, left = iterate(u, basis, True)
     if iterations > 1:  # the rest in a loop: one traced iteration, whatever their number
         def more(carry, _):
             u, info = carry
-            u, solve_info, _ = iterate(u, None, False)
+            u, solve_info, _, _ = iterate(u, None, False)
             return (u, _merge(solve_info, info)), None
 
         (u, info), _ = jax.lax.scan(more, (u, info), None, length=iterations - 1)
-    return u, info, _norm(free * residual(u)), basis
+    if prebuilt is None or extra is not None or iterations > 1:
+        left = _norm(free * residual(u))
+    # else the residual is affine in u with the prebuilt matrix its Jacobian: what the solve left
+    return u, info, left, basis
 
 
 def _with_tangent(matvec, tangent, free):
@@ -413,12 +419,13 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
             r = r + extra.force(u1)
         return r
 
-    guess = pred + beta * dt * dt * a0
-    scale = _norm(free * f_ext) + _norm(free * f_int(state.u)) + _norm(free * m_times(a0))
+    start = free * (pred + beta * dt * dt * a0) + (1 - free) * state.u  # the acceleration a0
+    # the forces in play at the start (the same products as its residual's: computed once)
+    scale = _norm(free * f_ext) + _norm(free * f_int(start)) + _norm(free * m_times(accel(start)))
     if c_times is not None:
-        scale = scale + _norm(free * c_times(v0))
+        scale = scale + _norm(free * c_times(velocity(accel(start))))
     basis = state.basis if prebuilt is not None and extra is None else None
-    u1, info, res, basis = _newton(model, material, Q, elements, free, free * guess + (1 - free) * state.u,
+    u1, info, res, basis = _newton(model, material, Q, elements, free, start,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
                                    pattern, damping_coef=gamma * dt * c,
                                    dense_max_dofs=options.dense_max_dofs, extra=extra, impedance=impedance)

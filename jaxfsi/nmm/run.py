@@ -268,18 +268,41 @@ def _lumped(S: SolidStructure, scene, params):
     return None
 
 
-def external_force(scene: SolidScene, params, t=0.0):
-    """Gravity (less the supports' ground acceleration) plus the scene's point loads at
-    time t [s] (ramped, ``load_ramp``), as generalised forces (n_patches, k)."""
+class Loads(NamedTuple):
+    """The scene's own load vectors (n_patches, k) [N/m], built once a run
+    (:func:`scene_loads`): gravity's, a unit horizontal acceleration of the supports'
+    (None without a ground motion) and the point loads' at factor 1 (None without)."""
+
+    gravity: jax.Array
+    ground: jax.Array | None = None
+    points: jax.Array | None = None
+
+
+def scene_loads(scene: SolidScene, params) -> Loads:
+    """The scene's :class:`Loads` on its cover (quadrature sums: a run builds them once)."""
     S = scene.structure
-    if S.ground[0]:
-        a_g = S.ground_acceleration(t)
-        params = eqx.tree_at(lambda m: m.gravity, params, params.gravity - jnp.stack([a_g, 0.0 * a_g]))
-    f = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
+    gravity = elastic.gravity_force(S.model, params, scene.quadrature, S.n_patches)
+    ground = points = None
+    if S.ground[0]:  # gravity's force is linear in g: a_g's part from a unit one
+        unit = eqx.tree_at(lambda m: m.gravity, params, jnp.asarray([1.0, 0.0], gravity.dtype))
+        ground = elastic.gravity_force(S.model, unit, scene.quadrature, S.n_patches)
     if scene.load_forces.shape[0]:
-        ramp = S.load_factor(t) if S.load_ramp else 1.0
-        f = f + elastic.nodal_force(S.model, scene.load_points, ramp * scene.load_forces.astype(f.dtype),
-                                    S.n_patches)
+        points = elastic.nodal_force(S.model, scene.load_points, scene.load_forces.astype(gravity.dtype),
+                                     S.n_patches)
+    return Loads(gravity, ground, points)
+
+
+def external_force(scene: SolidScene, params, t=0.0, loads: Loads | None = None):
+    """Gravity (less the supports' ground acceleration a_g(t)) plus the scene's point loads
+    at time t [s] (ramped, ``load_ramp``), as generalised forces (n_patches, k);
+    ``loads``: the scene's :func:`scene_loads` (None: built here)."""
+    S = scene.structure
+    loads = scene_loads(scene, params) if loads is None else loads
+    f = loads.gravity
+    if loads.ground is not None:
+        f = f - S.ground_acceleration(t) * loads.ground
+    if loads.points is not None:
+        f = f + (S.load_factor(t) if S.load_ramp else 1.0) * loads.points
     return f
 
 
@@ -328,7 +351,7 @@ def initial_state(scene: SolidScene, params, extra_force=None, added=None) -> St
         a0, _ = cg.solve(matvec, rhs, precondition, rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
     basis = None
-    if S.model.kinematics == "linear" and S.options.recycle:
+    if S.model.kinematics == "linear" and S.options.recycles(scene.u0.size):
         basis = recycle.empty(S.options.recycle, scene.u0)
     fs = None
     if scene.fracture is not None:
@@ -355,26 +378,27 @@ def prebuilt_system(scene: SolidScene, params, dt, added=None, impedance=None):
 
 @jax.named_scope("nmm")
 def step(scene: SolidScene, params, state: State, dt, prebuilt=None, extra_force=None, added=None,
-         impedance=None):
+         impedance=None, loads: Loads | None = None):
     """One Newmark step of the solid; returns ``(state, record)``. ``prebuilt``: from
     :func:`prebuilt_system` for this dt and ``added`` (optional; where cracks grow, the
     state's own); ``extra_force`` (n_patches, k): loads of this step on top of the scene's
     (a coupled fluid's, lagging a step: ``added`` and ``impedance`` the element matrices of
     its added mass and damping, :func:`dynamics.newmark_step`). Where cracks grow, a growth
     call follows the step (:func:`fracturing.grow`), and faces in contact push on each
-    other (:mod:`.contact`)."""
+    other (:mod:`.contact`). ``loads``: the scene's :func:`scene_loads`, built once a run
+    (None, or a cracking solid: built here on its current cover)."""
     S = scene.structure
     fs = state.fracture
     current, faces, extra = scene, None, None
     if fs is not None:
-        current, prebuilt = fracturing.view(scene, fs), fs.system
+        current, prebuilt, loads = fracturing.view(scene, fs), fs.system, None
         faces = fracturing.faces(params, scene.fracture, fs)
     if faces is not None:
         extra = dynamics.ExtraForce(functools.partial(contact_mod.force, S.model, faces),
                                     functools.partial(contact_mod.tangent, S.model, faces),
                                     scene.fracture.contact.iterations)
     t = state.t + dt
-    f_ext = external_force(current, params, t)
+    f_ext = external_force(current, params, t, loads)
     if extra_force is not None:
         f_ext = f_ext + extra_force
     lumped = _lumped(S, current, params)
@@ -420,26 +444,29 @@ def rollout(scene: SolidScene, params, n_steps: int, state: State | None = None,
         return state, jax.tree.map(lambda r: r[None], record)
     state = initial_state(scene, params) if state is None else state
     dt = jnp.asarray(scene.dt, scene.u0.dtype)
-    prebuilt = prebuilt_system(scene, params, dt) if scene.fracture is None else None
-    return checkpointed_scan(lambda s: step(scene, params, s, dt, prebuilt), state, n_steps, chunk=chunk,
-                             record_every=record_every, checkpoint=checkpoint)
+    prebuilt, loads = _run_constants(scene, params)
+    return checkpointed_scan(lambda s: step(scene, params, s, dt, prebuilt, loads=loads), state, n_steps,
+                             chunk=chunk, record_every=record_every, checkpoint=checkpoint)
+
+
+def _run_constants(scene: SolidScene, params):
+    """What a run builds once, ``(prebuilt system, scene loads)``: both None where cracks
+    grow (the state carries its system; the loads follow the cut cover)."""
+    if scene.fracture is not None:
+        return None, None
+    return prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype)), scene_loads(scene, params)
 
 
 @functools.lru_cache(maxsize=16)
 def _compiled(S: SolidStructure, n: int):
-    """A chunk of n steps; the (linear) system comes in built, once a run."""
-    def run(scene, params, state, prebuilt):
+    """A chunk of n steps; the (linear) system and the loads come in built, once a run."""
+    def run(scene, params, state, constants):
         dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt), state, None, length=n)
+        prebuilt, loads = constants
+        return jax.lax.scan(lambda s, _: step(scene, params, s, dt, prebuilt, loads=loads), state, None,
+                            length=n)
 
     return jax.jit(run)
-
-
-@jax.jit
-def _prebuilt(scene, params):
-    if scene.fracture is not None:  # the state carries its own
-        return None
-    return prebuilt_system(scene, params, jnp.asarray(scene.dt, scene.u0.dtype))
 
 
 def _check(scene, records, first_step):
@@ -493,8 +520,8 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         n_chunks = int(math.ceil(n_steps / chunk))
         n_steps = n_chunks * chunk
         state = jax.jit(initial_state)(scene, params)
-        prebuilt = _prebuilt(scene, params)
-        compiled = _compiled(S, chunk).lower(scene, params, state, prebuilt).compile()
+        constants = jax.jit(_run_constants)(scene, params)
+        compiled = _compiled(S, chunk).lower(scene, params, state, constants).compile()
         compile_s = time.perf_counter() - t0
         frames = [(0.0, np.asarray(state.solid.u))]
         crack_frames = [crack_frame(state)] if scene.fracture is not None else []
@@ -503,7 +530,7 @@ def simulate(scene: SolidScene, *, t_end=None, n_steps=None, params=None, progre
         progress = sys.stderr.isatty() if progress is None else progress
         with compiles.counting() as recompiles:
             for c in range(n_chunks):
-                state, rec = compiled(scene, params, state, prebuilt)
+                state, rec = compiled(scene, params, state, constants)
                 rec = jax.device_get(rec)
                 _check(scene, rec, c * chunk)
                 chunks.append(rec)
