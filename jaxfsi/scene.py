@@ -244,13 +244,13 @@ def make_scene(
         if not wetted:
             raise ValueError("a coupled solid needs its wetted boundary polylines")
         coupling.check_load_model(load_model, wall_model)
-        if solid.fracture is not None and interface_impedance:
-            raise ValueError("interface_impedance is built on the uncut elements and cannot follow a crack's "
-                             "cuts: a solid that may crack runs without it")
-        if solid.fracture is not None and wall_model.hydrostatic:
-            raise ValueError("a solid that may crack needs a wall model without added mass "
-                             "(VirtualParticles(hydrostatic=False)): the added mass of a hydrostatic wall "
-                             "model is built on the uncut elements and cannot follow a crack's cuts")
+        uncut = [what for what, asked in {  # what is built on the uncut elements
+            "interface_impedance": interface_impedance,
+            "a hydrostatic wall model's added mass (VirtualParticles(hydrostatic=False) has none)":
+                wall_model.hydrostatic}.items() if asked]
+        if solid.fracture is not None and uncut:
+            raise ValueError(f"{uncut[0]} is built on the uncut elements and cannot follow a crack's cuts: a "
+                             "solid that may crack runs without it")
         inside = solid.cover.contains(x_f)
         if np.any(inside):
             raise ValueError(f"the solid overlaps the fluid: the particle at "

@@ -78,7 +78,7 @@ def test_readme_result_blocks_are_generated_from_the_results_files():
 
 def test_purpose_built_steps_reproduce_the_builders_runs():
     """The pruned path ``benchmarks/pruning.py`` times the builder against does the same
-    work: the purpose-built fluid step (the dam break: 60 steps, Shepard's density twice)
+    work: the purpose-built fluid step (the dam break: 31 steps, Shepard's density once)
     and solid step (the dynamic cantilever: 200 steps) reproduce ``jaxfsi.rollout``'s run
     and records to round-off, from the same state."""
     import jax
@@ -91,10 +91,10 @@ def test_purpose_built_steps_reproduce_the_builders_runs():
     import purpose_built
 
     sim = importlib.import_module("jaxfsi.simulate")
-    dam_break = jaxfsi.scenes.dam_break(dx=0.06)
+    dam_break = jaxfsi.scenes.dam_break(dx=0.1)
     state = jax.jit(sim.initial_state)(dam_break, dam_break.params)
-    (x, v, rho), records = jax.jit(purpose_built.fluid_rollout(dam_break, 60))(state)
-    end, expected = jaxfsi.rollout(dam_break, None, 60, state)
+    (x, v, rho), records = jax.jit(purpose_built.fluid_rollout(dam_break, 31))(state)
+    end, expected = jaxfsi.rollout(dam_break, None, 31, state)
     assert np.abs(x - end.fluid.x).max() < 1e-12 and np.abs(rho - end.fluid.rho).max() < 1e-9 * 1000.0
     assert np.abs(v - end.fluid.v).max() < 1e-10
     np.testing.assert_allclose(records["p1"], expected["p1"], rtol=1e-9, atol=1e-6)

@@ -1,6 +1,7 @@
 """NMM-SPH coupling: virtual particles that follow the solid, the reaction load model's
 momentum balance, the paper's hydrostatic tank with NMM walls, and bad input."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -229,7 +230,8 @@ def test_impedance_is_rho_c_per_unit_length_along_the_normal(wall_model):
     iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], dx, wall_model, support)
     length = wall_model.boundary_length(iface.size, dx, support)
     assert float(jnp.sum(length)) == pytest.approx(1.0)
-    Z = coupling.impedance(model, iface, 1000.0, 20.0, length, body.element_patches.shape[0])
+    ne = body.element_patches.shape[0]
+    Z = jax.jit(lambda: coupling.impedance(model, iface, 1000.0, 20.0, length, ne))()
     for v, expected in (([0.0, 0.5], [0.0, 1000.0 * 20.0 * 0.5]), ([2.0, 0.0], [0.0, 0.0])):
         w = jnp.zeros((body.n_patches, 6)).at[:, :2].set(jnp.asarray(v))
         f = elastic.apply_elements(Z, jnp.asarray(body.element_patches), w)
@@ -244,16 +246,18 @@ def test_a_step_with_the_impedance_solves_its_equation():
     params = scene.params
     iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)
     ne = scene.elements.shape[0]
-    Z = coupling.impedance(model, iface, 1000.0, 50.0, iface.size, ne)
-    state = nmm_run.initial_state(scene, params)
+    Z = jax.jit(lambda: coupling.impedance(model, iface, 1000.0, 50.0, iface.size, ne))()
+    state = jax.jit(nmm_run.initial_state)(scene, params)
     v0 = scene.free * jnp.zeros_like(state.solid.v).at[:, 1].set(-0.3)  # moving down, supports at rest
     state = state._replace(solid=state.solid._replace(v=v0))
     push = jnp.zeros_like(state.solid.u).at[:, 1].set(-1e4)
     dt = 1e-4
     M = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 0.0, 1.0)
     K = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 1.0, 0.0)
-    for prebuilt in (nmm_run.prebuilt_system(scene, params, dt, impedance=Z), None):
-        new, _ = nmm_run.step(scene, params, state, dt, prebuilt, extra_force=push, impedance=Z)
+    step = jax.jit(lambda prebuilt: nmm_run.step(scene, params, state, dt, prebuilt, extra_force=push,
+                                                 impedance=Z)[0])  # compiled: op by op takes 30 s
+    for prebuilt in (jax.jit(nmm_run.prebuilt_system)(scene, params, dt, impedance=Z), None):
+        new = step(prebuilt)
         s0, s1 = state.solid, new.solid
         f = nmm_run.external_force(scene, params, dt) + push
         r = (elastic.apply_elements(M, scene.elements, s1.a) + elastic.apply_elements(K, scene.elements, s1.u)
@@ -287,3 +291,18 @@ def test_bad_coupled_input_is_refused_before_any_compute():
     with pytest.raises(ValueError, match="interface_impedance.*has none"):
         jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], interface_impedance=True,
                           **{k: v for k, v in kw.items() if k != "solid"})
+
+
+@pytest.mark.parametrize("option, message", [
+    ({"interface_impedance": True}, "interface_impedance is built on the uncut elements"),
+    ({"wall_model": jaxfsi.VirtualParticles(hydrostatic=True)}, "a hydrostatic wall model's added mass"),
+])
+def test_a_solid_that_may_crack_is_refused_what_is_built_on_its_uncut_elements(monkeypatch, option, message):
+    # the hanging block (a crack across it) with one option changed
+    import importlib
+
+    scene_module = importlib.import_module("jaxfsi.scenes.hanging_block")
+    monkeypatch.setattr(scene_module, "make_scene",
+                        lambda *args, **kw: jaxfsi.make_scene(*args, **{**kw, **option}))
+    with pytest.raises(ValueError, match=message):
+        scene_module.hanging_block()

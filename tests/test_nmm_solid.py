@@ -382,7 +382,7 @@ def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_ener
     for damping in (None, rate):
         scene = cantilever(mesh_size=0.05, dynamic=True, steps_per_period=50, periods=3, damping=damping)
         p = scene.params
-        prebuilt = nmm_run.prebuilt_system(scene, p, scene.dt)
+        prebuilt = jax.jit(nmm_run.prebuilt_system)(scene, p, scene.dt)
         _, _, c_times = dynamics.forces(scene.structure.model, p, scene.quadrature, scene.elements, None,
                                         prebuilt)
 
@@ -392,7 +392,7 @@ def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_ener
             lost = 0.0 if c_times is None else jnp.sum((now.u - old.u) * c_times(0.5 * (old.v + now.v)))
             return new, (rec.probes[0, 1], rec.energy, lost)
 
-        state = nmm_run.initial_state(scene, p)
+        state = jax.jit(nmm_run.initial_state)(scene, p)
         zero = jnp.zeros_like(scene.u0)
         e0 = dynamics.energy(scene.structure.model, p, scene.quadrature, state.solid, zero)
         runs[damping] = (e0, *jax.jit(lambda s, body=body: jax.lax.scan(body, s, None, 150)[1])(state))
