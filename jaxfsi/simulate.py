@@ -632,10 +632,13 @@ def _coupled_summary(scene: Scene, records, summary):
 def solid_intrusions(scene: Scene, frames, solid_frames):
     """The most active fluid particles found inside the solid in any saved frame: on the
     solid's side of the nearest foot of a boundary particle on the deformed wetted
-    boundary (within a kernel support of it; crack-face particles where they are open),
-    unless the particle stands in front of another face, over one of its feet (within a
-    spacing of it along the face): beside a corner of the body, in an open crack, the
-    nearest foot may be on the next face."""
+    boundary (within a kernel support of it; crack-face particles where they are open)
+    and under that foot's piece of the face (within 0.6 spacings of it along the face:
+    feet stand at most a spacing apart, so a point under a face is within half a spacing
+    of one; a point past the end of a wetted polyline, over an unwetted edge, is not
+    under it), unless the particle stands in front of another face, over one of its feet
+    (within a spacing of it along the face): beside a corner of the body, in an open
+    crack, the nearest foot may be on the next face."""
     support, spacing = scene.structure.kernel.support * scene.structure.h, scene.structure.dx
     worst = 0
     for (_, x, _, active), (_, _, (wall_x, normal, depth, size)) in zip(frames, solid_frames):
@@ -648,7 +651,9 @@ def solid_intrusions(scene: Scene, frames, solid_frames):
             height = np.sum(d * normal[None], axis=2)  # in front of each foot's face (> 0)
             near = np.argmin(dist, axis=1)
             at = np.arange(len(rows))
-            behind = (dist[at, near] < support**2) & (height[at, near] < -1e-9 * support)
+            h = height[at, near]
+            under = dist[at, near] - h**2 <= (0.6 * spacing) ** 2
+            behind = (dist[at, near] < support**2) & (h < -1e-9 * support) & under
             over_a_face = np.any((height >= 0) & (height < support) & (dist - height**2 < spacing**2), axis=1)
             worst = max(worst, int(np.sum(behind & ~over_a_face))) if len(rows) else worst
     return worst
