@@ -289,9 +289,7 @@ def _thin_plate_scene():
 def _inside_thin_plate(scene, result):
     """The most fluid particles inside the deformed plate in a saved frame: between its two
     faces (each sampled every millimetre of height and moved by the solid's displacement
-    there) and below its top. Geometry, not ``solid_intrusions``, which counts the
-    particles passing just over the plate's unwetted 6 mm top (shorter than dx, so it has no
-    boundary particles) as inside."""
+    there) and below its top: geometry, independent of the run's own ``solid_intrusions``."""
     from jaxfsi.nmm import elastic
 
     x0, t, top = THIN["x"], THIN["thickness"], THIN["height"]
