@@ -275,6 +275,12 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     assert uy.min() == pytest.approx(r_uy.min(), rel=0.05)
     assert t[np.argmin(uy)] == pytest.approx(r_t[np.argmin(r_uy)], rel=0.05)
     assert float(np.max(records.info.newton_residual)) < 1e-6
+    # its summary over a run shorter than the benchmark's window: the run's second half
+    from jaxfsi.scenes.csm3_beam import _metrics
+
+    out, _ = _metrics(10.0)(scene, {"t": t, "tip": np.asarray(records.probes[:, 0]),
+                                    "newton_residual": np.asarray(records.info.newton_residual)}, state, [])
+    assert out["window_s"] == pytest.approx([0.5 * t[-1], t[-1]]) and np.isfinite(out["tip_uy_mean_m"])
 
 
 def _two_level_condition_number(scene):

@@ -33,17 +33,19 @@ def csm3_beam(mesh_size=None, *, order=1, E=1.4e6, nu=0.4, rho=1000.0, g=2.0, dt
         "csm3-beam", cover=cover, model=model, material=material, fixed=fixed,
         probes=(("tip", (0.6, CENTRE[1])),), scheme=dynamics.AVERAGE_ACCELERATION,
         options=dynamics.SolverOptions(newton_iterations=newton_iterations, rtol=rtol), dt=dt,
-        t_end=t_end, metrics=_metrics((0.5 * min(t_end, 10.0), min(t_end, 10.0))),
+        t_end=t_end, metrics=_metrics(min(t_end, 10.0)),
         info={"length": 0.6 - x0, "height": height}, save_every=100)
 
 
-def _metrics(window):
-    """Compared over ``window`` [s] (the benchmark's [5, 10] s for a full run, the second
-    half of a shorter one)."""
+def _metrics(horizon):
+    """Compared over the second half of the run up to ``horizon`` [s] (the benchmark's
+    [5, 10] s for a full run; a run stopped sooner, by ``n_steps``, its own second half)."""
 
     def metrics(scene, records, final, frames):
-        ref = reference.turek_hron_csm3()
         t, tip = records["t"], records["tip"]
+        end = min(horizon, float(t[-1]))
+        window = (0.5 * end, end)
+        ref = reference.turek_hron_csm3()
         out = {"window_s": list(window)}
         for k, axis in enumerate(("ux", "uy")):
             mean, amp, freq = reference.oscillation(t, tip[:, k], window)
