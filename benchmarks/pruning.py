@@ -1,5 +1,5 @@
 """What a step pays for (issue 7, build 4), timed side by side in one process (alternating
-repeats, best of each). Writes ``benchmarks/results/pruning.{json,md}``:
+repeats: the best of each, and the median of their ratios). Writes ``benchmarks/results/pruning.{json,md}``:
 
 - ``rows`` (``scene``, ``pruned_step_s``, ``general_step_s``, ``ratio``): each scene's step
   as the builder prunes it against the same physics with the unused part forced on but
@@ -13,8 +13,8 @@ repeats, best of each). Writes ``benchmarks/results/pruning.{json,md}``:
   reproduces the builder's run (``max_difference``, relative); the issue's bound: within
   5 %. What the builder's generality costs.
 
-    python benchmarks/pruning.py           # dam break H/50, 1000 steps, 3 repeats (float64)
-    python benchmarks/pruning.py --quick   # H/25, 200 steps, 2 repeats
+    python benchmarks/pruning.py           # dam break H/50 (float64), about 6 min
+    python benchmarks/pruning.py --quick   # H/25, fewer and shorter repeats
 """
 
 import argparse
@@ -41,14 +41,22 @@ def _timer(run, *args):
     return timed
 
 
-def _best(pairs, repeats):
-    """The best time of each of each pair's two timers, alternating so all see the same machine."""
-    best = {name: [float("inf"), float("inf")] for name in pairs}
+def _times(pairs, repeats):
+    """Each pair's timers' times, ``repeats`` each, alternating so all see the same machine."""
+    times = {name: tuple([] for _ in timers) for name, timers in pairs.items()}
     for _ in range(repeats):
         for name, timers in pairs.items():
             for k, timed in enumerate(timers):
-                best[name][k] = min(best[name][k], timed())
-    return best
+                times[name][k].append(timed())
+    return times
+
+
+def _compared(times, n_steps):
+    """``(first's best step [s], second's best step [s], ratio of the bests, median of the
+    repeats' ratios)``: the best is the least disturbed; the median says how steady the ratio is."""
+    first, second = np.asarray(times[0]), np.asarray(times[1])
+    return (first.min() / n_steps, second.min() / n_steps, float(first.min() / second.min()),
+            float(np.median(first / second)))
 
 
 def _difference(a, b):
@@ -59,9 +67,11 @@ def _difference(a, b):
                for x, y in zip(map(np.asarray, a), map(np.asarray, b)))
 
 
-def _against_purpose_built(fluid_scene, solid_scene, n_fluid_steps, n_solid_steps, repeats, label):
-    """``purpose_built`` rows: the builder's run (``jaxfsi.rollout``) of each scene against
-    the purpose-built one, from the same state."""
+def _against_purpose_built(fluid, solid, label):
+    """``purpose_built`` rows: the builder's run (``jaxfsi.rollout`` as ``simulate`` runs it:
+    one scan of its step, no checkpoints) of each scene against the purpose-built one, from
+    the same state; ``fluid``, ``solid``: ``(scene, steps a
+    run, repeats)``."""
     import importlib
 
     import jax
@@ -70,25 +80,29 @@ def _against_purpose_built(fluid_scene, solid_scene, n_fluid_steps, n_solid_step
     from jaxfsi.nmm import run as nmm_run
 
     sim = importlib.import_module("jaxfsi.simulate")
-    fluid0 = jax.jit(sim.initial_state)(fluid_scene, fluid_scene.params)
-    solid0 = jax.jit(nmm_run.initial_state)(solid_scene, solid_scene.params)
-    cases = {f"dam break {label} (fluid only)": (fluid_scene, fluid0, n_fluid_steps,
-                                                 purpose_built.fluid_rollout,
-                                                 lambda s: (s.fluid.x, s.fluid.v, s.fluid.rho)),
-             "dynamic cantilever (solid only)": (solid_scene, solid0, n_solid_steps,
-                                                 purpose_built.solid_rollout,
-                                                 lambda s: (s.solid.u, s.solid.v, s.solid.a))}
-    pairs, differences, steps = {}, {}, {}
-    for name, (scene, state, n, purpose, fields) in cases.items():
+    fluid_scene, n = fluid[:2]
+    cases = {f"dam break {label} (fluid only)": (*fluid, sim.initial_state, purpose_built.fluid_rollout,
+                                                 lambda s: (s.fluid.x, s.fluid.v, s.fluid.rho),
+                                                 purpose_built.fluid_rollout(fluid_scene, n, guards=False)),
+             "dynamic cantilever (solid only)": (*solid, nmm_run.initial_state, purpose_built.solid_rollout,
+                                                 lambda s: (s.solid.u, s.solid.v, s.solid.a), None)}
+    rows = []
+    for name, (scene, n, repeats, initial_state, purpose, fields, unguarded) in cases.items():
+        state = jax.jit(initial_state)(scene, scene.params)
+
         def builder(s, scene=scene, n=n):
-            return jaxfsi.rollout(scene, None, n, s)
+            return jaxfsi.rollout(scene, None, n, s, checkpoint=False)
 
         by_hand = purpose(scene, n)
-        differences[name] = _difference(jax.jit(by_hand)(state)[0], fields(jax.jit(builder)(state)[0]))
-        pairs[name], steps[name] = (_timer(builder, state), _timer(by_hand, state)), n
-    return [{"scene": name, "builder_step_s": b / steps[name], "purpose_built_step_s": p / steps[name],
-             "ratio": b / p, "max_difference": differences[name]}
-            for name, (b, p) in _best(pairs, repeats).items()]
+        difference = _difference(jax.jit(by_hand)(state)[0], fields(jax.jit(builder)(state)[0]))
+        timers = (_timer(builder, state), _timer(by_hand, state))
+        timers += () if unguarded is None else (_timer(unguarded, state),)
+        times = _times({name: timers}, repeats)[name]
+        b, p, ratio, median = _compared(times, n)
+        rows.append({"scene": name, "builder_step_s": b, "purpose_built_step_s": p, "ratio": ratio,
+                     "median_ratio": median, "n_steps": n, "repeats": repeats, "max_difference": difference,
+                     "unguarded_step_s": None if unguarded is None else min(times[2]) / n})
+    return rows
 
 
 def _dam_break_with_a_block(dx):
@@ -157,13 +171,18 @@ def main():
     pairs = {
         f"dam break H/{per_h} (fluid only)": (_runner(dam_break, n_steps)[0],
                                               _runner(_dam_break_with_a_block(0.6 / per_h), n_steps)[0]),
-        "cantilever (solid only)": (_timer(lambda s: jaxfsi.rollout(beam, None, n_steps, s)[0], solid0),
+        "cantilever (solid only)": (_timer(lambda s: jaxfsi.rollout(beam, None, n_steps, s,
+                                                                    checkpoint=False)[0], solid0),
                                     _runner(beam_coupled, n_steps)[0]),
     }
-    rows = [{"scene": name, "pruned_step_s": p / n_steps, "general_step_s": g / n_steps, "ratio": g / p}
-            for name, (p, g) in _best(pairs, repeats).items()]
-    # the solid's steps are 100x cheaper: 10x as many, and more repeats, for as steady a figure
-    purpose = _against_purpose_built(dam_break, beam, n_steps, 10 * n_steps, 3 * repeats, f"H/{per_h}")
+    rows = []
+    for name, times in _times(pairs, repeats).items():
+        p, g, ratio, median = _compared(times, n_steps)
+        rows.append({"scene": name, "pruned_step_s": p, "general_step_s": g, "ratio": 1.0 / ratio,
+                     "median_ratio": 1.0 / median})
+    # many short alternating runs (the machine's noise is a few %); the solid's steps are 100x cheaper
+    purpose = _against_purpose_built((dam_break, n_steps // 3, 4 * repeats - 2),
+                                     (beam, 10 * n_steps, 4 * repeats), f"H/{per_h}")
     result = {"benchmark": "pruning", **_results.provenance(), "quick": args.quick,
               "precision": "float64" if jax.config.jax_enable_x64 else "float32", "n_steps": n_steps,
               "rows": rows, "purpose_built": purpose, "bound": 1.05}
@@ -172,22 +191,28 @@ def main():
     lines = ["# What a step pays for", "", stamp, "",
              "The general step builder against a step written out by hand for the scene alone "
              "(`benchmarks/purpose_built.py`; the issue's bound: within 5 %):", "",
-             "| scene | builder step [ms] | purpose-built step [ms] | ratio | runs agree to |",
-             "|---|---|---|---|---|"]
+             "| scene | builder step [ms] | purpose-built step [ms] | ratio | median ratio | repeats x steps "
+             "| runs agree to |", "|---|---|---|---|---|---|---|"]
     lines += [f"| {r['scene']} | {1e3 * r['builder_step_s']:.3f} | {1e3 * r['purpose_built_step_s']:.3f} | "
-              f"{r['ratio']:.3f} | {r['max_difference']:.1e} |" for r in purpose]
+              f"{r['ratio']:.3f} | {r['median_ratio']:.3f} | {r['repeats']} x {r['n_steps']} | "
+              f"{r['max_difference']:.1e} |" for r in purpose]
+    lines += [f"\nWithout its guards (every particle active throughout: a mask the compiler folds away) the "
+              f"purpose-built {r['scene']} step takes {1e3 * r['unguarded_step_s']:.3f} ms: the guards are "
+              f"{100 * (1 - r['unguarded_step_s'] / r['purpose_built_step_s']):.0f} % of the guarded step."
+              for r in purpose if r["unguarded_step_s"] is not None]
     lines += ["", "A step as the builder prunes it against the same physics with the unused part forced on "
               "(inert): what pruning saves:", "",
-              "| scene | pruned step [ms] | general step [ms] | ratio |", "|---|---|---|---|"]
+              "| scene | pruned step [ms] | general step [ms] | ratio | median ratio |",
+              "|---|---|---|---|---|"]
     lines += [f"| {r['scene']} | {1e3 * r['pruned_step_s']:.3f} | {1e3 * r['general_step_s']:.3f} | "
-              f"{r['ratio']:.2f} |" for r in rows]
-    lines += ["", f"Best of alternating repeats in one process: {repeats} of {n_steps} steps (the cantilever "
-              f"against its purpose-built step: {3 * repeats} of {10 * n_steps}). General: the dam break "
-              "with an NMM block held above the water; the cantilever beside a puddle of four particles. The "
-              "purpose-built fluid step leaves out the builder's guards (domain, density bounds, movement, "
-              "finite values) and run status; the solid's its Newton loop and the hooks for cracks, fluid "
-              "loads, added mass and time-varying loads. Float64 (the cantilever's first-order covers need "
-              "it)."]
+              f"{r['ratio']:.2f} | {r['median_ratio']:.2f} |" for r in rows]
+    lines += ["", f"Alternating repeats in one process (here {repeats} of {n_steps} steps): the ratio of "
+              "the best times (the least disturbed) and the median of the repeats' ratios. General: the "
+              "dam break with an NMM block held above the water; the cantilever beside a puddle of four "
+              "particles. The purpose-built fluid step keeps the guards every fluid run needs (domain, "
+              "density bounds, movement, finite values) and leaves out the coupling's hooks; the solid's its "
+              "Newton loop and the hooks for cracks, fluid loads, added mass and time-varying loads. Float64 "
+              "(the cantilever's first-order covers need it)."]
     _results.save("pruning", result, lines)
     print("\n".join(lines))
 

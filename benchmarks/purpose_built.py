@@ -6,9 +6,11 @@ round-off (``tests/test_benchmarks.py``), so the two do the same work.
 
 - :func:`fluid_rollout`: weakly compressible SPH between rigid dummy-particle walls (the
   dam break): neighbour list refreshed, rates (eqs. 5-6) with delta-SPH, kick-drift-kick
-  leapfrog, the keep-out constraint, Shepard's density every ``shepard_every`` steps and
-  the scene's observers. Left out (the builder's own): its guards (domain, density
-  bounds, movement, finite values), the run status and the coupling's hooks.
+  leapfrog, the keep-out constraint, Shepard's density every ``shepard_every`` steps, the
+  guards every fluid run needs (jaxfsi's: particles that leave the domain, their density
+  bounds or move too far excluded; non-finite values flagged; ``guards=False`` leaves
+  them out, to measure them) and the scene's observers. Left out: the coupling's hooks,
+  the neighbour overflow's step, the generic integrator and wall-model plumbing.
 - :func:`solid_rollout`: a linear elastic NMM solid under constant loads (the dynamic
   cantilever): Newmark's predictor, one CG solve of the run's Newmark system (the same
   operator, preconditioner and tolerance as the builder's), the update, the probes and the
@@ -28,9 +30,12 @@ from jaxfsi.sph import eos, fluid, integrators, neighbors, walls
 _sim = importlib.import_module("jaxfsi.simulate")  # the module (jaxfsi.simulate is the function)
 
 
-def fluid_rollout(scene, n_steps):
+def fluid_rollout(scene, n_steps, guards=True):
     """``run(state) -> ((x, v, rho), records)``: n_steps of the rigid-wall SPH step from
-    a :func:`jaxfsi.simulate.initial_state`; ``records`` the scene's observers a step."""
+    a :func:`jaxfsi.simulate.initial_state`; ``records`` the scene's observers a step.
+    ``guards``: the exclusion of particles that leave the domain, their density bounds or
+    move too far, and the non-finite flags (jaxfsi's, which every fluid run needs; False:
+    none, every particle active throughout, a mask the compiler folds away)."""
     S, params = scene.structure, scene.params
     if not (isinstance(S.integrator, integrators.Leapfrog) and S.n_wall and not S.n_virtual
             and not S.walls.surface):
@@ -41,28 +46,26 @@ def fluid_rollout(scene, n_steps):
 
     def run(state):
         wall = state.wall
-        x_all = lambda x: jnp.concatenate([x, wall.x])  # noqa: E731
-        active = jnp.concatenate([jnp.ones(nf, bool), wall.size > 0])
         is_fluid = jnp.arange(nf + S.n_wall) < nf
-        ones = jnp.ones(nf, bool)
 
-        def particles(x, v, rho, nbr):
+        def particles(x, v, rho, on, nbr):  # on: the active fluid rows
             p = eos.pressure(rho, params.rho0, params.c0)
-            p_w = S.walls.pressure(kernel, h, params, wall, x, p, rho, ones, nbr.idx[nf:],
-                                   acceleration=wall.a)
+            p_w = S.walls.pressure(kernel, h, params, wall, x, p, rho, on, nbr.idx[nf:], acceleration=wall.a)
             rho_w = S.walls.density(params, p_w)
             cat, zero = jnp.concatenate, jnp.zeros_like(p)
             return fluid.Particles(cat([x, wall.x]), cat([v, wall.v]), cat([rho, rho_w]), cat([p, p_w]),
-                                   cat([m_f, rho_w * wall.size]), active, is_fluid,
+                                   cat([m_f, rho_w * wall.size]), cat([on, wall.size > 0]), is_fluid,
                                    cat([0.0 * x, wall.normal]), jnp.zeros(nf + S.n_wall, p.dtype),
                                    cat([zero, wall.depth]), cat([zero, wall.reach]))
 
         def step(carry, _):
-            x, v, rho, dv, drho, nbr, k = carry
-            v_half, rho_half = v + 0.5 * dt * dv, rho + 0.5 * dt * drho  # kick, drift
-            x = x + dt * v_half
-            nbr = neighbors.update(S.spec, nbr, x_all(x), active, is_fluid)
-            P = particles(x, v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho, nbr)  # predicted
+            x0, v0, rho0, dv, drho, on, nbr, status, k = carry
+            on = on if guards else jnp.ones(nf, bool)  # unguarded: a constant the compiler folds
+            v_half, rho_half = v0 + 0.5 * dt * dv, rho0 + 0.5 * dt * drho  # kick, drift
+            x = x0 + dt * v_half
+            nbr = neighbors.update(S.spec, nbr, jnp.concatenate([x, wall.x]),
+                                   jnp.concatenate([on, wall.size > 0]), is_fluid)
+            P = particles(x, v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho, on, nbr)  # predicted
             out = fluid.rates(kernel, h, params, P, nbr.idx[:nf], delta_sph=S.delta_sph,
                               artificial_viscosity=S.artificial_viscosity, surface_walls=False, spacing=S.dx)
             dv, drho = out.dv, out.drho
@@ -71,15 +74,19 @@ def fluid_rollout(scene, n_steps):
             x, v, _ = walls.keep_out(x, v, wall, s, row, 1e-3 * S.dx)
             if S.shepard_every:
                 def shepard(r):
-                    return fluid.shepard_density(kernel, h, particles(x, v, r, nbr), nbr.idx[:nf])
+                    return fluid.shepard_density(kernel, h, particles(x, v, r, on, nbr), nbr.idx[:nf])
 
                 rho = jax.lax.cond((k + 1) % S.shepard_every == 0, shepard, lambda r: r, rho)
+            if guards:
+                new, status = _sim._guard(S, params, _sim.FluidState(x0, v0, rho0, on, None, None),
+                                          _sim.FluidState(x, v, rho, on, dv, drho), status, k + 1)
+                x, v, rho, on = new.x, new.v, new.rho, new.active
             p = eos.pressure(rho, params.rho0, params.c0)
-            record = {name: obs(kernel, h, params, x, v, rho, p, ones) for name, obs in S.observers}
-            return (x, v, rho, dv, drho, nbr, k + 1), record
+            record = {name: obs(kernel, h, params, x, v, rho, p, on) for name, obs in S.observers}
+            return (x, v, rho, dv, drho, on, nbr, status, k + 1), record
 
         f = state.fluid
-        start = (f.x, f.v, f.rho, f.dv_dt, f.drho_dt, state.neighbors, state.step)
+        start = (f.x, f.v, f.rho, f.dv_dt, f.drho_dt, f.active, state.neighbors, state.status, state.step)
         end, records = jax.lax.scan(step, start, None, length=n_steps)
         return end[:3], records
 

@@ -290,7 +290,7 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
 def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
             force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
             added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0, extra: ExtraForce | None = None,
-            impedance=None):
+            impedance=None, first_residual=None):
     """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
     damping_coef C),
     applied element by element. Each correction is solved to rtol times the larger of its
@@ -301,7 +301,8 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
     ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
     norm, basis)``. ``extra``: a nonsmooth force already in ``residual``, its tangent added
     to the matrix's at each iterate (and as many iterations as it needs); ``impedance``: an
-    added damping Z's element matrices in the matrix built here."""
+    added damping Z's element matrices in the matrix built here; ``first_residual``: the
+    residual at ``u`` where the caller has it (None: evaluated here)."""
     iterations = options.newton_iterations if extra is None else max(options.newton_iterations,
                                                                        extra.iterations)
 
@@ -319,7 +320,7 @@ def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, 
         matvec, precondition = operator(S, elements, free)
         if extra is not None:
             matvec = _with_tangent(matvec, tangent, free)
-        b = -free * residual(u)
+        b = -free * (residual(u) if first_residual is None or not first else first_residual)
         # The tolerance is set by b, not by what a guess leaves of it: the same accuracy
         # with or without the basis; a b already within it gets no correction.
         reference = jnp.maximum(force_scale, _norm(b))
@@ -407,10 +408,15 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
 
     f_int, m_times, c_times = forces(model, material, Q, elements, lumped, prebuilt)
 
-    def residual(u1):
-        r = m_times(accel(u1)) + f_int(u1) - f_ext
+    def forces_in_play(u1):
+        """The residual's terms at u1 but f_ext: inertia, internal force (and damping)."""
+        out = [m_times(accel(u1)), f_int(u1)]
         if c_times is not None:
-            r = r + c_times(velocity(accel(u1)))
+            out.append(c_times(velocity(accel(u1))))
+        return out
+
+    def residual(u1, terms=None):
+        r = sum(forces_in_play(u1) if terms is None else terms) - f_ext
         if added is not None:
             r = r + elastic.apply_elements(added, elements, accel(u1) - a0)
         if impedance is not None:
@@ -420,15 +426,14 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
         return r
 
     start = free * (pred + beta * dt * dt * a0) + (1 - free) * state.u  # the acceleration a0
-    # the forces in play at the start (the same products as its residual's: computed once)
-    scale = _norm(free * f_ext) + _norm(free * f_int(start)) + _norm(free * m_times(accel(start)))
-    if c_times is not None:
-        scale = scale + _norm(free * c_times(velocity(accel(start))))
+    terms = forces_in_play(start)  # once: the scale of the forces in play and the first residual
+    scale = _norm(free * f_ext) + sum(_norm(free * t) for t in terms)
     basis = state.basis if prebuilt is not None and extra is None else None
     u1, info, res, basis = _newton(model, material, Q, elements, free, start,
                                    residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
                                    pattern, damping_coef=gamma * dt * c,
-                                   dense_max_dofs=options.dense_max_dofs, extra=extra, impedance=impedance)
+                                   dense_max_dofs=options.dense_max_dofs, extra=extra, impedance=impedance,
+                                   first_residual=residual(start, terms))
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis
