@@ -288,8 +288,10 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
     Returns ``(solid state, wall, felt force, record)``."""
     old = _virtual_rows(S, state.wall)
     extra, forces = _interface_force(S, solid, _in_pieces(solid, iface, state.solid), old, state.loads)
+    # the scene's own loads, once for the step and both energies (a cracking solid's follow its cuts)
+    loads = nmm_run.scene_loads(solid, material) if state.solid.fracture is None else None
     new, rec = nmm_run.step(solid, material, state.solid, dt, prebuilt, extra_force=extra,
-                            added=iface.added_mass, impedance=iface.impedance)
+                            added=iface.added_mass, impedance=iface.impedance, loads=loads)
     virtual = coupling.virtual_wall(solid.structure.model, _in_pieces(solid, iface, new), new.solid.u,
                                     new.solid.v, new.solid.a)
     wall = jax.tree.map(lambda a, b: a.at[-S.n_virtual:].set(b), state.wall, virtual)
@@ -305,7 +307,7 @@ def _solid_step(S: Structure, material, solid, iface, state: State, dt, prebuilt
 
     def energy(s):  # a cracking solid's on its own topology (s: the run's state)
         body = solid if s.fracture is None else fracturing.view(solid, s.fracture)
-        return nmm_run.carried_energy(body, material, s.solid, prebuilt, iface.added_mass)
+        return nmm_run.carried_energy(body, material, s.solid, prebuilt, iface.added_mass, loads)
 
     gamma = solid.structure.scheme.gamma
 

@@ -78,13 +78,14 @@ class SolverOptions:
                 and self.recycle >= 0 and self.dense_max_dofs >= 0):
             raise ValueError(f"invalid solver options {self}")
 
-    def dense(self, n_dof):
-        """Whether a dynamic step's system of ``n_dof`` DOFs is factorised."""
-        return 0 < n_dof <= self.dense_max_dofs
-
     def recycles(self, n_dof):
         """Whether a linear run of ``n_dof`` DOFs keeps past corrections (an iterative solve)."""
-        return self.recycle > 0 and not self.dense(n_dof)
+        return self.recycle > 0 and not _factorised(n_dof, self.dense_max_dofs)
+
+
+def _factorised(n_dof, dense_max_dofs):
+    """Whether a dynamic step's system of ``n_dof`` DOFs is factorised (dense Cholesky)."""
+    return 0 < n_dof <= dense_max_dofs
 
 
 class SolidState(NamedTuple):
@@ -204,7 +205,7 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     pair = free[:, :, None] * free[:, None, :]
     blocks = pair * blocks + jax.vmap(jnp.diag)(1 - free)
     coarse = inverse = factor = None
-    if 0 < n_patches * k <= dense_max_dofs:
+    if _factorised(n_patches * k, dense_max_dofs):
         factor = _dense_factor(jax.lax.stop_gradient(elastic.assemble(A, elements, n_patches, k, diagonal)),
                                free.reshape(-1))
         if keep_parts and invert:  # built once a run: a product a step instead of two triangular solves

@@ -306,12 +306,13 @@ def external_force(scene: SolidScene, params, t=0.0, loads: Loads | None = None)
     return f
 
 
-def carried_energy(scene: SolidScene, params, solid: dynamics.SolidState, prebuilt=None, added=None):
-    """T + Pi_int - f_ext . u [J/m] under the scene's own loads, plus 1/2 v M_a v of the
-    fluid mass a coupled step carries with the solid (``added`` its element matrices, or
-    None)."""
+def carried_energy(scene: SolidScene, params, solid: dynamics.SolidState, prebuilt=None, added=None,
+                   loads: Loads | None = None):
+    """T + Pi_int - f_ext . u [J/m] under the scene's own loads (``loads``: its
+    :func:`scene_loads`, None: built here), plus 1/2 v M_a v of the fluid mass a coupled
+    step carries with the solid (``added`` its element matrices, or None)."""
     S = scene.structure
-    e = dynamics.energy(S.model, params, scene.quadrature, solid, external_force(scene, params),
+    e = dynamics.energy(S.model, params, scene.quadrature, solid, external_force(scene, params, loads=loads),
                         _lumped(S, scene, params), scene.elements, prebuilt)
     if added is not None:
         e = e + 0.5 * jnp.sum(solid.v * elastic.apply_elements(added, scene.elements, solid.v))
