@@ -1,6 +1,6 @@
 """What every benchmark records beside its figures, and where it writes them: when and on
-what it ran (:func:`provenance`), and its result files ``benchmarks/results/NAME.json``
-and ``NAME.md`` (:func:`save`)."""
+what it ran (:func:`provenance`), timings side by side (:func:`interleaved`), and its
+result files ``benchmarks/results/NAME.json`` and ``NAME.md`` (:func:`save`)."""
 
 import datetime
 import json
@@ -20,6 +20,16 @@ def provenance() -> dict:
             "machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
                        f"{os.cpu_count()} cpus, {jax.devices()[0].platform}",
             "jax_version": jax.__version__}
+
+
+def interleaved(timers: dict, repeats: int) -> dict:
+    """Each timer's readings, ``repeats`` each, the timers called in turn so that all see
+    the same machine (these VMs are noisy): ``{name: [reading, ...]}``."""
+    readings = {name: [] for name in timers}
+    for _ in range(repeats):
+        for name, timed in timers.items():
+            readings[name].append(timed())
+    return readings
 
 
 def json_lines(command, timeout, env=None):

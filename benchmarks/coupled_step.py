@@ -54,10 +54,8 @@ def main():
     scenes = {"rigid": jaxfsi.scenes.dam_break(dx=0.6 / per_h),
               "coupled": jaxfsi.scenes.dam_break_elastic(dx=0.6 / per_h)}
     runners = {name: _runner(scene, n_steps) for name, scene in scenes.items()}
-    best = {name: float("inf") for name in scenes}
-    for _ in range(repeats):  # alternating, so both see the same machine
-        for name, (timed, _) in runners.items():
-            best[name] = min(best[name], timed())
+    times = _results.interleaved({name: timed for name, (timed, _) in runners.items()}, repeats)
+    best = {name: min(t) for name, t in times.items()}
     rigid_step_s, coupled_step_s = best["rigid"] / n_steps, best["coupled"] / n_steps
     coupled = scenes["coupled"]
     result = {

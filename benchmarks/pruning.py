@@ -41,16 +41,6 @@ def _timer(run, *args):
     return timed
 
 
-def _times(pairs, repeats):
-    """Each pair's timers' times, ``repeats`` each, alternating so all see the same machine."""
-    times = {name: tuple([] for _ in timers) for name, timers in pairs.items()}
-    for _ in range(repeats):
-        for name, timers in pairs.items():
-            for k, timed in enumerate(timers):
-                times[name][k].append(timed())
-    return times
-
-
 def _compared(times, n_steps):
     """``(first's best step [s], second's best step [s], ratio of the bests, median of the
     repeats' ratios)``: the best is the least disturbed; the median says how steady the ratio is."""
@@ -95,13 +85,14 @@ def _against_purpose_built(fluid, solid, label):
 
         by_hand = purpose(scene, n)
         difference = _difference(jax.jit(by_hand)(state)[0], fields(jax.jit(builder)(state)[0]))
-        timers = (_timer(builder, state), _timer(by_hand, state))
-        timers += () if unguarded is None else (_timer(unguarded, state),)
-        times = _times({name: timers}, repeats)[name]
-        b, p, ratio, median = _compared(times, n)
+        timers = {"builder": _timer(builder, state), "by hand": _timer(by_hand, state)}
+        if unguarded is not None:
+            timers["unguarded"] = _timer(unguarded, state)
+        times = _results.interleaved(timers, repeats)
+        b, p, ratio, median = _compared((times["builder"], times["by hand"]), n)
         rows.append({"scene": name, "builder_step_s": b, "purpose_built_step_s": p, "ratio": ratio,
                      "median_ratio": median, "n_steps": n, "repeats": repeats, "max_difference": difference,
-                     "unguarded_step_s": None if unguarded is None else min(times[2]) / n})
+                     "unguarded_step_s": None if unguarded is None else min(times["unguarded"]) / n})
     return rows
 
 
@@ -175,9 +166,11 @@ def main():
                                                                     checkpoint=False)[0], solid0),
                                     _runner(beam_coupled, n_steps)[0]),
     }
+    times = _results.interleaved({(name, k): timed for name, pair in pairs.items()
+                                  for k, timed in enumerate(pair)}, repeats)
     rows = []
-    for name, times in _times(pairs, repeats).items():
-        p, g, ratio, median = _compared(times, n_steps)
+    for name in pairs:
+        p, g, ratio, median = _compared((times[name, 0], times[name, 1]), n_steps)
         rows.append({"scene": name, "pruned_step_s": p, "general_step_s": g, "ratio": 1.0 / ratio,
                      "median_ratio": 1.0 / median})
     # many short alternating runs (the machine's noise is a few %); the solid's steps are 100x cheaper

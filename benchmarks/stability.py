@@ -451,13 +451,13 @@ def remedy_timing(repeats=3, n_steps=400):
     """Each remedy's step time on the aluminium plate (rho_s / rho_f = 2.7, where all of them
     run), measured side by side in this one process (the runs interleaved, the fastest of
     ``repeats`` kept): ``{remedy: step_s}`` and each one's ratio to the default's."""
-    scenes = {name: jaxfsi.scenes.hydrostatic_plate(**{**PLATE, **options})
+    def step_time(scene):
+        s = jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary
+        return s["run_s"] / s["n_steps"]
+
+    timers = {name: (lambda scene=jaxfsi.scenes.hydrostatic_plate(**{**PLATE, **options}): step_time(scene))
               for name, options in REMEDIES.items()}
-    best = {name: math.inf for name in scenes}
-    for _ in range(repeats):
-        for name, scene in scenes.items():
-            s = jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary
-            best[name] = min(best[name], s["run_s"] / s["n_steps"])
+    best = {name: min(t) for name, t in _results.interleaved(timers, repeats).items()}
     return {"scene": "hydrostatic plate, aluminium (E/(rho c0^2) 3.4e4, rho_s/rho_f 2.7), dx 0.1",
             "step_s": best, "ratio": {name: best[name] / best["none"] for name in best}}
 
