@@ -13,30 +13,25 @@ import time
 
 import _results
 
+import jaxfsi
+
 
 def _runner(scene, n_steps):
     """A compiled chunk of ``n_steps`` steps and a function timing one call of it from the
     initial state [s]."""
-    import importlib
-
     import jax
 
-    sim = importlib.import_module("jaxfsi.simulate")
-    dt = jax.numpy.asarray(scene.dt, scene.fluid_x.dtype)
-    solid_args = sim._solid_args(scene, scene.params, dt)
-    state0 = jax.jit(sim.initial_state)(scene, scene.params, solid_args[1])
-    t0 = time.perf_counter()
-    compiled, _ = sim.compiled_chunk(scene.structure, n_steps, scene.fluid_volume, scene.params, state0, dt,
-                                     *solid_args)
-    compile_s = time.perf_counter() - t0
+    from jaxfsi import driver
+
+    run, compile_s, state0 = driver.compiled(scene, scene.params, n_steps)
 
     def timed():
         jax.block_until_ready(state0)
         t0 = time.perf_counter()
-        state, _ = compiled(scene.fluid_volume, scene.params, state0, dt, *solid_args)
+        state, _ = run(state0)
         jax.block_until_ready(state)
         elapsed = time.perf_counter() - t0
-        sim.check_state(scene, state)
+        driver.check(scene, state)
         return elapsed
 
     return timed, compile_s
@@ -49,7 +44,6 @@ def main():
     per_h, n_steps, repeats = (25, 200, 2) if args.quick else (50, 1000, 3)
     import jax
 
-    import jaxfsi
 
     scenes = {"rigid": jaxfsi.scenes.dam_break(dx=0.6 / per_h),
               "coupled": jaxfsi.scenes.dam_break_elastic(dx=0.6 / per_h)}

@@ -30,6 +30,8 @@ from pathlib import Path
 
 import _results
 
+import jaxfsi
+
 
 @dataclass(frozen=True)
 class Ladder:
@@ -117,7 +119,6 @@ def estimate_bytes(n_points, n_dof):
 
 
 def _build(name, ladder, resolution):
-    import jaxfsi
 
     return jaxfsi.scenes.REGISTRY[name](**{ladder.key: resolution, **ladder.options})
 
@@ -133,8 +134,8 @@ def check_memory(plan):
     for name, ladder, rungs, _ in plan:
         coarse = ladder.rungs[0]
         scene = _build(name, ladder, coarse)
-        solid = getattr(scene, "solid", None) or (scene if getattr(scene, "n_fluid", 0) == 0 else None)
-        n_points = getattr(scene, "n_fluid", 0) + getattr(scene, "n_wall", 0)
+        solid = scene.solid
+        n_points = 0 if scene.fluid is None else scene.fluid.structure.n_fluid + scene.fluid.structure.n_wall
         n_dof = solid.cover.n_patches * solid.structure.model.dofs_per_patch if solid is not None else 0
         for r in rungs:
             scale = (coarse / r) ** 2
@@ -171,9 +172,7 @@ def worker(name, precision, rungs):
     import jax
 
     jax.config.update("jax_enable_x64", precision == "float64")
-    import jaxfsi
-    from jaxfsi.simulate import SimulationError
-    from jaxfsi.sph.neighbors import CapacityError
+    from jaxfsi.errors import CapacityError, SimulationError
 
     ladder = LADDERS[name]
     for r in rungs:

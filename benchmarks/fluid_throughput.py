@@ -17,6 +17,8 @@ import sys
 
 import _results
 
+import jaxfsi
+
 
 def measure(precision, cases, n_steps, repeats):
     """Run in a child process: one row per resolution."""
@@ -24,47 +26,39 @@ def measure(precision, cases, n_steps, repeats):
 
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)
-    import importlib
+    import time
 
-    import jaxfsi
+    from jaxfsi import driver
 
-    sim = importlib.import_module("jaxfsi.simulate")
     rows = []
     for per_h, skin in cases:
         scene = jaxfsi.scenes.dam_break(dx=0.6 / per_h, skin=skin)
         chunk = n_steps // 5
-        fn = sim._chunk_fn(scene.structure, chunk)
-        dt = jax.numpy.asarray(scene.dt, scene.fluid_x.dtype)
-        state0 = sim.initial_state(scene, scene.params)
-        import time
-
-        t0 = time.perf_counter()
-        compiled = fn.lower(scene.fluid_volume, scene.params, state0, dt, None, None, None).compile()
-        compile_s = time.perf_counter() - t0
+        run, compile_s, state0 = driver.compiled(scene, scene.params, chunk)
         best = None
         for _ in range(repeats):
-            state = sim.initial_state(scene, scene.params)
+            state = state0
             jax.block_until_ready(state)
             t0 = time.perf_counter()
             for _ in range(5):
-                state, _ = compiled(scene.fluid_volume, scene.params, state, dt, None, None, None)
+                state, _ = run(state)
             jax.block_until_ready(state)
             elapsed = time.perf_counter() - t0
             best = elapsed if best is None else min(best, elapsed)
-        sim.check_state(scene, state)
+        driver.check(scene, state)
         rows.append({
             "case": f"dam-break H/{per_h}" + (", rebuild every step" if skin == 0 else ""),
             "n_particles": scene.n_fluid,
-            "n_wall": scene.n_wall,
+            "n_wall": scene.fluid.structure.n_wall,
             "precision": precision,
             "n_steps": 5 * chunk,
             "run_s": best,
             "compile_s": compile_s,
             "step_ms": 1e3 * best / (5 * chunk),
             "particle_steps_per_s": scene.n_fluid * 5 * chunk / best,
-            "neighbor_builds": int(state.neighbors.n_builds),
-            "max_neighbors": scene.structure.spec.max_neighbors,
-            "kernel": type(scene.structure.kernel).__name__,
+            "neighbor_builds": int(state.fluid.neighbors.n_builds),
+            "max_neighbors": scene.fluid.structure.spec.max_neighbors,
+            "kernel": type(scene.fluid.structure.kernel).__name__,
         })
     return rows
 

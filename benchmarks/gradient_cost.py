@@ -39,11 +39,12 @@ def _column():
 def _scenes():
     """name -> (scene, record(final, records) -> 1-d record)."""
     return {
-        "fluid": (_column(), lambda final, rec: rec["p1"][:, 0]),
+        "fluid": (_column(), lambda final, rec: rec.observers["p1"][:, 0]),
         "solid": (jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True, from_rest=True, periods=20,
-                                           steps_per_period=50), lambda final, rec: rec.probes[:, 0, 1]),
+                                           steps_per_period=50),
+                  lambda final, rec: rec.solid.probes[:, 0, 1]),
         "coupled": (jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland"),
-                    lambda final, rec: rec["solid_probes"][:, 0, 1]),
+                    lambda final, rec: rec.solid.probes[:, 0, 1]),
     }
 
 
@@ -85,7 +86,7 @@ def gradient_growth(lengths):
     plate = jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland")
     cases = {
         "dam break (mean fluid x, c0)": (dam, "c0", lambda f, r: jnp.mean(f.fluid.x[:, 0])),
-        "plate (mid-span deflection, E)": (plate, "solid.E", lambda f, r: r["solid_probes"][-1, 0, 1]),
+        "plate (mid-span deflection, E)": (plate, "solid.E", lambda f, r: r.solid.probes[-1, 0, 1]),
     }
     rows = []
     for label, (scene, name, quantity) in cases.items():

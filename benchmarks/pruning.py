@@ -1,4 +1,4 @@
-"""What a step pays for (issue 7, build 4), timed side by side in one process (alternating
+"""What a step pays for, timed side by side in one process (alternating
 repeats: the best of each, and the median of their ratios). Writes ``benchmarks/results/pruning.{json,md}``:
 
 - ``rows`` (``scene``, ``pruned_step_s``, ``general_step_s``, ``ratio``): each scene's step
@@ -24,6 +24,8 @@ import _results
 import numpy as np
 import purpose_built
 from coupled_step import _runner  # a compiled chunk of fluid/coupled steps and its timer
+
+import jaxfsi
 
 
 def _timer(run, *args):
@@ -62,23 +64,17 @@ def _against_purpose_built(fluid, solid, label):
     one scan of its step, no checkpoints) of each scene against the purpose-built one, from
     the same state; ``fluid``, ``solid``: ``(scene, steps a
     run, repeats)``."""
-    import importlib
-
     import jax
 
-    import jaxfsi
-    from jaxfsi.nmm import run as nmm_run
-
-    sim = importlib.import_module("jaxfsi.simulate")
     fluid_scene, n = fluid[:2]
-    cases = {f"dam break {label} (fluid only)": (*fluid, sim.initial_state, purpose_built.fluid_rollout,
+    cases = {f"dam break {label} (fluid only)": (*fluid, purpose_built.fluid_rollout,
                                                  lambda s: (s.fluid.x, s.fluid.v, s.fluid.rho),
                                                  purpose_built.fluid_rollout(fluid_scene, n, guards=False)),
-             "dynamic cantilever (solid only)": (*solid, nmm_run.initial_state, purpose_built.solid_rollout,
-                                                 lambda s: (s.solid.u, s.solid.v, s.solid.a), None)}
+             "dynamic cantilever (solid only)": (*solid, purpose_built.solid_rollout,
+                                                 lambda s: tuple(s.solid.motion[:3]), None)}
     rows = []
-    for name, (scene, n, repeats, initial_state, purpose, fields, unguarded) in cases.items():
-        state = jax.jit(initial_state)(scene, scene.params)
+    for name, (scene, n, repeats, purpose, fields, unguarded) in cases.items():
+        state = jax.jit(jaxfsi.initial_state)(scene, scene.params)
 
         def builder(s, scene=scene, n=n):
             return jaxfsi.rollout(scene, None, n, s, checkpoint=False)
@@ -98,21 +94,20 @@ def _against_purpose_built(fluid, solid, label):
 
 def _dam_break_with_a_block(dx):
     """The dam break with a 0.2 m NMM block held 1.4 m up (the water never reaches it)."""
-    import jaxfsi
     from jaxfsi.nmm import cover, dynamics, elastic
-    from jaxfsi.nmm import run as nmm_run
+    from jaxfsi.nmm import scene as nmm_scene
 
     plain = jaxfsi.scenes.dam_break(dx=dx)
     x0, y0, size = 2.8, 1.4, 0.2
     mesh = cover.structured_mesh((x0, y0), (x0 + size, y0 + size), 0.1)
     body = cover.build_cover(mesh, jaxfsi.rectangle(x0, y0, x0 + size, y0 + size))
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (x0, y0), (x0 + size, y0))] = True
-    block = nmm_run.make_solid_scene(
+    fixed[nmm_scene.patches_on(body, (x0, y0), (x0 + size, y0))] = True
+    block = jaxfsi.make_solid_scene(
         "block", cover=body, model=elastic.SolidModel(order=0, plane="strain"),
         material=elastic.Material(E=3e10, nu=0.2, rho=2400.0, gravity=(0.0, -9.81)), fixed=fixed,
         scheme=dynamics.dissipative(0.6), dt=plain.dt, t_end=plain.t_end)
-    S = plain.structure
+    S = plain.fluid.structure
     H, L, tank_length, tank_height = 0.6, 1.2, 3.22, 1.8
     ring = np.array([[x0, y0], [x0, y0 + size], [x0 + size, y0 + size], [x0 + size, y0], [x0, y0]])
     return jaxfsi.make_scene(
@@ -128,10 +123,9 @@ def _dam_break_with_a_block(dx):
 
 def _cantilever_in_a_puddle():
     """The dynamic cantilever and the same beam beside a puddle of 4 particles, 1 m above it."""
-    import jaxfsi
 
     beam = jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True)
-    nodes = beam.cover.mesh.nodes
+    nodes = beam.solid.cover.mesh.nodes
     lo, hi = nodes.min(axis=0), nodes.max(axis=0)
     dx = 0.05
     puddle = jaxfsi.rectangle(lo[0], hi[1] + 1.0, lo[0] + 2 * dx, hi[1] + 1.0 + 2 * dx)
@@ -153,12 +147,10 @@ def main():
     import jax
 
     jax.config.update("jax_enable_x64", True)  # the cantilever's first-order covers need it
-    import jaxfsi
-    from jaxfsi.nmm import run as nmm_run
 
     beam, beam_coupled = _cantilever_in_a_puddle()
     dam_break = jaxfsi.scenes.dam_break(dx=0.6 / per_h)
-    solid0 = jax.jit(nmm_run.initial_state)(beam, beam.params)
+    solid0 = jax.jit(jaxfsi.initial_state)(beam, beam.params)
     pairs = {
         f"dam break H/{per_h} (fluid only)": (_runner(dam_break, n_steps)[0],
                                               _runner(_dam_break_with_a_block(0.6 / per_h), n_steps)[0]),

@@ -1,7 +1,7 @@
 """Purpose-built steps: each the physics of one kind of scene written out by hand from
 jaxfsi's building blocks, with nothing that kind of scene does not use. They are the
-"pruned path" that ``benchmarks/pruning.py`` times the general step builder against
-(issue 7: the general path within 5 % of it), and they reproduce the builder's run to
+"pruned path" that ``benchmarks/pruning.py`` times the general step builder against,
+and they reproduce the builder's run to
 round-off (``tests/test_benchmarks.py``), so the two do the same work.
 
 - :func:`fluid_rollout`: weakly compressible SPH between rigid dummy-particle walls (the
@@ -18,31 +18,28 @@ round-off (``tests/test_benchmarks.py``), so the two do the same work.
   impedance, loads that vary in time.
 """
 
-import importlib
-
 import jax
 import jax.numpy as jnp
 
 from jaxfsi.nmm import cg, dynamics, elastic
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import step as nmm_step
 from jaxfsi.sph import eos, fluid, integrators, neighbors, walls
-
-_sim = importlib.import_module("jaxfsi.simulate")  # the module (jaxfsi.simulate is the function)
+from jaxfsi.sph import step as sph_step
 
 
 def fluid_rollout(scene, n_steps, guards=True):
     """``run(state) -> ((x, v, rho), records)``: n_steps of the rigid-wall SPH step from
-    a :func:`jaxfsi.simulate.initial_state`; ``records`` the scene's observers a step.
+    a :func:`jaxfsi.initial_state`; ``records`` the scene's observers a step.
     ``guards``: the exclusion of particles that leave the domain, their density bounds or
     move too far, and the non-finite flags (jaxfsi's, which every fluid run needs; False:
     none, every particle active throughout, a mask the compiler folds away)."""
-    S, params = scene.structure, scene.params
-    if not (isinstance(S.integrator, integrators.Leapfrog) and S.n_wall and not S.n_virtual
+    S, params = scene.fluid.structure, scene.params
+    if not (isinstance(S.integrator, integrators.Leapfrog) and S.n_wall and scene.solid is None
             and not S.walls.surface):
         raise ValueError("the purpose-built fluid step is the dam break's: leapfrog, rigid dummy-particle "
                          "walls")
-    nf, dt, h, kernel = S.n_fluid, jnp.asarray(scene.dt, scene.fluid_x.dtype), S.h, S.kernel
-    m_f = params.rho0 * scene.fluid_volume
+    nf, dt, h, kernel = S.n_fluid, jnp.asarray(scene.dt, scene.fluid.x.dtype), S.h, S.kernel
+    m_f = params.rho0 * scene.fluid.volume
 
     def run(state):
         wall = state.wall
@@ -78,15 +75,16 @@ def fluid_rollout(scene, n_steps, guards=True):
 
                 rho = jax.lax.cond((k + 1) % S.shepard_every == 0, shepard, lambda r: r, rho)
             if guards:
-                new, status = _sim._guard(S, params, _sim.FluidState(x0, v0, rho0, on, None, None),
-                                          _sim.FluidState(x, v, rho, on, dv, drho), status, k + 1)
+                old = sph_step.FluidState(x0, v0, rho0, on, None, None, nbr)
+                new = sph_step.FluidState(x, v, rho, on, dv, drho, nbr)
+                new, status = sph_step.guard(S, params, old, new, status, k + 1)
                 x, v, rho, on = new.x, new.v, new.rho, new.active
             p = eos.pressure(rho, params.rho0, params.c0)
             record = {name: obs(kernel, h, params, x, v, rho, p, on) for name, obs in S.observers}
             return (x, v, rho, dv, drho, on, nbr, status, k + 1), record
 
         f = state.fluid
-        start = (f.x, f.v, f.rho, f.dv_dt, f.drho_dt, f.active, state.neighbors, state.status, state.step)
+        start = (f.x, f.v, f.rho, f.dv_dt, f.drho_dt, f.active, f.neighbors, state.status, state.step)
         end, records = jax.lax.scan(step, start, None, length=n_steps)
         return end[:3], records
 
@@ -95,25 +93,26 @@ def fluid_rollout(scene, n_steps, guards=True):
 
 def solid_rollout(scene, n_steps):
     """``run(state) -> ((u, v, a), (probes, energy, cg info))``: n_steps of the linear
-    Newmark step from a :func:`jaxfsi.nmm.run.initial_state` (its loads and system built
-    once, as a builder's run does)."""
-    S, params = scene.structure, scene.params
-    if not (S.model.kinematics == "linear" and S.scheme is not None and scene.fracture is None
+    Newmark step from a :func:`jaxfsi.initial_state` (its loads and system built once, as
+    a builder's run does)."""
+    solid, params = scene.solid, scene.params
+    S = solid.structure
+    if not (S.model.kinematics == "linear" and S.scheme is not None and solid.fracture is None
             and not S.load_ramp and not S.ground[0] and not S.model.damping):
         raise ValueError("the purpose-built solid step is linear, undamped, dynamic, uncracked, "
                          "under constant loads")
-    dt = jnp.asarray(scene.dt, scene.u0.dtype)
-    beta, gamma, free, elements = S.scheme.beta, S.scheme.gamma, scene.free, scene.elements
+    dt = jnp.asarray(scene.dt, solid.u0.dtype)
+    beta, gamma, free, elements = S.scheme.beta, S.scheme.gamma, solid.free, solid.elements
     c = 1.0 / (beta * dt * dt)
 
     def norm(x):
         return jnp.sqrt(jnp.sum(jax.lax.stop_gradient(x) ** 2))
 
     def run(state):
-        f = nmm_run.external_force(scene, params)
-        system = nmm_run.prebuilt_system(scene, params, dt)
+        f = nmm_step.external_force(solid, params)
+        system = nmm_step.newmark_system(solid, params, dt)
         matvec, precondition = dynamics.operator(system, elements, free)
-        lumped = nmm_run._lumped(S, scene, params)
+        lumped = nmm_step.lumped_mass(solid, params)
 
         def K(u):
             return elastic.apply_elements(system.K, elements, u)
@@ -135,9 +134,9 @@ def solid_rollout(scene, n_steps):
             a1 = free * c * (u1 - pred)
             v1 = free * (v + dt * ((1 - gamma) * a + gamma * a1))
             energy = jnp.sum(0.5 * v1 * M(v1) + (0.5 * K(u1) - f) * u1)
-            return (u1, v1, a1), (elastic.displacement(S.model, scene.probes, u1), energy, info)
+            return (u1, v1, a1), (elastic.displacement(S.model, solid.probes, u1), energy, info)
 
-        s = state.solid
+        s = state.solid.motion
         return jax.lax.scan(step, (s.u, s.v, s.a), None, length=n_steps)
 
     return run

@@ -16,11 +16,12 @@ import warnings
 import _results
 import jax
 
+import jaxfsi
+
 jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from jaxfsi.nmm import run as nmm_run  # noqa: E402
 from jaxfsi.scenes.cantilever import cantilever  # noqa: E402
 
 
@@ -36,7 +37,7 @@ def main():
                 scene = cantilever(E=E, nu=nu, load=E * 1e-8, plane="strain", order=order, mesh_size=0.025)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    s = nmm_run.simulate(scene).summary
+                    s = jaxfsi.simulate(scene).summary
                 m = s["metrics"]
                 rows.append({
                     "E_pa": E, "nu": nu, "cover_order": order, "n_dof": s["n_dof"],

@@ -66,27 +66,28 @@ def best_of(fn, repeats, budget_s=MIN_TIMING_S):
     return best, out
 
 
-def assemble(scene, jax, jnp, np, sp, elastic, nmm_run):
+def assemble(scene, jax, jnp, np, sp, elastic, nmm_step):
     """K_ff (CSC) and f_f of the static system on the free DOFs, the free mask, and the
     time [s] of the element matrices (compiled) plus the sparse assembly."""
-    model = scene.structure.model
-    k, n = model.dofs_per_patch, scene.n_patches
-    n_el = scene.elements.shape[0]
+    solid = scene.solid
+    model = solid.structure.model
+    k, n = model.dofs_per_patch, solid.n_patches
+    n_el = solid.elements.shape[0]
     fn = jax.jit(lambda params, Q, u: elastic.element_matrices(model, params, Q, u, n_el))
-    zero = jnp.zeros_like(scene.u0)
-    jax.block_until_ready(fn(scene.params, scene.quadrature, zero))  # compile
+    zero = jnp.zeros_like(solid.u0)
+    jax.block_until_ready(fn(scene.params, solid.quadrature, zero))  # compile
     t0 = time.perf_counter()
-    A = np.asarray(fn(scene.params, scene.quadrature, zero))  # (ne, 3k, 3k)
-    el = np.asarray(scene.elements)
+    A = np.asarray(fn(scene.params, solid.quadrature, zero))  # (ne, 3k, 3k)
+    el = np.asarray(solid.elements)
     dof = (el[:, :, None] * k + np.arange(k)).reshape(n_el, 3 * k)  # slot j*k + c
     rows = np.repeat(dof, 3 * k, axis=1).ravel()
     cols = np.tile(dof, (1, 3 * k)).ravel()
     K = sp.coo_matrix((A.ravel(), (rows, cols)), shape=(n * k, n * k)).tocsc()
-    free = np.asarray(scene.free).ravel() > 0
+    free = np.asarray(solid.free).ravel() > 0
     K_ff = K[free][:, free].tocsc()
     K_ff.sort_indices()
     assembly_s = time.perf_counter() - t0
-    f = np.asarray(nmm_run.external_force(scene, scene.params)).ravel()
+    f = np.asarray(nmm_step.external_force(solid, scene.params)).ravel()
     return K_ff, f[free], free, assembly_s
 
 
@@ -97,8 +98,11 @@ def measure_case(label, order, length, height, cells, repeats):
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
+    import jaxfsi
+    from jaxfsi import driver
+    from jaxfsi import step as step_mod
     from jaxfsi.nmm import elastic
-    from jaxfsi.nmm import run as nmm_run
+    from jaxfsi.nmm import step as nmm_step
     from jaxfsi.scenes.cantilever import cantilever, timoshenko_tip_deflection
 
     h = height / cells
@@ -107,28 +111,29 @@ def measure_case(label, order, length, height, cells, repeats):
     t0 = time.perf_counter()
     scene = cantilever(length=length, height=height, mesh_size=h, order=order)
     setup_s = time.perf_counter() - t0
-    S = scene.structure
+    solid = scene.solid
+    S = solid.structure
     k = S.model.dofs_per_patch
-    n_patches = scene.cover.n_patches  # S.n_patches counts spare capacity too
+    n_patches = solid.cover.n_patches  # S.n_patches counts spare capacity too
     n_dof = n_patches * k
-    agg = getattr(scene, "aggregates", None)
+    agg = solid.aggregates
     precond = "block Jacobi" if agg is None else f"block Jacobi + coarse ({agg.n_groups} aggregates)"
-    log(f"[{tag}] {n_patches} patches, {n_dof} DOFs, {scene.cover.n_elements} elements, "
+    log(f"[{tag}] {n_patches} patches, {n_dof} DOFs, {solid.cover.n_elements} elements, "
         f"setup {setup_s:.1f} s; static solve")
 
     # Static: compile once, best of `repeats` solves.
     t0 = time.perf_counter()
-    static = jax.jit(nmm_run.static).lower(scene, scene.params).compile()
+    static = jax.jit(nmm_step.static).lower(solid, scene.params).compile()
     static_compile_s = time.perf_counter() - t0
-    static_s, (state, rec) = best_of(lambda: jax.block_until_ready(static(scene, scene.params)),
+    static_s, (state, rec) = best_of(lambda: jax.block_until_ready(static(solid, scene.params)),
                                      repeats)
-    u_cg = np.asarray(state.solid.u).ravel()
+    u_cg = np.asarray(state.motion.u).ravel()
     tip = -float(rec.probes[0, 1])
     tip_ref = timoshenko_tip_deflection(length, height, 2.0e11, 0.3, 1.0e3)
     log(f"[{tag}] static {static_s:.3g} s, {int(rec.info.cg_iterations)} CG iterations; scipy")
 
     # scipy: the same system, assembled from the element matrices, the same clamp.
-    K_ff, f_f, free, assembly_s = assemble(scene, jax, jnp, np, sp, elastic, nmm_run)
+    K_ff, f_f, free, assembly_s = assemble(scene, jax, jnp, np, sp, elastic, nmm_step)
     spsolve_s = rel_diff = sp_residual = None
     spsolve_note = ""
     with warnings.catch_warnings():
@@ -151,33 +156,26 @@ def measure_case(label, order, length, height, cells, repeats):
     t0 = time.perf_counter()
     dyn = cantilever(length=length, height=height, mesh_size=h, order=order, dynamic=True,
                      steps_per_period=100)
-    state0 = jax.block_until_ready(nmm_run.initial_state(dyn, dyn.params))
+    state0 = jax.block_until_ready(jax.jit(jaxfsi.initial_state)(dyn, dyn.params))
     dynamic_setup_s = time.perf_counter() - t0
 
-    def chunk(scene, params, state, prebuilt):
-        # As nmm_run.simulate runs a chunk: the (linear) Newmark system built once a run.
-        dt = jnp.asarray(scene.dt, scene.u0.dtype)
-        return jax.lax.scan(lambda s, _: nmm_run.step(scene, params, s, dt, prebuilt), state, None,
-                            length=CHUNK)
-
-    build = jax.jit(lambda scene, params: nmm_run.prebuilt_system(
-        scene, params, jnp.asarray(scene.dt, scene.u0.dtype)))
-    prebuilt = jax.block_until_ready(build(dyn, dyn.params))  # compile
+    # As simulate runs a chunk: the (linear) Newmark system built once a run (step.init).
+    build = jax.jit(step_mod.init)
+    constants = jax.block_until_ready(build(dyn, dyn.params))  # compile
     system_s, _ = best_of(lambda: jax.block_until_ready(build(dyn, dyn.params)), repeats)
 
-    t0 = time.perf_counter()
-    run_chunk = jax.jit(chunk).lower(dyn, dyn.params, state0, prebuilt).compile()
-    step_compile_s = time.perf_counter() - t0
-    state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state0, prebuilt))  # warm-up
-    times, iters, converged = [], [int(np.max(records.info.cg_iterations))], \
-        [bool(np.all(records.info.converged))]
+    parts = dyn.parts
+    run_chunk, step_compile_s = driver.compiled_chunk(parts, CHUNK, dyn.params, constants, state0)
+    state, records = jax.block_until_ready(run_chunk(parts, dyn.params, constants, state0))  # warm-up
+    times, iters, converged = [], [int(np.max(records.solid.info.cg_iterations))], \
+        [bool(np.all(records.solid.info.converged))]
     while len(times) < repeats or (sum(times) < MIN_TIMING_S and len(times) < 25):
         t0 = time.perf_counter()
-        state, records = jax.block_until_ready(run_chunk(dyn, dyn.params, state, prebuilt))
+        state, records = jax.block_until_ready(run_chunk(parts, dyn.params, constants, state))
         times.append(time.perf_counter() - t0)
-        iters.append(int(np.max(records.info.cg_iterations)))
-        converged.append(bool(np.all(records.info.converged)))
-    finite = bool(np.all(np.isfinite(np.asarray(state.solid.u))))
+        iters.append(int(np.max(records.solid.info.cg_iterations)))
+        converged.append(bool(np.all(records.solid.info.converged)))
+    finite = bool(np.all(np.isfinite(np.asarray(state.solid.motion.u))))
     step_s = min(times) / CHUNK
     log(f"[{tag}] step {step_s:.3g} s, max {max(iters)} CG iterations")
 
@@ -191,8 +189,8 @@ def measure_case(label, order, length, height, cells, repeats):
         "n_dof": n_dof,
         "n_free_dof": int(free.sum()),
         "n_patches": n_patches,
-        "n_elements": scene.cover.n_elements,
-        "precision": "float64" if scene.u0.dtype == jnp.float64 else "float32",
+        "n_elements": solid.cover.n_elements,
+        "precision": "float64" if solid.u0.dtype == jnp.float64 else "float32",
         "preconditioner": precond,
         "cg_rtol": S.options.rtol,
         "setup_s": setup_s,

@@ -47,8 +47,7 @@ import equinox as eqx  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxfsi  # noqa: E402
-from jaxfsi.nmm import run as nmm_run  # noqa: E402
-from jaxfsi.sph.neighbors import CapacityError  # noqa: E402
+from jaxfsi.errors import CapacityError  # noqa: E402
 
 OUTCOMES = ("stable", "stopped", "silent_failure")
 STIFFNESS_RATIOS = (1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3, 1e4, 1e5)
@@ -227,7 +226,7 @@ def _tank(**kw):
 def coincident_case():
     def build():
         scene = _tank()
-        return eqx.tree_at(lambda s: s.fluid_x, scene, scene.fluid_x.at[1].set(scene.fluid_x[0]))
+        return eqx.tree_at(lambda s: s.fluid.x, scene, scene.fluid.x.at[1].set(scene.fluid.x[0]))
 
     return Case("coincident particles", build, fast=True, info={"group": "degenerate"})
 
@@ -235,9 +234,9 @@ def coincident_case():
 def one_cell_case():
     def build():
         scene = _tank()
-        n = scene.fluid_x.shape[0]
+        n = scene.fluid.x.shape[0]
         squeezed = 0.25 + 1e-3 * np.stack([np.arange(n) % 7, np.arange(n) // 7], 1)  # 7 mm x 9 mm
-        return eqx.tree_at(lambda s: s.fluid_x, scene, scene.fluid_x.at[:].set(squeezed))
+        return eqx.tree_at(lambda s: s.fluid.x, scene, scene.fluid.x.at[:].set(squeezed))
 
     return Case("all particles in one cell", build, fast=True, info={"group": "degenerate"})
 
@@ -259,6 +258,7 @@ THIN = {"dx": 0.02, "x": 1.0, "thickness": 0.006, "height": 0.3, "tank": (1.6, 1
 def _thin_plate_scene():
     from jaxfsi.nmm import cover as nmm_cover
     from jaxfsi.nmm import dynamics, elastic
+    from jaxfsi.nmm import scene as nmm_scene
 
     x0, t, top = THIN["x"], THIN["thickness"], THIN["height"]
     (length, height), (width, water), dx = THIN["tank"], THIN["column"], THIN["dx"]
@@ -266,9 +266,9 @@ def _thin_plate_scene():
     body = nmm_cover.build_cover(mesh, jaxfsi.rectangle(x0, 0.0, x0 + t, top))
     model = elastic.SolidModel(order=0, plane="strain")
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (x0, 0.0), (x0 + t, 0.0))] = True
+    fixed[nmm_scene.patches_on(body, (x0, 0.0), (x0 + t, 0.0))] = True
     c0 = 10.0 * math.sqrt(9.81 * water)
-    solid = nmm_run.make_solid_scene(
+    solid = jaxfsi.make_solid_scene(
         "thin-plate", cover=body, model=model, material=elastic.Material(E=2e11, nu=0.3, rho=7850.0),
         fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=1.0)
     # each side its own layers (the plate is thinner than dx); its 6 mm top, shorter than dx, gets none

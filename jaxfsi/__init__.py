@@ -3,29 +3,29 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from . import scenes as scenes
+from .driver import rollout as rollout
+from .driver import simulate as simulate
+from .errors import CapacityError as CapacityError
+from .errors import SimulationError as SimulationError
 from .nmm.elastic import Material as Material
-from .nmm.run import SolidScene as SolidScene
 from .observers import KineticEnergy as KineticEnergy
 from .observers import PressureProbe as PressureProbe
 from .observers import SurgeFront as SurgeFront
 from .params import Params as Params
 from .scene import Scene as Scene
 from .scene import make_scene as make_scene
+from .scene import make_solid_scene as make_solid_scene
 from .scene import rectangle as rectangle
-from .simulate import Result as Result
-from .simulate import SimulationError as SimulationError
-from .simulate import State as State
-from .simulate import initial_state as initial_state
-from .simulate import rollout as rollout
-from .simulate import simulate as simulate
 from .sph.integrators import Leapfrog as Leapfrog
 from .sph.integrators import Symplectic as Symplectic
 from .sph.kernels import CubicSpline as CubicSpline
 from .sph.kernels import ModifiedGaussian as ModifiedGaussian
 from .sph.kernels import WendlandC2 as WendlandC2
-from .sph.neighbors import CapacityError as CapacityError
 from .sph.walls import DummyParticles as DummyParticles
 from .sph.walls import VirtualParticles as VirtualParticles
+from .step import State as State
+from .step import initial_state as initial_state
+from .summary import Result as Result
 
 try:
     __version__ = version("jaxfsi")

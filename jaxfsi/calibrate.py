@@ -41,14 +41,14 @@ def sensor_record(scene, n_steps: int, sensor: Callable, *, record_every: int = 
     """``record(params) -> (values, failed)``: ``sensor(final, records)`` of
     :func:`jaxfsi.rollout` over ``n_steps`` steps, and whether the run blew up (a fluid or
     coupled run's non-finite or runaway status, or a neighbour capacity overflow; a solid
-    run's blow-up shows as a non-finite record). Pure and jit-able."""
-    from .simulate import rollout
+    run's non-finite displacement). Pure and jit-able."""
+    from .driver import rollout
 
     def record(params):
         final, records = rollout(scene, params, n_steps, record_every=record_every, chunk=chunk)
-        failed = jnp.zeros((), bool)
-        if hasattr(final, "status"):
-            failed = (final.status.nonfinite != 0) | (final.neighbors.error != 0)
+        failed = final.status.nonfinite != 0
+        if final.fluid is not None:
+            failed = failed | (final.fluid.neighbors.error != 0)
         return sensor(final, records), failed
 
     return record

@@ -39,32 +39,34 @@ class Case:
 
 
 def _tip(final, records):
-    return records.probes[:, 0, 1]
+    return records.solid.probes[:, 0, 1]
 
 
-def _solid_probe(final, records):
-    return records["solid_probes"][:, 0, :]
+def solid_probe(final, records):
+    """The first solid probe's displacement (n, 2) [m] of a run's records."""
+    return records.solid.probes[:, 0, :]
 
 
 def _midspan(final, records):
-    return records["solid_probes"][:, 0, 1]
+    return records.solid.probes[:, 0, 1]
 
 
 def _p1(final, records):
-    return records["p1"][:, 0]
+    return records.observers["p1"][:, 0]
 
 
 def _gate_scene(dx=0.005):
     return scenes.elastic_gate(dx=dx)
 
 
-def _antoci_record(end):
+def antoci_record(end):
+    """Antoci et al.'s measured gate-tip displacement ``(t [s], (ux, uy) [m])`` up to ``end`` [s]."""
     ref = reference.antoci_gate()
     inside = (ref["t_s"] > 0) & (ref["t_s"] <= end)
     return ref["t_s"][inside], np.stack([ref["ux_m"][inside], ref["uy_m"][inside]], axis=1)
 
 
-def _at_times(sensor, record_times, times):
+def at_times(sensor, record_times, times):
     """``sensor`` interpolated in time (linearly) from the record's times to ``times``."""
     record_times, times = jnp.asarray(record_times), jnp.asarray(times)
 
@@ -86,7 +88,7 @@ CASES = {
         "solid.E", 200, _midspan, description="the plate's mid-span deflection over 200 coupled steps "
                                               "(0.14 s) under 1 m of water"),
     "elastic-gate": Case(
-        "elastic-gate", _gate_scene, "solid.E", 0, _solid_probe, record_every=20,
+        "elastic-gate", _gate_scene, "solid.E", 0, solid_probe, record_every=20,
         description="the gate tip's displacement over its first 0.05 s (dx 5 mm)"),
     "dam-break": Case(
         "dam-break", lambda: scenes.dam_break(H=0.3, L=0.3, tank_length=0.45, tank_height=0.6, dx=0.015,
@@ -94,8 +96,8 @@ CASES = {
         record_every=10, description="the P1 pressure history over 0.5 s of a short dam break: a 0.3 m "
                                      "square column 0.15 m from the wall, H/20"),
     "antoci-gate": Case(
-        "antoci-gate", lambda: _gate_scene(dx=0.0025), "solid.E", 0, _solid_probe, record_every=20,
-        measured=_antoci_record,
+        "antoci-gate", lambda: _gate_scene(dx=0.0025), "solid.E", 0, solid_probe, record_every=20,
+        measured=antoci_record,
         description="the gate tip's displacement at the measured times in [0, 0.045] s (the first "
                     "measured point, 0.043 s, and the start) against Antoci et al.'s measurement (dx "
                     "2.5 mm): past ~0.045 s the run's record is not a smooth function of E (the jet "
@@ -124,7 +126,7 @@ def problem(name: str):
     if case.measured is not None:
         sample_times, target = case.measured(n_steps * scene.dt)
         record_times = scene.dt * every * np.arange(1, n_steps // every + 1)
-        sensor = _at_times(sensor, record_times, sample_times)
+        sensor = at_times(sensor, record_times, sample_times)
     record = sensor_record(scene, n_steps, sensor, record_every=every)
     simulated = jax.jit(lambda p: record(p)[0])
     target = simulated(scene.params) if case.measured is None else jnp.asarray(target, jnp.result_type(float))

@@ -65,12 +65,13 @@ def _write_figures(scene, result, out):
     from . import plot
 
     series = result.summary["series"]
-    if scene.n_fluid == 0:
+    if scene.fluid is None:
         if result.crack_frames:  # the pieces a crack cuts are drawn from its topology's points
             plot.crack_snapshots(scene, result.crack_frames, out / "crack.png")
             plot.crack_history(series["crack_length"], out / "crack_length.png")
             return ["crack.png", "crack_length.png"]
-        plot.deformed_body(scene, result.frames, out / "deformed.png", n=1 if len(result.frames) == 1 else 3)
+        static = scene.solid.structure.scheme is None
+        plot.deformed_body(scene, result.solid_frames, out / "deformed.png", n=1 if static else 3)
         written = ["deformed.png"]
         if "tip" in series and len(series["tip"]["t"]) > 1:
             s = series["tip"]
@@ -84,10 +85,10 @@ def _write_figures(scene, result, out):
     plot.snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
     written = ["snapshots.png"]
     if result.crack_frames:  # the cracking solid with its water (an uncut drawing would hide the crack)
-        plot.crack_snapshots(scene.solid, result.crack_frames, out / "crack.png", fluid_frames=result.frames)
+        plot.crack_snapshots(scene, result.crack_frames, out / "crack.png", fluid_frames=result.frames)
         plot.crack_history(series["crack_length"], out / "crack_length.png")
         written += ["crack.png", "crack_length.png"]
-    elif result.solid_frames:
+    elif scene.solid is not None:
         plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png",
                                time_scale=time_scale)
         written.append("fsi.png")
@@ -136,8 +137,8 @@ def main(argv=None):
     if args.command == "calibrate":
         return _calibrate(args)
     from . import scenes
-    from .simulate import SimulationError, simulate
-    from .sph.neighbors import CapacityError
+    from .driver import simulate
+    from .errors import CapacityError, SimulationError
 
     if args.command == "list":
         for name, function in scenes.REGISTRY.items():
@@ -163,13 +164,13 @@ def main(argv=None):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if scene.n_fluid:
-        print(f"{args.scene}: {scene.n_fluid} fluid and {scene.n_wall} wall particles, "
+    if scene.fluid is not None:
+        print(f"{args.scene}: {scene.n_fluid} fluid and {scene.fluid.structure.n_wall} wall particles, "
               f"dt = {scene.dt:.3g} s", file=sys.stderr)
     else:
         step = f"dt = {scene.dt:.3g} s" if scene.dt else "static"
-        print(f"{args.scene}: {scene.n_patches} physical patches, {scene.cover.n_elements} manifold "
-              f"elements, {step}", file=sys.stderr)
+        print(f"{args.scene}: {scene.solid.n_patches} physical patches, {scene.solid.cover.n_elements} "
+              f"manifold elements, {step}", file=sys.stderr)
     try:
         result = simulate(scene, t_end=args.t_end, progress=not args.no_progress and None)
     except (SimulationError, CapacityError) as err:

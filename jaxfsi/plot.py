@@ -17,8 +17,8 @@ def snapshots(scene, frames, path, n=4, length_scale=1.0, time_scale=None):
     vmax = float(np.percentile(p_all, 99)) if p_all.size else 1.0
     for ax, k in zip(np.atleast_1d(axes), picks):
         t, x, p, active = frames[k]
-        if scene.wall is not None:
-            w = np.asarray(scene.wall.x)
+        if scene.fluid.wall is not None:
+            w = np.asarray(scene.fluid.wall.x)
             ax.scatter(w[:, 0], w[:, 1], s=0.5, c="0.6", marker="s")
         sc = ax.scatter(x[active, 0], x[active, 1], c=p[active], s=1.0, cmap="viridis",
                         vmin=0.0, vmax=vmax)
@@ -84,14 +84,16 @@ class _Body:
 
     def __init__(self, scene):
         from .nmm import elastic
+        from .step import solid_params
 
-        self.scene, cover = scene, scene.cover
+        self.solid, cover = scene.solid, scene.solid.cover
+        self.material = solid_params(scene.parts, scene.params)
         rings = [r[0] for r in cover.element_rings]
         self.counts = [len(r) for r in rings]
         self.vertices = np.concatenate(rings)
         owner = np.repeat(np.arange(cover.n_elements), self.counts)
         self.at_vertices = elastic.points(cover, self.vertices, owner)
-        q = scene.quadrature
+        q = self.solid.quadrature
         self.weight, self.element = np.asarray(q.weight), np.asarray(q.element)
         self.area = np.bincount(self.element, self.weight, cover.n_elements)
         self.size = float(np.max(np.ptp(self.vertices, axis=0)))
@@ -102,8 +104,8 @@ class _Body:
 
         from .nmm import elastic
 
-        S, n = self.scene.structure, self.scene.cover.n_elements
-        sxx = np.asarray(elastic.stress(S.model, self.scene.params, self.scene.quadrature, u)[:, 0, 0])
+        S, n = self.solid.structure, self.solid.cover.n_elements
+        sxx = np.asarray(elastic.stress(S.model, self.material, self.solid.quadrature, u)[:, 0, 0])
         sxx = np.bincount(self.element, self.weight * sxx, n) / self.area
         moved = self.vertices + magnify * np.asarray(elastic.displacement(S.model, self.at_vertices, u))
         polys = np.split(moved, np.cumsum(self.counts)[:-1])
@@ -114,14 +116,15 @@ class _Body:
 
 def deformed_body(scene, frames, path, n=1):
     """The solid's manifold elements, displaced (magnified to 10 % of the body's size)
-    and coloured by sigma_xx, at the last of the ``frames`` (``n`` panels ending there)."""
+    and coloured by sigma_xx, at the last of the solid's ``frames`` (``(t, u, boundary)``;
+    ``n`` panels ending there)."""
     body = _Body(scene)
     picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:] if n > 1 else [len(frames) - 1]
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n + 0.6), constrained_layout=True, squeeze=False)
-    peak = max(float(np.max(np.abs(u))) for _, u in frames) or 1.0
+    peak = max(float(np.max(np.abs(u))) for _, u, _ in frames) or 1.0
     magnify = 0.1 * body.size / peak
     for ax, k in zip(axes[:, 0], picks):
-        t, u = frames[k]
+        t, u, _ = frames[k]
         pc = body.draw(ax, u, magnify)
         ax.autoscale_view()
         ax.set_aspect("equal")
@@ -135,15 +138,15 @@ def deformed_body(scene, frames, path, n=1):
 
 def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
     """Fluid particles coloured by pressure and the NMM solid (true displacements) by
-    sigma_xx, in one picture at ``n`` times; ``solid_frames`` (t, u) beside ``frames``."""
+    sigma_xx, in one picture at ``n`` times; ``solid_frames`` (t, u, boundary) beside ``frames``."""
     from matplotlib.colors import Normalize
 
-    body = _Body(scene.solid)
+    body = _Body(scene)
     picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:]
     fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.6), constrained_layout=True, squeeze=False)
     p_all = np.concatenate([frames[k][2][frames[k][3]] for k in picks])
     vmax = float(np.percentile(p_all, 99)) if p_all.size else 1.0
-    rigid = scene.wall.x[:scene.structure.n_wall - scene.structure.n_virtual]
+    rigid = scene.fluid.wall.x[:scene.fluid.structure.n_wall - scene.interface.n_virtual]
     stress = None
     for ax, k in zip(axes[0], picks):
         t, x, p, active = frames[k]
@@ -170,8 +173,9 @@ def crack_snapshots(scene, crack_frames, path, n=3, fluid_frames=None):
     topology, cracks) on the host; ``fluid_frames``: a coupled run's fluid frames (t, x,
     p, active) taken with them, its particles drawn behind the solid."""
     from .nmm import elastic, topology
+    from .step import solid_params
 
-    S = scene.structure
+    S, material = scene.solid.structure, solid_params(scene.parts, scene.params)
     picks = np.linspace(0, len(crack_frames) - 1, n).round().astype(int)
     width = 3.6 if fluid_frames is None else 5.4
     fig, axes = plt.subplots(1, n, figsize=(width * n, 4.4), constrained_layout=True, squeeze=False)
@@ -182,7 +186,7 @@ def crack_snapshots(scene, crack_frames, path, n=3, fluid_frames=None):
             ax.scatter(x[active, 0], x[active, 1], s=0.5, c="tab:blue", alpha=0.5)
         used = np.asarray(topo.points.weight) > 0
         x = np.asarray(topology.positions(topo, topo.points))[used]
-        sxx = np.asarray(elastic.stress(S.model, scene.params, topo.points, u)[:, 0, 0])[used]
+        sxx = np.asarray(elastic.stress(S.model, material, topo.points, u)[:, 0, 0])[used]
         limit = float(np.percentile(np.abs(sxx), 99)) or 1.0
         sc = ax.scatter(x[:, 0], x[:, 1], c=sxx / 1e6, s=2.0, cmap="coolwarm", vmin=-limit / 1e6,
                         vmax=limit / 1e6)

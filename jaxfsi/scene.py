@@ -1,7 +1,9 @@
-"""Scene: the static structure of a run, its initial state and default parameters.
+"""Scene: the parts of a run (fluid, solid, the interface between them), their initial
+state and the default parameters.
 
-:func:`make_scene` builds one from regions of fluid (polygons) and wall polylines in a
-few lines, checks the input before any compute, and sizes the neighbour search.
+:func:`make_scene` builds a fluid scene (optionally beside a solid) from regions of fluid
+(polygons) and wall polylines in a few lines, checks the input before any compute, and
+sizes the neighbour search; :func:`make_solid_scene` builds a solid alone.
 """
 
 import dataclasses
@@ -16,84 +18,66 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling, geometry
-from .nmm.run import SolidScene
+from .nmm import elastic
+from .nmm import scene as nmm_scene
+from .nmm.cover import Cover
+from .nmm.elastic import Material
+from .nmm.scene import Solid
 from .observers import AbstractObserver
 from .params import Params
 from .sph import neighbors
 from .sph.integrators import AbstractIntegrator, Leapfrog
 from .sph.kernels import AbstractKernel, WendlandC2
+from .sph.step import Fluid, FluidStructure
 from .sph.timestep import stable_dt
-from .sph.walls import AbstractWallModel, VirtualParticles, WallState
+from .sph.walls import AbstractWallModel, VirtualParticles
 
 
-@dataclasses.dataclass(frozen=True)
-class Structure:
-    """Everything about a scene that is fixed at trace time (hashable: the jit key)."""
+class Parts(eqx.Module):
+    """What a step traces: the fluid and the solid (either may be None) and the step dt
+    [s], a constant of the compiled step."""
 
-    kernel: AbstractKernel
-    integrator: AbstractIntegrator
-    walls: AbstractWallModel | None
-    spec: neighbors.NeighborSpec
-    dx: float
-    h: float
-    lower: tuple[float, float]
-    upper: tuple[float, float]
-    n_fluid: int
-    n_wall: int
-    shepard_every: int
-    delta_sph: bool
-    observers: tuple[tuple[str, AbstractObserver], ...]
-    density_bounds: tuple[float, float] = (0.7, 1.3)
-    max_cells_per_step: float = 0.9
-    #: the last ``n_virtual`` wall rows are an NMM solid's virtual particles (coupling)
-    n_virtual: int = 0
-    load_model: str = "pressure"
-    #: the solid's load each step: w times the fluid's new one plus (1 - w) times the last
-    load_relaxation: float = 1.0
-    #: Monaghan's artificial viscosity traced (alpha), or left out of the step
-    artificial_viscosity: bool = True
-    #: the fluid's acoustic impedance on a coupled solid taken implicitly (light structures)
-    interface_impedance: bool = False
-    #: a run that has excluded more than this fraction of its fluid stops (a blow-up)
-    max_excluded_fraction: float = 0.1
+    fluid: Fluid | None
+    solid: Solid | None
+    dt: float = eqx.field(static=True)
+
+    def time_step(self) -> jax.Array:
+        """dt [s] in the parts' precision."""
+        dtype = self.fluid.x.dtype if self.fluid is not None else self.solid.u0.dtype
+        return jnp.asarray(self.dt, dtype)
 
 
 class Scene(eqx.Module):
-    """A built scene. ``structure`` is static; the arrays are the initial state.
-
-    fluid_x (nf, 2) [m], fluid_v (nf, 2) [m/s], fluid_p (nf,) [Pa] the initial pressure
-    (the density follows from it by eq. 7), fluid_volume (nf,) [m^2] (mass = rho0 volume);
-    wall: the boundary particles (rigid walls, then the solid's virtual particles);
-    params: default :class:`Params` (a coupled solid's material in ``params.solid``, which
-    the run uses); solid: the NMM solid and interface: its virtual particles, or None; dt [s] the step and
-    dt_bound [s] the stability bound; t_end [s] the default end time that covers the
-    scene's validation; metrics: ``f(scene, series, final) -> (metrics, series)``.
+    """A built scene: its parts — ``fluid`` (:class:`~jaxfsi.sph.step.Fluid`), ``solid``
+    (:class:`~jaxfsi.nmm.scene.Solid`) and the ``interface`` between them
+    (:class:`~jaxfsi.coupling.Interface`), any of them None — and its defaults:
+    ``params`` (a :class:`Params`, a coupled solid's material in ``params.solid``; a
+    solid alone's :class:`~jaxfsi.nmm.elastic.Material`), dt [s] the step and dt_bound
+    [s] the fluid's stability bound (None without fluid), t_end [s] the end time that
+    covers the scene's validation, ``save_every`` the steps between frames; metrics:
+    ``f(scene, records, final, frames) -> (metrics, series)``.
     """
 
     name: str = eqx.field(static=True)
-    structure: Structure = eqx.field(static=True)
-    fluid_x: jax.Array
-    fluid_v: jax.Array
-    fluid_p: jax.Array
-    fluid_volume: jax.Array
-    wall: WallState | None
-    params: Params
-    solid: SolidScene | None
+    fluid: Fluid | None
+    solid: Solid | None
     interface: coupling.Interface | None
+    params: Params | Material
     dt: float = eqx.field(static=True)
-    dt_bound: float = eqx.field(static=True)
+    dt_bound: float | None = eqx.field(static=True)
     t_end: float = eqx.field(static=True)
     save_every: int = eqx.field(static=True)
     metrics: Callable | None = eqx.field(static=True)
     info: tuple[tuple[str, Any], ...] = eqx.field(static=True)
 
     @property
-    def n_fluid(self) -> int:
-        return self.structure.n_fluid
+    def parts(self) -> Parts:
+        return Parts(self.fluid, self.solid, self.dt)
 
     @property
-    def n_wall(self) -> int:
-        return self.structure.n_wall
+    def n_fluid(self) -> int:
+        """The number of fluid particles (0 without fluid)."""
+        return 0 if self.fluid is None else self.fluid.structure.n_fluid
 
     def get(self, key, default=None):
         """A value of the scene's ``info`` (its geometry, for metrics and plots)."""
@@ -138,7 +122,7 @@ def make_scene(
     skin: float | None = None,
     cell_capacity: int | None = None,
     max_neighbors: int | None = None,
-    solid: SolidScene | None = None,
+    solid: Scene | None = None,
     wetted=(),
     load_model: str = "pressure",
     load_relaxation: float = 1.0,
@@ -167,7 +151,7 @@ def make_scene(
       skin: Verlet-list skin [m] (default a quarter of the kernel support; 0 rebuilds the
         list every step); cell_capacity, max_neighbors: the neighbour search's capacities
         (default: measured on the initial state, times 1.5).
-      solid: an NMM solid (:func:`jaxfsi.nmm.run.make_solid_scene`, dynamic), stepped
+      solid: an NMM solid (a dynamic :func:`make_solid_scene`; its part and material), stepped
         with the fluid's dt; ``wetted``: the polylines of its boundary that the fluid
         touches (fluid on their left), where virtual particles go every dx;
         ``load_model``: how the fluid loads the solid, "pressure" (eq. 10) or "reaction"
@@ -210,8 +194,16 @@ def make_scene(
                          "has none")
     if solid is None and params.solid is not None:
         raise ValueError("params.solid is set but the scene has no solid")
-    if solid is not None and params.solid is None:  # the coupled run's one parameter tree
-        params = params.replace(solid=solid.params)
+    if solid is not None:
+        if not (isinstance(solid, Scene) and solid.solid is not None and solid.fluid is None
+                and solid.solid.structure.scheme is not None):
+            raise TypeError("solid must be a dynamic solid scene (make_solid_scene with a scheme)")
+        clash = {name for name, _ in observers} & set(solid.solid.structure.probe_names)
+        if clash:
+            raise ValueError(f"an observer and a solid probe share the name {sorted(clash)[0]!r}")
+        if params.solid is None:  # the coupled run's one parameter tree
+            params = params.replace(solid=solid.params)
+        solid = solid.solid
     lower = tuple(float(v) for v in lower)
     upper = tuple(float(v) for v in upper)
     if not (upper[0] > lower[0] and upper[1] > lower[1]):
@@ -239,8 +231,6 @@ def make_scene(
     if len(x_f) == 0:
         raise ValueError("the fluid regions hold no particle at this dx")
     if solid is not None:
-        if not isinstance(solid, SolidScene) or solid.structure.scheme is None:
-            raise TypeError("solid must be a dynamic SolidScene (make_solid_scene with a scheme)")
         if not wetted:
             raise ValueError("a coupled solid needs its wetted boundary polylines")
         coupling.check_load_model(load_model, wall_model)
@@ -280,6 +270,8 @@ def make_scene(
     iface = None
     if solid is not None:
         iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
+        iface = dataclasses.replace(iface, load_model=load_model, load_relaxation=float(load_relaxation),
+                                    interface_impedance=bool(interface_impedance))
         _warn_if_wetted_through(iface, dx, r_cut)
         if solid.fracture is not None and crack_faces:
             iface = coupling.with_crack_faces(iface, solid.cover, solid.fracture.topology, dx)
@@ -303,27 +295,22 @@ def make_scene(
                               lower=lower, upper=upper, skin=skin, cell_capacity=cell_capacity,
                               max_neighbors=max_neighbors)
     p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
-    structure = Structure(
+    structure = FluidStructure(
         kernel=kernel, integrator=integrator, walls=wall_model if n_wall else None, spec=spec,
         dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
         shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
-        n_virtual=0 if iface is None else iface.n_virtual, load_model=load_model,
-        load_relaxation=float(load_relaxation), artificial_viscosity=bool(artificial_viscosity),
-        interface_impedance=bool(interface_impedance), max_excluded_fraction=float(max_excluded_fraction),
+        reactions=iface is not None, artificial_viscosity=bool(artificial_viscosity),
+        max_excluded_fraction=float(max_excluded_fraction),
     )
-    if solid is not None:  # stepped with the fluid: one dt, one end time
-        solid = dataclasses.replace(solid, dt=float(dt), t_end=float(t_end))
+    part = Fluid(structure, jnp.asarray(x_f, dtype), jnp.zeros((len(x_f), 2), dtype), jnp.asarray(p0, dtype),
+                 jnp.full((len(x_f),), dx * dx, dtype), wall)
     n_total = max(int(math.ceil(t_end / dt)), 1)
-    save_every = save_every or max(n_total // 40, 1)
     return Scene(
-        name=name, structure=structure, fluid_x=jnp.asarray(x_f, dtype),
-        fluid_v=jnp.zeros((len(x_f), 2), dtype), fluid_p=jnp.asarray(p0, dtype),
-        fluid_volume=jnp.full((len(x_f),), dx * dx, dtype), wall=wall, params=params,
-        solid=solid, interface=iface, dt=float(dt), dt_bound=float(bound), t_end=float(t_end),
-        save_every=int(save_every),
-        metrics=metrics, info=tuple((info or {}).items()),
+        name=name, fluid=part, solid=solid, interface=iface, params=params, dt=float(dt),
+        dt_bound=float(bound), t_end=float(t_end), save_every=int(save_every or max(n_total // 40, 1)),
+        metrics=metrics,
+        info=tuple((info or {}).items()),
     )
-
 
 def _warn_if_wetted_through(iface, dx, r_cut):
     """Warn where two opposite wetted faces of the solid are closer than the kernel support
@@ -336,3 +323,25 @@ def _warn_if_wetted_through(iface, dx, r_cut):
         warnings.warn(f"the solid is {thin:.3g} m thick between two wetted faces: fluid particles on its two "
                       f"sides come within the kernel support ({r_cut:.3g} m) of each other through it; dx <= "
                       f"{thin * dx / (r_cut - dx):.3g} m keeps them apart", stacklevel=3)
+
+
+def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: Material, fixed, loads=(),
+                     probes=(), scheme=None, options=None, dt=None, t_end=None, u0=None, v0=None,
+                     save_every=None, metrics=None, info=None, spare_patches=0, spare_elements=0,
+                     coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64, load_ramp=0.0,
+                     ground=(0.0, 0.0), contact=None) -> Scene:
+    """A scene of a solid alone: its part (:func:`jaxfsi.nmm.scene.solid`, which the other
+    arguments go to) run for ``t_end`` [s] in steps ``dt`` [s] by ``scheme`` (a
+    :class:`~jaxfsi.nmm.dynamics.Newmark`), or one static solve (``scheme`` None)."""
+    if scheme is not None and (dt is None or not dt > 0 or t_end is None or not t_end > 0):
+        raise ValueError(f"a dynamic scene needs positive dt and t_end, got {dt}, {t_end}")
+    part = nmm_scene.solid(cover=cover, model=model, material=material, fixed=fixed, loads=loads,
+                           probes=probes, scheme=scheme, options=options, u0=u0, v0=v0,
+                           spare_patches=spare_patches, spare_elements=spare_elements,
+                           coarse_groups=coarse_groups, cracks=cracks, growth_rule=growth_rule,
+                           crack_capacity=crack_capacity, load_ramp=load_ramp, ground=ground, contact=contact)
+    dt, t_end = (float(dt), float(t_end)) if scheme is not None else (0.0, 0.0)
+    n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
+    return Scene(name=name, fluid=None, solid=part, interface=None, params=material, dt=dt, dt_bound=None,
+                 t_end=t_end, save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
+                 info=tuple((info or {}).items()))

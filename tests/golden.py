@@ -54,7 +54,12 @@ CASES = {
 
 #: (case, part, entry) -> the relative bound (at most 1e-9) an entry is reproduced to where an
 #: operation changed on purpose; every other entry to test_golden.RTOL
-TOLERANCES = {}
+TOLERANCES = {
+    # dt became a constant of every compiled step (coupled runs passed it as an argument): the
+    # cracking solid's Newmark system, rebuilt inside the step, folds 1/(beta dt^2) when compiled;
+    # CG's relative residual, a round-off quantity, moves by 3e-11 of itself (all else bitwise)
+    ("koyna-sph", "records", "cg_residual"): 1e-9,
+}
 
 
 def build(case: str):
@@ -67,17 +72,17 @@ def final_fields(result) -> dict:
     """The final state's arrays by meaning (the map from the state's layout to names)."""
     state = result.final
     fields = {}
-    fluid = getattr(state, "fluid", None)
+    fluid = state.fluid
     if fluid is not None:
         fields.update({"fluid.x": fluid.x, "fluid.v": fluid.v, "fluid.rho": fluid.rho,
                        "fluid.active": fluid.active, "fluid.dv_dt": fluid.dv_dt,
                        "fluid.drho_dt": fluid.drho_dt})
-    if getattr(state, "wall", None) is not None:
+    if state.wall is not None:
         wall = state.wall
         fields.update({"boundary.x": wall.x, "boundary.v": wall.v, "boundary.size": wall.size})
-    solid = state.solid if fluid is not None else state
+    solid = state.solid
     if solid is not None:
-        fields.update({"solid.u": solid.solid.u, "solid.v": solid.solid.v, "solid.a": solid.solid.a})
+        fields.update({"solid.u": solid.motion.u, "solid.v": solid.motion.v, "solid.a": solid.motion.a})
         if solid.fracture is not None:
             fields["crack.tip"] = solid.fracture.cracks.tip
             fields["crack.segments"] = solid.fracture.cracks.segments

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+import jaxfsi
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -84,25 +86,23 @@ def test_purpose_built_steps_reproduce_the_builders_runs():
     import jax
     import numpy as np
 
-    import jaxfsi
-    from jaxfsi.nmm import run as nmm_run
 
     sys.path.insert(0, str(BENCHMARKS))
     import purpose_built
 
-    sim = importlib.import_module("jaxfsi.simulate")
     dam_break = jaxfsi.scenes.dam_break(dx=0.1)
-    state = jax.jit(sim.initial_state)(dam_break, dam_break.params)
+    state = jax.jit(jaxfsi.initial_state)(dam_break, dam_break.params)
     (x, v, rho), records = jax.jit(purpose_built.fluid_rollout(dam_break, 31))(state)
     end, expected = jaxfsi.rollout(dam_break, None, 31, state)
     assert np.abs(x - end.fluid.x).max() < 1e-12 and np.abs(rho - end.fluid.rho).max() < 1e-9 * 1000.0
     assert np.abs(v - end.fluid.v).max() < 1e-10
-    np.testing.assert_allclose(records["p1"], expected["p1"], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(records["p1"], expected.observers["p1"], rtol=1e-9, atol=1e-6)
 
     beam = jaxfsi.scenes.cantilever(mesh_size=0.1, dynamic=True)
-    state = jax.jit(nmm_run.initial_state)(beam, beam.params)
+    state = jax.jit(jaxfsi.initial_state)(beam, beam.params)
     (u, _, _), (probes, energy, _) = jax.jit(purpose_built.solid_rollout(beam, 200))(state)
     end, expected = jaxfsi.rollout(beam, None, 200, state)
-    assert np.abs(u - end.solid.u).max() < 1e-9 * np.abs(end.solid.u).max()
-    np.testing.assert_allclose(probes, expected.probes, rtol=1e-8, atol=1e-9 * np.abs(expected.probes).max())
-    np.testing.assert_allclose(energy, expected.energy, rtol=1e-8)
+    u_end, rec = end.solid.motion.u, expected.solid
+    assert np.abs(u - u_end).max() < 1e-9 * np.abs(u_end).max()
+    np.testing.assert_allclose(probes, rec.probes, rtol=1e-8, atol=1e-9 * np.abs(rec.probes).max())
+    np.testing.assert_allclose(energy, rec.energy, rtol=1e-8)

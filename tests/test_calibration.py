@@ -66,7 +66,7 @@ def test_a_run_that_blows_up_is_an_infinite_loss_not_a_huge_finite_one():
     plate = scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland")
 
     def midspan(final, records):
-        return records["solid_probes"][:, 0, 1]
+        return records.solid.probes[:, 0, 1]
 
     loss = record_loss(plate, 40, midspan, np.full(40, -4e-5))
     assert np.isfinite(float(jax.jit(loss)(plate.params)))
@@ -99,13 +99,16 @@ def test_forward_mode_gradient_is_the_reverse_one():
 def test_a_measured_record_is_matched_at_its_own_times():
     """antoci-gate's loss compares the simulated record, interpolated in time, with the
     measured points inside the fitted window only (no interpolated 'measurement')."""
+    from types import SimpleNamespace
+
     import jax.numpy as jnp
     import numpy as np
 
-    times, values = cases._antoci_record(0.045)
+    times, values = cases.antoci_record(0.045)
     np.testing.assert_allclose(times, [0.043])
     np.testing.assert_allclose(values, [[0.01318, 0.00092]])
     record_times = np.linspace(0.01, 0.05, 5)
-    records = {"solid_probes": jnp.stack([jnp.stack([record_times, 2 * record_times], 1)], axis=1)}
-    at = cases._at_times(cases._solid_probe, record_times, times)
+    probes = jnp.stack([jnp.stack([record_times, 2 * record_times], 1)], axis=1)
+    records = SimpleNamespace(solid=SimpleNamespace(probes=probes))
+    at = cases.at_times(cases.solid_probe, record_times, times)
     np.testing.assert_allclose(np.asarray(at(None, records)), [[0.043, 0.086]], rtol=1e-12)

@@ -12,9 +12,10 @@ import jax
 import numpy as np
 import pytest
 
+import jaxfsi
 from jaxfsi import calibrate
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import scene as nmm_scene
 
 H, JOINT, T0, N_STEPS, DT = 0.2, 0.5, 1.0e6, 45, 1e-3
 
@@ -25,9 +26,9 @@ def scene():
     body = cover.build_cover(mesh, np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
     material = elastic.Material(E=1e9, nu=0.2, rho=1000.0, t0=T0, cohesion=1e9, phi=np.radians(30.0))
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (0, 0), (1, 0))] = True
-    top = nmm_run.edge_load(body, (0, 1), (1, 1), lambda s: np.stack([0 * s, 0.2 * T0 + 0 * s], axis=1))
-    return nmm_run.make_solid_scene(
+    fixed[nmm_scene.patches_on(body, (0, 0), (1, 0))] = True
+    top = nmm_scene.edge_load(body, (0, 1), (1, 1), lambda s: np.stack([0 * s, 0.2 * T0 + 0 * s], axis=1))
+    return jaxfsi.make_solid_scene(
         "joint", cover=body, model=elastic.SolidModel(order=0, plane="stress"), material=material,
         fixed=fixed, loads=[top], scheme=dynamics.dissipative(0.6), dt=DT, t_end=N_STEPS * DT,
         load_ramp=120.0,  # the traction 0.2 t0 (1 + 120 t): t0 at 33 ms, 1.28 t0 at the end (45 ms)
@@ -37,8 +38,8 @@ def scene():
 
 
 def _opening(scene, t0):
-    _, rec = nmm_run.rollout(scene, scene.params.replace(t0=t0), N_STEPS)
-    return rec.crack.opening[:, 0]
+    _, rec = jaxfsi.rollout(scene, scene.params.replace(t0=t0), N_STEPS)
+    return rec.solid.crack.opening[:, 0]
 
 
 _record = jax.jit(_opening)
@@ -56,7 +57,7 @@ def test_joint_opens_once_the_traction_passes_t0(scene):
 
 def test_calibration_fits_t0_to_an_opening_record(scene):
     target = _record(scene, T0)
-    loss = calibrate.record_loss(scene, N_STEPS, lambda final, rec: rec.crack.opening[:, 0], target)
+    loss = calibrate.record_loss(scene, N_STEPS, lambda final, rec: rec.solid.crack.opening[:, 0], target)
     fit = calibrate.calibrate(loss, scene.params, "t0", start={"t0": 0.8 * T0},
                               bounds={"t0": (0.4 * T0, 2.5 * T0)}, max_iterations=3)
     assert fit.history[-1]["loss"] < 1e-3 * fit.history[0]["loss"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jaxfsi
-from jaxfsi.simulate import rollout
+from jaxfsi import rollout
 
 
 def _blob(integrator, delta_sph, shepard_every):
@@ -18,7 +18,7 @@ def _blob(integrator, delta_sph, shepard_every):
         initial_pressure=lambda x: 50.0 * np.sin(40.0 * x[:, 0]) * np.cos(30.0 * x[:, 1]),
     )
     rng = np.random.default_rng(0)
-    v0 = jnp.asarray(0.3 * rng.standard_normal(scene.fluid_v.shape))
+    v0 = jnp.asarray(0.3 * rng.standard_normal(scene.fluid.v.shape))
     return scene, v0
 
 
@@ -27,12 +27,12 @@ def _blob(integrator, delta_sph, shepard_every):
 @pytest.mark.parametrize("delta_sph", [False, True], ids=["plain", "delta"])
 def test_mass_and_momentum_conserved(integrator, delta_sph):
     scene, v0 = _blob(integrator, delta_sph, shepard_every=7)
-    scene = eqx.tree_at(lambda s: s.fluid_v, scene, v0)
+    scene = eqx.tree_at(lambda s: s.fluid.v, scene, v0)
     params = scene.params
     state0 = jaxfsi.initial_state(scene, params)
     final, _ = rollout(scene, params, 120, state0, chunk=12)
     assert bool(jnp.all(final.fluid.active))
-    m = params.rho0 * scene.fluid_volume
+    m = params.rho0 * scene.fluid.volume
     mass0, mass1 = jnp.sum(m[state0.fluid.active]), jnp.sum(m[final.fluid.active])
     assert float(mass1) == float(mass0)  # exactly: fixed masses, nothing excluded
     p0 = jnp.sum(m[:, None] * state0.fluid.v, axis=0)

@@ -11,8 +11,10 @@ import jax
 import numpy as np
 import pytest
 
+import jaxfsi
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm import step as nmm_step
 
 H = 0.1  # element size [m]
 WIDTH, HEIGHT, FACE = 1.0, 0.6, 0.35  # the block: y in [FACE, HEIGHT] (mid-cell: the crack cuts elements)
@@ -33,11 +35,11 @@ def _material(theta):
 
 def _scene(body, theta, u0=None, **extra):
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (0, 0), (WIDTH, 0))] = True
+    fixed[nmm_scene.patches_on(body, (0, 0), (WIDTH, 0))] = True
     if u0 is None:
-        return nmm_run.make_solid_scene("uncut", cover=body, model=MODEL, material=_material(theta),
+        return jaxfsi.make_solid_scene("uncut", cover=body, model=MODEL, material=_material(theta),
                                         fixed=fixed)
-    return nmm_run.make_solid_scene(
+    return jaxfsi.make_solid_scene(
         "incline", cover=body, model=MODEL, material=_material(theta), fixed=fixed, u0=u0,
         probes=[("block", (0.5 * WIDTH, 0.5 * (FACE + HEIGHT)))], scheme=dynamics.dissipative(0.6), dt=DT,
         t_end=N_STEPS * DT, cracks=[np.array([[-0.05, FACE], [WIDTH + 0.05, FACE]])],
@@ -45,19 +47,20 @@ def _scene(body, theta, u0=None, **extra):
         contact=contact.ContactRule(), **extra)
 
 
-_static = jax.jit(nmm_run.static)
-_run = jax.jit(nmm_run.rollout, static_argnames=("n_steps",))
+_static = jax.jit(nmm_step.static)
+_run = jax.jit(jaxfsi.rollout, static_argnames=("n_steps",))
 
 
 def _slide(body, theta_deg):
     """The block's slide along the face (t (n,), x (n,) [m]) and the deepest penetration [m]."""
     theta = np.radians(theta_deg)
     uncut = _scene(body, theta)
-    state, _ = _static(uncut, uncut.params)
-    scene = _scene(body, theta, u0=np.asarray(state.solid.u))
+    state, _ = _static(uncut.solid, uncut.params)
+    scene = _scene(body, theta, u0=np.asarray(state.motion.u))
     _, rec = _run(scene, scene.params, n_steps=N_STEPS)
-    assert np.all(np.isfinite(np.asarray(rec.probes)))
-    return np.asarray(rec.t), np.asarray(rec.probes[:, 0, 0]), float(np.max(rec.crack.penetration))
+    assert np.all(np.isfinite(np.asarray(rec.solid.probes)))
+    solid = rec.solid
+    return np.asarray(rec.t), np.asarray(solid.probes[:, 0, 0]), float(np.max(solid.crack.penetration))
 
 
 def _acceleration(t, x):
@@ -93,8 +96,8 @@ def test_contact_input_is_checked(body):
     with pytest.raises(ValueError, match="points"):
         contact.ContactRule(points=5)
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (0, 0), (WIDTH, 0))] = True
+    fixed[nmm_scene.patches_on(body, (0, 0), (WIDTH, 0))] = True
     with pytest.raises(ValueError, match="crack faces"):
-        nmm_run.make_solid_scene("x", cover=body, model=MODEL, material=_material(0.0), fixed=fixed,
+        jaxfsi.make_solid_scene("x", cover=body, model=MODEL, material=_material(0.0), fixed=fixed,
                                  scheme=dynamics.dissipative(0.6), dt=DT, t_end=DT,
                                  contact=contact.ContactRule())

@@ -10,7 +10,8 @@ import jaxfsi
 from jaxfsi import coupling
 from jaxfsi.nmm import cover as nmm_cover
 from jaxfsi.nmm import dynamics, elastic
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm import step as nmm_step
 from jaxfsi.params import Params
 from jaxfsi.sph import fluid
 from jaxfsi.sph.kernels import ModifiedGaussian
@@ -177,8 +178,8 @@ def test_tank_with_nmm_walls_carries_the_hydrostatic_load(tank):
 
 def _solid(cover, model):
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (0, -0.2), (1, -0.2))] = True
-    return nmm_run.make_solid_scene("block", cover=cover, model=model,
+    fixed[nmm_scene.patches_on(cover, (0, -0.2), (1, -0.2))] = True
+    return jaxfsi.make_solid_scene("block", cover=cover, model=model,
                                     material=elastic.Material(E=1e9, nu=0.3, rho=1000.0), fixed=fixed,
                                     scheme=dynamics.AVERAGE_ACCELERATION, dt=1e-4, t_end=0.01)
 
@@ -243,28 +244,29 @@ def test_a_step_with_the_impedance_solves_its_equation():
     # prebuilt system) or in the step, one Newton iteration meets it (linear elasticity)
     body, model = _block()
     scene = _solid(body, model)
-    params = scene.params
+    solid, params = scene.solid, scene.params
     iface = coupling.interface(body, [np.array([[0.0, 0.0], [1.0, 0.0]])], 0.05)
-    ne = scene.elements.shape[0]
+    ne = solid.elements.shape[0]
     Z = jax.jit(lambda: coupling.impedance(model, iface, 1000.0, 50.0, iface.size, ne))()
-    state = jax.jit(nmm_run.initial_state)(scene, params)
-    v0 = scene.free * jnp.zeros_like(state.solid.v).at[:, 1].set(-0.3)  # moving down, supports at rest
-    state = state._replace(solid=state.solid._replace(v=v0))
-    push = jnp.zeros_like(state.solid.u).at[:, 1].set(-1e4)
     dt = 1e-4
-    M = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 0.0, 1.0)
-    K = elastic.element_matrices(model, params, scene.quadrature, state.solid.u, ne, 1.0, 0.0)
-    step = jax.jit(lambda prebuilt: nmm_run.step(scene, params, state, dt, prebuilt, extra_force=push,
-                                                 impedance=Z)[0])  # compiled: op by op takes 30 s
-    for prebuilt in (jax.jit(nmm_run.prebuilt_system)(scene, params, dt, impedance=Z), None):
-        new = step(prebuilt)
-        s0, s1 = state.solid, new.solid
-        f = nmm_run.external_force(scene, params, dt) + push
-        r = (elastic.apply_elements(M, scene.elements, s1.a) + elastic.apply_elements(K, scene.elements, s1.u)
-             - f + elastic.apply_elements(Z, scene.elements, s1.v - s0.v))
-        damped = elastic.apply_elements(Z, scene.elements, s1.v - s0.v)
-        assert float(jnp.max(jnp.abs(damped * scene.free))) > 1e-3 * float(jnp.max(jnp.abs(push)))
-        assert float(jnp.max(jnp.abs(r * scene.free))) < 1e-8 * float(jnp.max(jnp.abs(push)))
+    state = jax.jit(nmm_step.initial_state)(solid, params, dt)
+    v0 = solid.free * jnp.zeros_like(state.motion.v).at[:, 1].set(-0.3)  # moving down, supports at rest
+    state = state._replace(motion=state.motion._replace(v=v0))
+    push = jnp.zeros_like(state.motion.u).at[:, 1].set(-1e4)
+    M = elastic.element_matrices(model, params, solid.quadrature, state.motion.u, ne, 0.0, 1.0)
+    K = elastic.element_matrices(model, params, solid.quadrature, state.motion.u, ne, 1.0, 0.0)
+    step = jax.jit(lambda constants: nmm_step.step(solid, params, constants, state, dt, dt, extra_force=push,
+                                                   impedance=Z)[0])  # compiled: op by op takes 30 s
+    built = jax.jit(nmm_step.init)(solid, params, dt, impedance=Z)
+    for constants in (built, nmm_step.Constants(None, built.loads)):
+        new = step(constants)
+        s0, s1 = state.motion, new.motion
+        f = nmm_step.external_force(solid, params, dt) + push
+        r = (elastic.apply_elements(M, solid.elements, s1.a) + elastic.apply_elements(K, solid.elements, s1.u)
+             - f + elastic.apply_elements(Z, solid.elements, s1.v - s0.v))
+        damped = elastic.apply_elements(Z, solid.elements, s1.v - s0.v)
+        assert float(jnp.max(jnp.abs(damped * solid.free))) > 1e-3 * float(jnp.max(jnp.abs(push)))
+        assert float(jnp.max(jnp.abs(r * solid.free))) < 1e-8 * float(jnp.max(jnp.abs(push)))
 
 
 def test_bad_coupled_input_is_refused_before_any_compute():
@@ -312,21 +314,22 @@ def test_solid_intrusions_counts_a_particle_under_a_wetted_face_not_one_over_an_
     # a plate 0.1 m thick, its two side faces wetted (virtual particles every 0.05 m), its
     # top not: inside it under a face counts; over the top, past the faces' ends, and in
     # front of a face do not
-    import importlib
     from types import SimpleNamespace
 
-    simulate = importlib.import_module("jaxfsi.simulate")
+    from jaxfsi import summary
+
     dx = 0.05
     y = np.arange(0.5 * dx, 1.0, dx)
     wall_x = np.concatenate([np.stack([0.0 * y, y], 1), np.stack([0.0 * y + 0.1, y], 1)])
     normal = np.concatenate([np.tile([-1.0, 0.0], (len(y), 1)), np.tile([1.0, 0.0], (len(y), 1))])
     boundary = (wall_x, normal, np.zeros(len(wall_x)), np.full(len(wall_x), dx))
-    scene = SimpleNamespace(structure=SimpleNamespace(kernel=SimpleNamespace(support=2.0), h=0.065, dx=dx))
+    structure = SimpleNamespace(kernel=SimpleNamespace(support=2.0), h=0.065, dx=dx)
+    scene = SimpleNamespace(fluid=SimpleNamespace(structure=structure))
 
     def count(*points):
         x = np.array(points, float)
         frames = [(0.0, x, None, np.ones(len(x), bool))]
-        return simulate.solid_intrusions(scene, frames, [(0.0, None, boundary)])
+        return summary.solid_intrusions(scene, frames, [(0.0, None, boundary)])
 
     assert count((0.03, 0.5)) == 1  # inside, under the left face
     assert count((0.05, 1.02), (-0.03, 0.5), (0.13, 0.3)) == 0  # over the top; in front of either face

@@ -14,8 +14,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxfsi
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracture, fracturing, growth, topology
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import scene as nmm_scene
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
 # the tip stress's radii: the check on the mean within 1.5 H; the direction on the mean within
@@ -119,7 +120,7 @@ def _pulls(body, traction=1.0):
         return lambda s: np.stack([0 * s, sign * traction + 0 * s], axis=1)
 
     ends = ((1.0, 1.0), (0.0, -1.0))  # (y, direction of the pull)
-    return [nmm_run.edge_load(body, (0.0, y), (2.0, y), along(sign)) for y, sign in ends]
+    return [nmm_scene.edge_load(body, (0.0, y), (2.0, y), along(sign)) for y, sign in ends]
 
 
 def _notched_plate():
@@ -178,7 +179,7 @@ def _ramped_plate(spec, traction, rate, **options):
                   growth_rule=RULE)
     kwargs.update(options)
     material = kwargs.pop("material", MATERIAL.replace(rho=1000.0))
-    return nmm_run.make_solid_scene(
+    return jaxfsi.make_solid_scene(
         "notched-plate", cover=body, model=MODEL, material=material,
         fixed=np.asarray(spec.free[:body.n_patches]) == 0, loads=_pulls(body, traction), **kwargs)
 
@@ -196,19 +197,19 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     base, t_critical = 0.02 * critical, 0.01
     rate = (critical / base - 1.0) / t_critical
     scene = _ramped_plate(spec, base, rate)
-    run = jax.jit(lambda p: nmm_run.rollout(scene, p, 180))
+    run = jax.jit(lambda p: jaxfsi.rollout(scene, p, 180))
     state, record = run(scene.params)
-    fs = state.fracture
+    fs = state.solid.fracture
     factor = (1.0 + rate * float(fs.first_growth)) * base / critical
     assert 1.0 <= factor <= 1.1  # measured 1.039
-    given, c = int(scene.fracture.cracks.count), fs.cracks
+    given, c = int(scene.solid.fracture.cracks.count), fs.cracks
     grown = np.asarray(c.segments)[given:int(c.count)]
     assert float(c.tip[0, 0]) == pytest.approx(2.0)  # across
     assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # measured 0.83 H
     assert np.all(np.asarray(c.mode)[given:int(c.count)] == fracture.TENSION)
-    assert bool(np.all(np.asarray(record.info.converged))) and not bool(fs.topology.overflow)
-    opening = np.asarray(record.crack.opening[:, 0])
-    first = int(np.argmax(np.asarray(record.crack.events) > 0))
+    assert bool(np.all(np.asarray(record.solid.info.converged))) and not bool(fs.topology.overflow)
+    opening = np.asarray(record.solid.crack.opening[:, 0])
+    first = int(np.argmax(np.asarray(record.solid.crack.events) > 0))
     # parted: measured 10.2 times the opening when the crack first grew
     assert np.all(np.isfinite(opening)) and opening[-1] > 5 * opening[first]
     assert run._cache_size() == 1
@@ -236,7 +237,7 @@ def test_a_notch_in_compression_grows_in_shear_along_the_mohr_coulomb_plane():
             return lambda s: np.stack([0 * s, sign + 0 * s], axis=1)
 
         ends = ((2.0, -1.0), (0.0, 1.0))
-        return [nmm_run.edge_load(body, (0.0, y), (1.0, y), along(sign)) for y, sign in ends]
+        return [nmm_scene.edge_load(body, (0.0, y), (1.0, y), along(sign)) for y, sign in ends]
 
     spec = _specimen(1.0, 2.0, [((1.0, 0.0), (0, 1)), ((1.0, 2.0), (0,))], squeeze)
     plane = 0.25 * math.pi + 0.5 * phi
@@ -284,7 +285,7 @@ def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
         return jax.lax.scan(step, state, None, length=20)[1]
 
     zero = jnp.zeros((P, 2))
-    v, ok = run(dynamics.SolidState(zero, zero, zero))
+    v, ok = run(dynamics.Motion(zero, zero, zero))
     assert bool(np.all(np.asarray(ok)))
     # each element's side of the crack path, by its points' mean position
     Q = topo.points
@@ -312,7 +313,7 @@ def test_bad_cracks_and_capacities_are_refused_before_any_step():
     """A crack outside the body, spare capacity too small for the initial cracks, cracks in
     a static scene or without a strength: a clear error when the scene is built; a run whose
     cracks outgrow the spare capacity stops with a CapacityError naming it."""
-    from jaxfsi.sph.neighbors import CapacityError
+    from jaxfsi.errors import CapacityError
 
     spec = _specimen(2.0, 1.0, [((2.0, 4 * H), (0, 1)), ((2.0, 5 * H), (0,))], _pulls)
     with pytest.raises(ValueError, match="outside the body"):
@@ -329,7 +330,7 @@ def test_bad_cracks_and_capacities_are_refused_before_any_step():
         fracturing.GrowthRule(0.0, 1.0, 1e-9)
     scene = _ramped_plate(spec, 5e6, 0.0, spare_elements=6, t_end=0.002)  # 5 x critical at once
     with pytest.raises(CapacityError, match="spare_elements=6"):
-        nmm_run.simulate(scene, progress=False)
+        jaxfsi.simulate(scene, progress=False)
 
 
 def test_the_gradient_through_a_cracking_run_matches_central_differences():
@@ -348,8 +349,8 @@ def test_the_gradient_through_a_cracking_run_matches_central_differences():
                           contact=contact.ContactRule(fracture_energy=100.0))
 
     def opening(p):
-        _, record = nmm_run.rollout(scene, p, 40)
-        return record.crack.opening[-1, 0], record.crack.events
+        _, record = jaxfsi.rollout(scene, p, 40)
+        return record.solid.crack.opening[-1, 0], record.solid.crack.events
 
     run = jax.jit(opening)
     _, events = run(scene.params)

@@ -128,8 +128,8 @@ def test_a_growth_step_crosses_one_triangle_to_its_far_edge():
 
 
 def test_a_crack_grows_in_its_fixed_capacity_and_reports_an_overflow():
+    from jaxfsi.errors import CapacityError
     from jaxfsi.nmm import crack
-    from jaxfsi.sph.neighbors import CapacityError
 
     cracks = crack.from_polylines([[(0.0, 0.5), (0.25, 0.5)]], capacity=3)
     step = jax.jit(crack.grow)

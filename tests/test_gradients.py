@@ -82,7 +82,7 @@ def column():
     scene = _column()
 
     def p1_integral(params):
-        return jnp.sum(jaxfsi.rollout(scene, params, N_STEPS)[1]["p1"][:, 0]) * scene.dt
+        return jnp.sum(jaxfsi.rollout(scene, params, N_STEPS)[1].observers["p1"][:, 0]) * scene.dt
 
     return scene, Compiled(p1_integral)
 
@@ -124,7 +124,7 @@ def test_cantilever_gradient_matches_central_differences(dynamic):
                                      steps_per_period=50, damping=50.0)
 
     def mean_tip(params):  # [um]
-        return 1e6 * jnp.mean(jaxfsi.rollout(scene, params, N_STEPS)[1].probes[:, 0, 1])
+        return 1e6 * jnp.mean(jaxfsi.rollout(scene, params, N_STEPS)[1].solid.probes[:, 0, 1])
 
     steps = {("E", 0): 1e-4, ("nu", 0): 1e-3}
     if dynamic:
@@ -142,7 +142,7 @@ def test_coupled_plate_gradient_matches_central_differences():
     scene = jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland", rtol=1e-13)
 
     def mean_midspan(params):  # [um]
-        return 1e6 * jnp.mean(jaxfsi.rollout(scene, params, N_STEPS)[1]["solid_probes"][:, 0, 1])
+        return 1e6 * jnp.mean(jaxfsi.rollout(scene, params, N_STEPS)[1].solid.probes[:, 0, 1])
 
     steps = {("solid.E", 0): 1e-5, ("solid.rho", 0): 1e-5, ("rho0", 0): 1e-5, ("c0", 0): 1e-5}
     _checked_gradient(Compiled(mean_midspan), scene.params, steps)

@@ -88,8 +88,8 @@ def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
     import equinox as eqx
 
     scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid")
-    v = scene.fluid_v.at[3, 0].set(float("nan"))
-    scene = eqx.tree_at(lambda s: s.fluid_v, scene, v)
+    v = scene.fluid.v.at[3, 0].set(float("nan"))
+    scene = eqx.tree_at(lambda s: s.fluid.v, scene, v)
     with pytest.raises(jaxfsi.SimulationError, match=r"non-finite position and velocity .* step 1 "):
         jaxfsi.simulate(scene, n_steps=10, progress=False)
 

@@ -7,8 +7,9 @@ import jax
 import numpy as np
 import pytest
 
+import jaxfsi
 from jaxfsi.nmm import elastic, fracture
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import step as nmm_step
 from jaxfsi.scenes.koyna_dam import CONCRETE, NECK, VERTICES, koyna_dam_static
 
 
@@ -20,17 +21,18 @@ def _area(poly):
 def test_hydrostatic_load_leaves_the_neck_in_compression():
     scene = koyna_dam_static(2.0)
     p = scene.params
-    f = np.asarray(nmm_run.external_force(scene, p))  # constant covers: the resultant per axis
+    f = np.asarray(nmm_step.external_force(scene.solid, p))  # constant covers: the resultant per axis
     thrust = 1000.0 * 9.81 * 100.0 ** 2 / 2
     weight = CONCRETE["rho"] * 9.81 * _area(VERTICES)
     assert f[:, 0].sum() == pytest.approx(thrust, rel=1e-12)
     assert f[:, 1].sum() == pytest.approx(-weight, rel=1e-12)
-    state, record = jax.jit(nmm_run.static)(scene, p)
+    state, record = jax.jit(nmm_step.static)(scene.solid, p)
     assert bool(record.info.converged)
-    Q = scene.quadrature
-    stress = elastic.stress(scene.structure.model, p, Q, state.solid.u)
+    solid = scene.solid
+    Q = solid.quadrature
+    stress = elastic.stress(solid.structure.model, p, Q, state.motion.u)
     s1 = np.asarray(fracture.principal(stress)[0])
-    nodes = scene.cover.mesh.nodes[scene.cover.patch_node][np.asarray(Q.patches[:, 0])]
+    nodes = solid.cover.mesh.nodes[solid.cover.patch_node][np.asarray(Q.patches[:, 0])]
     x = np.asarray(Q.rel[:, 0, :]) + nodes
     tip = np.array([scene.get("mesh_size"), NECK])
     near = (np.linalg.norm(x - tip, axis=1) < 5.0) & (np.asarray(Q.weight) > 0)
@@ -43,14 +45,13 @@ def test_the_overloaded_dam_cracks_across_its_neck_toward_the_foundation():
     static equilibrium): the crack grows from the initial crack's tip, runs most of the way
     across the 19.25 m neck and descends toward the foundation (the paper's Fig. 17), all in
     tension, with no NaN and no recompilation; the summary's crack keys are the contract's."""
-    from jaxfsi.nmm import run as nmm_run
     from jaxfsi.scenes.koyna_dam import koyna_dam
 
     scene = koyna_dam(3.0, dt=0.02, t_end=7.0, reservoir="hydrostatic")
-    result = nmm_run.simulate(scene, progress=False)
+    result = jaxfsi.simulate(scene, progress=False)
     m, series = result.summary["metrics"], result.summary["series"]
     assert result.summary["finite"] and m["n_recompiles"] == 0
-    tip0 = np.asarray(scene.fracture.cracks.tip[0])
+    tip0 = np.asarray(scene.solid.fracture.cracks.tip[0])
     x, y = np.asarray(series["crack"]["x"]), np.asarray(series["crack"]["y"])
     assert np.allclose([x[1], y[1]], tip0)  # grown from the initial tip (path: mouth, tip, ...)
     # most of the way to the downstream face at the end's height: measured 20.7 m of 23.2
@@ -75,13 +76,12 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
     (measured: first growth at 0.27 s, 23 events, the end at (24.0, 56.2) m, the downstream
     face there at 27.1 m; without contact: 18 events to (19.3, 56.2) m; the summary states
     the load)."""
-    from jaxfsi.nmm import run as nmm_run
     from jaxfsi.scenes.koyna_dam import koyna_dam
 
     scene = koyna_dam(3.0, load_ramp=0.0, ground_amplitude=0.5 * 9.81, ground_frequency=3.0, t_end=1.0,
                       reservoir="hydrostatic",
                       dt=0.005)
-    result = nmm_run.simulate(scene, progress=False)
+    result = jaxfsi.simulate(scene, progress=False)
     m = result.summary["metrics"]
     assert result.summary["finite"] and m["n_recompiles"] == 0
     assert 0.0 < m["time_first_growth_s"] < 1.0 and m["growth_events"] >= 5
@@ -101,9 +101,8 @@ def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
     growth at a load factor of 2.6 — the reservoir's acoustic oscillation, +-30 % of the
     face load, and the dam's response make it earlier than the hydrostatic scene's
     quasi-static 6.4 —, 15 events to (19.9, 61.2) m). The figures of the CLI are drawn."""
-    from jaxfsi import cli
+    from jaxfsi import cli, simulate
     from jaxfsi.scenes.koyna_dam import koyna_dam
-    from jaxfsi.simulate import simulate
 
     scene = koyna_dam(3.0, dx=3.0, load_ramp=4.0, t_end=1.5, damping=2.0)
     result = simulate(scene, progress=False)
@@ -127,5 +126,5 @@ def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
 
     with pytest.raises(ValueError, match="a hydrostatic wall model.s added mass .* is built on the uncut"):
         make_scene("bad", dx=3.0, fluid=[rectangle(-30.0, 0.0, -3.0, 30.0)], lower=(-40.0, -10.0),
-                   upper=(10.0, 120.0), v_ref=40.0, t_end=0.1, solid=scene.solid,
+                   upper=(10.0, 120.0), v_ref=40.0, t_end=0.1, solid=koyna_dam(3.0, reservoir="hydrostatic"),
                    wetted=[np.array([[0.0, 0.0], [0.0, 103.0]])], wall_model=VirtualParticles())

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from jaxfsi.errors import CapacityError
 from jaxfsi.sph import neighbors
 
 R_CUT = 0.1
@@ -83,7 +84,7 @@ def test_neighbor_overflow_is_reported_with_the_value_to_use():
     spec = _spec(x, ones, ones, max_neighbors=10)
     nl = _build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones))
     assert int(nl.error) & neighbors.NEIGHBOR_OVERFLOW
-    with pytest.raises(neighbors.CapacityError, match=r"max_neighbors=10 is too small: .*49"):
+    with pytest.raises(CapacityError, match=r"max_neighbors=10 is too small: .*49"):
         neighbors.check(spec, nl)
 
 
@@ -96,5 +97,5 @@ def test_cell_overflow_is_reported_with_the_value_to_use():
     crowd[:30] = 0.55 + 0.01 * rng.random((30, 2))
     nl = _build(spec, jnp.asarray(crowd), jnp.asarray(ones), jnp.asarray(ones))
     assert int(nl.error) & neighbors.CELL_OVERFLOW
-    with pytest.raises(neighbors.CapacityError, match=r"cell_capacity=4 is too small"):
+    with pytest.raises(CapacityError, match=r"cell_capacity=4 is too small"):
         neighbors.check(spec, nl)

@@ -8,8 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxfsi
 from jaxfsi.nmm import cg, dynamics, elastic
-from jaxfsi.nmm import run as nmm_run
+from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm import step as nmm_step
 from jaxfsi.scenes._beam import clamped_beam
 from jaxfsi.scenes.cantilever import cantilever, euler_bernoulli_period
 from jaxfsi.scenes.oscillating_plate import oscillating_plate
@@ -34,9 +36,9 @@ def _uniaxial_scene(order, conforming):
     pin = int(np.nonzero(on_axis)[0][0])
     fixed[pin, 1] = True
     s = 1.0e6
-    load = nmm_run.edge_load(c, (1, 0), (1, 0.5), lambda t: np.stack([0 * t + s, 0 * t], 1))
+    load = nmm_scene.edge_load(c, (1, 0), (1, 0.5), lambda t: np.stack([0 * t + s, 0 * t], 1))
     probes = [(f"p{k}", p) for k, p in enumerate(np.random.default_rng(1).uniform((0, 0), (1, 0.5), (20, 2)))]
-    scene = nmm_run.make_solid_scene("uniaxial", cover=c, model=model, material=elastic.Material(
+    scene = jaxfsi.make_solid_scene("uniaxial", cover=c, model=model, material=elastic.Material(
         E=E, nu=NU, rho=1.0), fixed=fixed, loads=[load], probes=probes,
         options=dynamics.SolverOptions(rtol=1e-13))
     x = np.array([p for _, p in probes])
@@ -48,18 +50,19 @@ def _uniaxial_scene(order, conforming):
 @pytest.mark.parametrize("conforming", [True, False])
 def test_patch_test_reproduces_a_linear_field_to_round_off(order, conforming):
     scene, exact = _uniaxial_scene(order, conforming)
-    state, record = jax.jit(nmm_run.static)(scene, scene.params)
+    state, record = jax.jit(nmm_step.static)(scene.solid, scene.params)
     assert bool(record.info.converged)
     err = np.max(np.abs(np.asarray(record.probes) - exact)) / np.max(np.abs(exact))
     assert err < 1e-10
 
 
 def _stiffness(scene):
-    n, k = scene.u0.shape
-    model = scene.structure.model
+    n, k = scene.solid.u0.shape
+    model = scene.solid.structure.model
 
     def f(v):
-        return elastic.internal_force(model, scene.params, scene.quadrature, v.reshape(n, k)).reshape(-1)
+        Q = scene.solid.quadrature
+        return elastic.internal_force(model, scene.params, Q, v.reshape(n, k)).reshape(-1)
 
     return np.asarray(jax.jacfwd(f)(jnp.zeros(n * k)))
 
@@ -74,18 +77,18 @@ def test_stiffness_symmetric_semidefinite_with_exactly_the_rigid_modes(conformin
     assert ev[0] > -1e-13
     assert np.sum(ev < 1e-10) == 3 and ev[3] > 1e-6
     # The rigid modes are in the null space.
-    modes = nmm_run.rigid_modes(scene.cover, scene.structure.model).reshape(3, -1)
+    modes = nmm_scene.rigid_modes(scene.solid.cover, scene.solid.structure.model).reshape(3, -1)
     assert np.abs(K @ modes.T).max() <= 1e-12 * scale
 
 
 def test_first_order_covers_null_space_is_rigid_modes_plus_the_linear_dependence():
     scene, _ = _uniaxial_scene(1, True)
     K = _stiffness(scene)
-    n, k = scene.u0.shape
-    model = scene.structure.model
+    n, k = scene.solid.u0.shape
+    model = scene.solid.structure.model
 
     def m(v):
-        return elastic.mass_times(model, scene.params, scene.quadrature, v.reshape(n, k)).reshape(-1)
+        return elastic.mass_times(model, scene.params, scene.solid.quadrature, v.reshape(n, k)).reshape(-1)
 
     M = np.asarray(jax.jacfwd(m)(jnp.zeros(n * k)))
     null_k = np.sum(np.linalg.eigvalsh(K) < 1e-10 * np.linalg.eigvalsh(K)[-1])
@@ -97,13 +100,13 @@ def test_first_order_covers_null_space_is_rigid_modes_plus_the_linear_dependence
 
 def test_cg_agrees_with_a_dense_solve():
     scene = cantilever(mesh_size=0.05, order=0, rtol=1e-11)
-    state, record = jax.jit(nmm_run.static)(scene, scene.params)
+    state, record = jax.jit(nmm_step.static)(scene.solid, scene.params)
     K = _stiffness(scene)
-    f = np.asarray(nmm_run.external_force(scene, scene.params)).reshape(-1)
-    free = np.asarray(scene.free).reshape(-1) > 0
+    f = np.asarray(nmm_step.external_force(scene.solid, scene.params)).reshape(-1)
+    free = np.asarray(scene.solid.free).reshape(-1) > 0
     u = np.zeros_like(f)
     u[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
-    got = np.asarray(state.solid.u).reshape(-1)
+    got = np.asarray(state.motion.u).reshape(-1)
     assert np.linalg.norm(got - u) <= 1e-8 * np.linalg.norm(u)
     assert bool(record.info.converged) and float(record.info.cg_residual) <= 1e-10
 
@@ -122,7 +125,7 @@ def test_cg_zero_and_tiny_right_hand_sides():
 
 
 def _tip(scene, params):
-    _, record = nmm_run.static(scene, params)
+    _, record = nmm_step.static(scene.solid, params)
     return record.probes[0, 1]
 
 
@@ -146,19 +149,19 @@ def test_gradient_of_a_static_solve_is_implicit_and_matches_finite_differences()
 def test_cantilever_static_against_timoshenko_with_its_convergence_order():
     tips, errors = [], []
     for h in (0.05, 0.025, 0.0125):  # H/2, H/4, H/8, linear covers
-        m = nmm_run.simulate(cantilever(mesh_size=h)).summary["metrics"]
+        m = jaxfsi.simulate(cantilever(mesh_size=h)).summary["metrics"]
         tips.append(m["tip_deflection_m"])
         errors.append(m["tip_deflection_rel_error"])
     # Observed order from successive differences (the 2D clamped beam converges to a value
     # 0.2 % below beam theory, so the error against Timoshenko levels off there).
     order = np.log2((tips[1] - tips[0]) / (tips[2] - tips[1]))
     assert errors[-1] < 0.01 and order >= 1.0
-    nonconforming = nmm_run.simulate(cantilever(mesh_size=0.025, conforming=False)).summary
+    nonconforming = jaxfsi.simulate(cantilever(mesh_size=0.025, conforming=False)).summary
     assert nonconforming["metrics"]["tip_deflection_rel_error"] < 0.02
 
 
 def test_cantilever_period_and_newmark_energy_over_ten_periods():
-    summary = nmm_run.simulate(cantilever(mesh_size=0.05, dynamic=True, steps_per_period=25)).summary
+    summary = jaxfsi.simulate(cantilever(mesh_size=0.05, dynamic=True, steps_per_period=25)).summary
     m = summary["metrics"]
     assert m["period_rel_error"] < 0.03
     assert m["energy_drift_rel"] < 1e-3
@@ -166,14 +169,14 @@ def test_cantilever_period_and_newmark_energy_over_ten_periods():
 
 
 def test_oscillating_plate_period_of_gray_monaghan_swift():
-    m = nmm_run.simulate(oscillating_plate(periods=2, steps_per_period=30)).summary["metrics"]
+    m = jaxfsi.simulate(oscillating_plate(periods=2, steps_per_period=30)).summary["metrics"]
     assert m["period_ref_s"] == pytest.approx(0.254, abs=1e-3)
     assert m["period_rel_error"] < 0.03
 
 
 @pytest.mark.parametrize("young", [1e3, 2e11])
 def test_soft_and_stiff_solids_converge_and_scale_as_one_over_e(young):
-    m = nmm_run.simulate(cantilever(E=young, load=young * 1e-8, mesh_size=0.05)).summary
+    m = jaxfsi.simulate(cantilever(E=young, load=young * 1e-8, mesh_size=0.05)).summary
     assert m["cg_converged"] and m["finite"]
     assert m["metrics"]["tip_deflection_rel_error"] < 0.02
 
@@ -181,7 +184,7 @@ def test_soft_and_stiff_solids_converge_and_scale_as_one_over_e(young):
 def test_nearly_incompressible_plane_strain_reports_its_locking():
     errors = {}
     for order in (0, 1):
-        s = nmm_run.simulate(cantilever(nu=0.499, plane="strain", mesh_size=0.025, order=order)).summary
+        s = jaxfsi.simulate(cantilever(nu=0.499, plane="strain", mesh_size=0.025, order=order)).summary
         assert np.isfinite(s["metrics"]["tip_deflection_m"])
         errors[order] = s["metrics"]["tip_deflection_rel_error"]
     # Constant covers (CST) lock: far stiffer than the beam; linear covers much less so.
@@ -195,8 +198,8 @@ def test_bad_material_and_free_bodies_are_refused():
         elastic.Material(E=0.0, nu=0.3, rho=1000)
     scene = cantilever(mesh_size=0.05)
     with pytest.raises(ValueError, match="free to move"):
-        nmm_run.make_solid_scene("free", cover=scene.cover, model=scene.structure.model,
-                                 material=scene.params, fixed=np.zeros(scene.u0.shape, bool))
+        jaxfsi.make_solid_scene("free", cover=scene.solid.cover, model=scene.solid.structure.model,
+                                 material=scene.params, fixed=np.zeros(scene.solid.u0.shape, bool))
 
 
 def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):
@@ -220,9 +223,10 @@ def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):
 
 def _point_loaded(base, **kw):
     """The cantilever's cover and clamp with a point load at the tip."""
-    return nmm_run.make_solid_scene(
-        "point-loaded", cover=base.cover, model=base.structure.model, material=base.params,
-        fixed=~np.asarray(base.free, bool), loads=[(np.asarray([[1.0, 0.05]]), np.asarray([[0.0, -1e3]]))],
+    return jaxfsi.make_solid_scene(
+        "point-loaded", cover=base.solid.cover, model=base.solid.structure.model, material=base.params,
+        fixed=~np.asarray(base.solid.free, bool),
+        loads=[(np.asarray([[1.0, 0.05]]), np.asarray([[0.0, -1e3]]))],
         probes=[("tip", (1.0, 0.05))], **kw)
 
 
@@ -230,31 +234,32 @@ def test_spare_capacity_is_masked_and_changes_nothing():
     base = cantilever(mesh_size=0.05, order=0)
     spare = _point_loaded(base, spare_patches=7, spare_elements=5)
     plain = _point_loaded(base)
-    s_state, s_rec = jax.jit(nmm_run.static)(spare, spare.params)
-    p_state, p_rec = jax.jit(nmm_run.static)(plain, plain.params)
-    assert s_state.solid.u.shape[0] == p_state.solid.u.shape[0] + 7
+    s_state, s_rec = jax.jit(nmm_step.static)(spare.solid, spare.params)
+    p_state, p_rec = jax.jit(nmm_step.static)(plain.solid, plain.params)
+    assert s_state.motion.u.shape[0] == p_state.motion.u.shape[0] + 7
     np.testing.assert_allclose(np.asarray(s_rec.probes), np.asarray(p_rec.probes), rtol=1e-9)
-    assert np.all(np.asarray(s_state.solid.u)[-7:] == 0)
+    assert np.all(np.asarray(s_state.motion.u)[-7:] == 0)
 
 
 def test_shi_static_mode_marches_to_the_static_solution():
     base = cantilever(mesh_size=0.05, order=0)
     static = _point_loaded(base)
-    _, reference = jax.jit(nmm_run.static)(static, static.params)
+    _, reference = jax.jit(nmm_step.static)(static.solid, static.params)
     scheme = dynamics.Newmark(0.5, 1.0, velocity_factor=0.0)  # Shi's DDA, velocities reset
     dda = _point_loaded(base, scheme=scheme, dt=0.1, t_end=2.0)
-    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 20, chunk=5))(dda, dda.params)
-    tips = np.asarray(records.probes[:, 0, 1])
+    state, records = jax.jit(lambda s, p: jaxfsi.rollout(s, p, 20, chunk=5))(dda, dda.params)
+    tips = np.asarray(records.solid.probes[:, 0, 1])
     assert np.all(np.diff(np.abs(tips)) >= -1e-18)  # monotone approach, no overshoot
     assert tips[-1] == pytest.approx(float(reference.probes[0, 1]), rel=1e-6)
 
 
 def test_stress_recovery_at_a_point_against_beam_theory():
     scene = cantilever(mesh_size=0.0125)
-    state, _ = jax.jit(nmm_run.static)(scene, scene.params)
+    state, _ = jax.jit(nmm_step.static)(scene.solid, scene.params)
     x, y = 0.5, 0.075  # mid-span, a quarter height above the neutral axis
-    sigma = elastic.stress(scene.structure.model, scene.params, elastic.probe(scene.cover, [[x, y]]),
-                           state.solid.u)
+    solid = scene.solid
+    sigma = elastic.stress(solid.structure.model, scene.params, elastic.probe(solid.cover, [[x, y]]),
+                           state.motion.u)
     load, height = 1.0e3, 0.1
     beam = load * (1.0 - x) * (y - height / 2) / (height ** 3 / 12)  # M y / I, tension on top
     assert float(sigma[0, 0, 0]) == pytest.approx(beam, rel=0.02)
@@ -265,8 +270,8 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     from jaxfsi.scenes.csm3_beam import csm3_beam
 
     scene = csm3_beam(t_end=0.6)
-    state, records = jax.jit(lambda s, p: nmm_run.rollout(s, p, 120, chunk=20))(scene, scene.params)
-    t, uy = np.asarray(records.t), np.asarray(records.probes[:, 0, 1])
+    state, records = jax.jit(lambda s, p: jaxfsi.rollout(s, p, 120, chunk=20))(scene, scene.params)
+    t, uy = np.asarray(records.t), np.asarray(records.solid.probes[:, 0, 1])
     ref = reference.turek_hron_csm3()
     window = ref["t_s"] <= 0.6
     r_t, r_uy = ref["t_s"][window], ref["uy_m"][window]
@@ -274,23 +279,25 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     # all (the tip drops 0.13 m on a 0.35 m beam).
     assert uy.min() == pytest.approx(r_uy.min(), rel=0.05)
     assert t[np.argmin(uy)] == pytest.approx(r_t[np.argmin(r_uy)], rel=0.05)
-    assert float(np.max(records.info.newton_residual)) < 1e-6
+    assert float(np.max(records.solid.info.newton_residual)) < 1e-6
     # its summary over a run shorter than the benchmark's window: the run's second half
     from jaxfsi.scenes.csm3_beam import _metrics
 
-    out, _ = _metrics(10.0)(scene, {"t": t, "tip": np.asarray(records.probes[:, 0]),
-                                    "newton_residual": np.asarray(records.info.newton_residual)}, state, [])
+    solid = records.solid
+    out, _ = _metrics(10.0)(scene, {"t": t, "tip": np.asarray(solid.probes[:, 0]),
+                                    "newton_residual": np.asarray(solid.info.newton_residual)}, state, [])
     assert out["window_s"] == pytest.approx([0.5 * t[-1], t[-1]]) and np.isfinite(out["tip_uy_mean_m"])
 
 
 def _two_level_condition_number(scene):
     """kappa of the two-level preconditioned stiffness on the free DOFs (dense, small)."""
-    m = scene.structure.model
-    S = dynamics.system(m, scene.params, scene.quadrature, scene.elements, scene.free, scene.u0, 0.0,
-                        None, scene.aggregates)
-    matvec, precondition = dynamics.operator(S, scene.elements, scene.free)
-    n, k = scene.u0.shape
-    free = np.asarray(scene.free).reshape(-1) > 0
+    solid = scene.solid
+    m = solid.structure.model
+    S = dynamics.system(m, scene.params, solid.quadrature, solid.elements, solid.free, solid.u0, 0.0,
+                        None, solid.aggregates)
+    matvec, precondition = dynamics.operator(S, scene.solid.elements, scene.solid.free)
+    n, k = scene.solid.u0.shape
+    free = np.asarray(scene.solid.free).reshape(-1) > 0
 
     def dense(fn):
         columns = jax.vmap(lambda e: fn(e.reshape(n, k)).reshape(-1))(jnp.eye(n * k))
@@ -309,8 +316,8 @@ def test_linear_cover_coarse_space_needs_its_linear_gradient_modes():
     # interpolation error of a quadratic: near-null. The coarse space carries these modes.
     scene = cantilever(mesh_size=0.05, order=1)
     full = _two_level_condition_number(scene)
-    agg = scene.aggregates
-    without = eqx.tree_at(lambda s: s.aggregates, scene,
+    agg = scene.solid.aggregates
+    without = eqx.tree_at(lambda s: s.solid.aggregates, scene,
                           eqx.tree_at(lambda a: a.modes, agg, agg.modes[:, :, :7]))
     assert full < 100 and _two_level_condition_number(without) > 1e3
 
@@ -320,16 +327,16 @@ def test_element_matrix_forces_equal_the_quadrature_forces(order):
     import dataclasses
 
     scene = cantilever(mesh_size=0.05, order=order)
-    m = dataclasses.replace(scene.structure.model, damping=True)
-    p, Q, el = scene.params.replace(damping=3.0), scene.quadrature, scene.elements
-    u, v = jax.random.normal(jax.random.key(0), (2,) + scene.u0.shape) * 1e-4
-    f = nmm_run.external_force(scene, p)
+    m = dataclasses.replace(scene.solid.structure.model, damping=True)
+    p, Q, el = scene.params.replace(damping=3.0), scene.solid.quadrature, scene.solid.elements
+    u, v = jax.random.normal(jax.random.key(0), (2,) + scene.solid.u0.shape) * 1e-4
+    f = nmm_step.external_force(scene.solid, p)
 
     @jax.jit
     def both(u, v):
-        S = dynamics.system(m, p, Q, el, scene.free, scene.u0, 1e6, keep_parts=True)
+        S = dynamics.system(m, p, Q, el, scene.solid.free, scene.solid.u0, 1e6, keep_parts=True)
         f_int, m_times, c_times = dynamics.forces(m, p, Q, el, None, S)
-        state = dynamics.SolidState(u, v, jnp.zeros_like(u))
+        state = dynamics.Motion(u, v, jnp.zeros_like(u))
         return ((f_int(u), m_times(v), c_times(v), dynamics.energy(m, p, Q, state, f, None, el, S)),
                 (elastic.internal_force(m, p, Q, u), elastic.mass_times(m, p, Q, v),
                  3.0 * elastic.mass_times(m, p, Q, v), dynamics.energy(m, p, Q, state, f)))
@@ -342,15 +349,17 @@ def test_element_matrix_forces_equal_the_quadrature_forces(order):
 def _guessing(scene, recycle, dense_max_dofs=0):
     import dataclasses
 
-    options = dataclasses.replace(scene.structure.options, recycle=recycle, dense_max_dofs=dense_max_dofs)
-    return dataclasses.replace(scene, structure=dataclasses.replace(scene.structure, options=options))
+    S = scene.solid.structure
+    options = dataclasses.replace(S.options, recycle=recycle, dense_max_dofs=dense_max_dofs)
+    solid = dataclasses.replace(scene.solid, structure=dataclasses.replace(S, options=options))
+    return dataclasses.replace(scene, solid=solid)
 
 
 def _final_tip(scene):
     def run(E_value):
         params = eqx.tree_at(lambda m: m.E, scene.params, jnp.atleast_1d(E_value))
-        _, rec = nmm_run.rollout(scene, params, 50, chunk=10)
-        return rec.probes[-1, 0, 1], rec
+        _, rec = jaxfsi.rollout(scene, params, 50, chunk=10)
+        return rec.solid.probes[-1, 0, 1], rec.solid
 
     return run
 
@@ -387,21 +396,23 @@ def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_ener
     runs = {}
     for damping in (None, rate):
         scene = cantilever(mesh_size=0.05, dynamic=True, steps_per_period=50, periods=3, damping=damping)
-        p = scene.params
-        prebuilt = jax.jit(nmm_run.prebuilt_system)(scene, p, scene.dt)
-        _, _, c_times = dynamics.forces(scene.structure.model, p, scene.quadrature, scene.elements, None,
-                                        prebuilt)
+        p, solid, dt = scene.params, scene.solid, jnp.asarray(scene.dt)
+        model = solid.structure.model
+        constants = jax.jit(nmm_step.init)(solid, p, dt)
+        _, _, c_times = dynamics.forces(model, p, solid.quadrature, solid.elements, None, constants.system)
 
-        def body(state, _, scene=scene, p=p, prebuilt=prebuilt, c_times=c_times):
-            new, rec = nmm_run.step(scene, p, state, scene.dt, prebuilt)
-            old, now = state.solid, new.solid
+        def body(carry, _, solid=solid, p=p, dt=dt, constants=constants, c_times=c_times):
+            state, t = carry
+            new, rec = nmm_step.step(solid, p, constants, state, t + dt, dt)
+            old, now = state.motion, new.motion
             lost = 0.0 if c_times is None else jnp.sum((now.u - old.u) * c_times(0.5 * (old.v + now.v)))
-            return new, (rec.probes[0, 1], rec.energy, lost)
+            return (new, t + dt), (rec.probes[0, 1], rec.energy, lost)
 
-        state = jax.jit(nmm_run.initial_state)(scene, p)
-        zero = jnp.zeros_like(scene.u0)
-        e0 = dynamics.energy(scene.structure.model, p, scene.quadrature, state.solid, zero)
-        runs[damping] = (e0, *jax.jit(lambda s, body=body: jax.lax.scan(body, s, None, 150)[1])(state))
+        state = jax.jit(nmm_step.initial_state)(solid, p, dt)
+        zero = jnp.zeros_like(solid.u0)
+        e0 = dynamics.energy(model, p, solid.quadrature, state.motion, zero)
+        run = jax.jit(lambda s, body=body, dt=dt: jax.lax.scan(body, (s, 0 * dt), None, 150)[1])
+        runs[damping] = (e0, *run(state))
     _, free_tip, _, _ = runs[None]
     e0, tip, energy, lost = runs[rate]
     t = period / 50 * np.arange(1, 151)

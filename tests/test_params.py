@@ -72,8 +72,8 @@ def test_sensors_outside_the_domain_or_the_body_are_refused():
         _column(observers=[("p", jaxfsi.PressureProbe(((2.0, 0.05),)))])
     beam = jaxfsi.scenes.cantilever(mesh_size=0.05)
     with pytest.raises(ValueError, match="outside the body"):
-        jaxfsi.nmm.run.make_solid_scene("beam", cover=beam.cover, model=beam.structure.model,
-                                        material=beam.params, fixed=~np.asarray(beam.free, bool),
+        jaxfsi.make_solid_scene("beam", cover=beam.solid.cover, model=beam.solid.structure.model,
+                                        material=beam.params, fixed=~np.asarray(beam.solid.free, bool),
                                         probes=[("off", (0.5, 0.3))])
 
 
@@ -82,15 +82,15 @@ def test_gradients_stay_finite_at_the_switching_points_and_unused_parameters_get
     on a cell boundary: the run's gradient w.r.t. every leaf is finite; delta, which a run
     without delta-SPH does not use, gets an exact (documented) zero."""
     scene = _column(delta_sph=False)
-    S = scene.structure
-    x = np.asarray(scene.fluid_x).copy()
+    S = scene.fluid.structure
+    x = np.asarray(scene.fluid.x).copy()
     x[1] = x[0]  # coincident
     r_cut = S.kernel.support * S.h
     x[11] = x[10] + np.array([r_cut, 0.0])  # exactly at the cut-off
     cell, lower = S.spec.cell_size, np.asarray(S.spec.lower)
     x[20] = lower + cell * np.ceil((x[20] - lower) / cell)  # on a cell corner
-    moved = eqx.tree_at(lambda s: s.fluid_x, scene, jnp.asarray(x, scene.fluid_x.dtype))
-    grad = jax.jit(jax.grad(lambda p: jnp.sum(jaxfsi.rollout(moved, p, 10)[1]["p1"])))(moved.params)
+    moved = eqx.tree_at(lambda s: s.fluid.x, scene, jnp.asarray(x, scene.fluid.x.dtype))
+    grad = jax.jit(jax.grad(lambda p: jnp.sum(jaxfsi.rollout(moved, p, 10)[1].observers["p1"])))(moved.params)
     assert all(np.all(np.isfinite(np.asarray(g))) for g in jax.tree.leaves(grad))
     assert float(grad.c0) != 0.0
     assert float(grad.delta) == 0.0
@@ -98,7 +98,7 @@ def test_gradients_stay_finite_at_the_switching_points_and_unused_parameters_get
 
 def test_a_static_solve_with_a_zero_load_has_a_finite_zero_gradient():
     beam = jaxfsi.scenes.cantilever(mesh_size=0.05, load=0.0)
-    grad = jax.jit(jax.grad(lambda p: jaxfsi.rollout(beam, p, 1)[1].probes[0, 0, 1]))(beam.params)
+    grad = jax.jit(jax.grad(lambda p: jaxfsi.rollout(beam, p, 1)[1].solid.probes[0, 0, 1]))(beam.params)
     assert np.all(np.isfinite(np.asarray(grad.E))) and float(grad.E[0]) == 0.0
 
 
@@ -126,7 +126,7 @@ def test_vmap_over_parameters_is_the_runs_one_by_one():
     c0 = jnp.asarray([12.0, 18.0])
 
     def p1(c):
-        return jaxfsi.rollout(scene, scene.params.replace(c0=c), 10)[1]["p1"]
+        return jaxfsi.rollout(scene, scene.params.replace(c0=c), 10)[1].observers["p1"]
 
     batched = jax.jit(jax.vmap(p1))(c0)
     for k in range(2):

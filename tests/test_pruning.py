@@ -1,4 +1,4 @@
-"""A step carries only the physics its scene uses (issue 7, build 4): the jaxpr of one
+"""A step carries only the physics its scene uses: the jaxpr of one
 step, walked into every sub-jaxpr (conds, loops, nested jits), holds no trace of what the
 scene leaves out. The parts are found by their primitives (the CG solve is a ``while``
 loop, the cell list a ``sort``) and by the named scopes the modules open (``nmm``,
@@ -8,18 +8,15 @@ each absence is checked beside a scene where the part is present, so the check c
 """
 
 import collections
-import importlib
 
 import jax
 import jax.extend
-import jax.numpy as jnp
 import numpy as np
 
 import jaxfsi
+from jaxfsi import step as step_mod
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
-from jaxfsi.nmm import run as nmm_run
-
-simulate = importlib.import_module("jaxfsi.simulate")
+from jaxfsi.nmm import scene as nmm_scene
 
 
 def _contents(closed):
@@ -41,23 +38,12 @@ def _contents(closed):
     return primitives, scopes
 
 
-def _coupled_step(scene):
-    params, dt = scene.params, jnp.asarray(scene.dt)
-    solid, iface, prebuilt = simulate._solid_args(scene, params, dt)
-    state = jax.jit(simulate.initial_state)(scene, params, iface)
-
-    def step(s):
-        return simulate.step(scene.structure, scene.fluid_volume, params, s, dt, solid, iface, prebuilt)
-
-    return _contents(jax.make_jaxpr(step)(state))
-
-
-def _solid_step(scene):
-    params, dt = scene.params, jnp.asarray(scene.dt)
-    start = jax.jit(lambda: (nmm_run.initial_state(scene, params), nmm_run._run_constants(scene, params)))
-    state, (prebuilt, loads) = start()
-    return _contents(jax.make_jaxpr(lambda s: nmm_run.step(scene, params, s, dt, prebuilt,
-                                                           loads=loads))(state))
+def _step(scene):
+    """What one composed step of ``scene`` holds (:func:`_contents`)."""
+    params = scene.params
+    constants = jax.jit(step_mod.init)(scene, params)
+    state = jax.jit(step_mod.initial_state)(scene, params, constants)
+    return _contents(jax.make_jaxpr(lambda s: step_mod.step(scene.parts, params, constants, s))(state))
 
 
 def _cracked_block():
@@ -65,10 +51,10 @@ def _cracked_block():
     mesh = cover.structured_mesh((0.0, 0.0), (1.0, 0.6), 0.1)
     body = cover.build_cover(mesh, jaxfsi.rectangle(0.0, 0.0, 1.0, 0.6))
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (0, 0), (1, 0))] = True
+    fixed[nmm_scene.patches_on(body, (0, 0), (1, 0))] = True
     material = elastic.Material(E=1e10, nu=0.25, rho=2000.0, gravity=(0.0, -9.81), t0=1e6, cohesion=1e6,
                                 phi=0.5)
-    return nmm_run.make_solid_scene(
+    return jaxfsi.make_solid_scene(
         "block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
         fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-3, t_end=0.01,
         cracks=[np.array([[-0.05, 0.35], [0.5, 0.35]])], growth_rule=fracturing.GrowthRule(0.15, 0.4, 1e-9),
@@ -76,25 +62,25 @@ def _cracked_block():
 
 
 def test_a_fluid_only_step_has_no_solver_loop_and_no_solid():
-    primitives, scopes = _coupled_step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid"))
+    primitives, scopes = _step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid"))
     assert primitives["sort"] >= 1 and "neighbors" in scopes  # the cell list is there
     assert primitives["while"] == 0 and primitives["custom_linear_solve"] == 0  # no CG
     assert not {"nmm", "fracture", "contact", "crack_faces"} & scopes
 
 
 def test_a_solid_only_step_has_no_neighbour_search():
-    primitives, scopes = _solid_step(jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True))
+    primitives, scopes = _step(jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True))
     assert primitives["while"] >= 1 and "nmm" in scopes  # the CG solve is there
     assert primitives["sort"] == 0 and "neighbors" not in scopes
     assert not {"fracture", "contact"} & scopes
 
 
 def test_a_step_without_cracks_has_no_fracture_contact_or_crack_faces():
-    _, plain = _coupled_step(jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland"))
+    _, plain = _step(jaxfsi.scenes.hydrostatic_plate(dx=0.1, water=1.0, kernel="wendland"))
     assert "nmm" in plain and not {"fracture", "contact", "crack_faces"} & plain
-    _, cracking = _solid_step(_cracked_block())
+    _, cracking = _step(_cracked_block())
     assert {"fracture", "contact"} <= cracking
-    _, block = _coupled_step(jaxfsi.scenes.hanging_block(t_end=0.01))
+    _, block = _step(jaxfsi.scenes.hanging_block(t_end=0.01))
     assert {"fracture", "crack_faces"} <= block and "contact" not in block  # its faces only part
 
 
@@ -108,7 +94,7 @@ def _column(**switches):
 
 def test_switched_off_fluid_terms_leave_no_trace():
     terms = {"delta_sph", "shepard", "artificial_viscosity"}
-    _, on = _coupled_step(_column(delta_sph=True, shepard_every=30, artificial_viscosity=True))
+    _, on = _step(_column(delta_sph=True, shepard_every=30, artificial_viscosity=True))
     assert terms <= on
-    _, off = _coupled_step(_column(delta_sph=False, shepard_every=0, artificial_viscosity=False))
+    _, off = _step(_column(delta_sph=False, shepard_every=0, artificial_viscosity=False))
     assert not terms & off

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..sph.neighbors import CapacityError
+from ..errors import CapacityError
 from .fracture import SHEAR, TENSION
 
 #: the mode of a segment the scene gave (not grown)

@@ -88,7 +88,7 @@ def _factorised(n_dof, dense_max_dofs):
     return 0 < n_dof <= dense_max_dofs
 
 
-class SolidState(NamedTuple):
+class Motion(NamedTuple):
     """Patch DOFs (n_patches, k): displacement u [m], velocity v [m/s], acceleration a
     [m/s^2]; ``basis``: past step corrections for the next solve's guess (:mod:`.recycle`;
     None: every solve starts from the predictor)."""
@@ -379,7 +379,7 @@ def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverO
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: SolidState, dt,
+def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: Motion, dt,
                  options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
                  added=None, pattern=None, extra: ExtraForce | None = None, impedance=None):
     """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
@@ -438,10 +438,10 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
     basis = state.basis if basis is None else basis
-    return SolidState(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
+    return Motion(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def energy(model, material, Q, state: SolidState, f_ext, lumped=None, elements=None, S: System | None = None):
+def energy(model, material, Q, state: Motion, f_ext, lumped=None, elements=None, S: System | None = None):
     """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads); with
     a linear :class:`System` with its parts (and ``elements``), from its element matrices."""
     if S is None or S.K is None:

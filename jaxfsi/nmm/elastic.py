@@ -83,11 +83,13 @@ class Material(eqx.Module):
     def replace(self, **values) -> "Material":
         """A copy with some fields set, e.g. ``material.replace(E=1e7)`` (cast to the
         field's dtype and shape, so a compiled run is reused)."""
-        from ..params import replace
-
         out = self
         for name, value in values.items():
-            out = replace(out, name, value)
+            if name not in self.names:
+                raise ValueError(f"the parameters have no {name!r}; they have {', '.join(self.names)}")
+            old = getattr(self, name)
+            value = jnp.broadcast_to(jnp.asarray(value, old.dtype), old.shape)
+            out = eqx.tree_at(lambda m, name=name: getattr(m, name), out, value)
         return out
 
     def lame(self, plane):

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..sph.neighbors import CapacityError
+from ..errors import CapacityError
 from . import cut, elastic, geometry
 from .cover import Cover
 

@@ -6,7 +6,7 @@ import numpy as np
 from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import elastic
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
 from ..scene import rectangle
 
 
@@ -30,7 +30,7 @@ def clamped_beam(length, height, mesh_size, conforming, model: elastic.SolidMode
     mesh = nmm_cover.structured_mesh((x0, y0), (x0 + length, y0 + height), size, origin=origin)
     cover = nmm_cover.build_cover(mesh, rectangle(x0, y0, x0 + length, y0 + height))
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (x0, y0 - size), (x0, y0 + height + size))] = True
+    fixed[nmm_scene.patches_on(cover, (x0, y0 - size), (x0, y0 + height + size))] = True
     return cover, fixed
 
 

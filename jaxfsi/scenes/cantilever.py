@@ -9,7 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
+from ..nmm import step as nmm_step
+from ..scene import make_solid_scene
 from . import _beam
 
 
@@ -59,12 +61,12 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
         y = s * height
         return np.stack([0 * y, -6 * load / height ** 3 * y * (height - y)], axis=1)
 
-    tip_load = nmm_run.edge_load(cover, (length, 0.0), (length, height), traction)
+    tip_load = nmm_scene.edge_load(cover, (length, 0.0), (length, height), traction)
     probes = (("tip", (length, 0.5 * height)),)
     options = dynamics.SolverOptions(rtol=rtol)
     ref = timoshenko_tip_deflection(length, height, E, nu, load, plane)
     info = {"length": length, "height": height, "load": load}
-    static = nmm_run.make_solid_scene("cantilever", cover=cover, model=model, material=material,
+    static = make_solid_scene("cantilever", cover=cover, model=model, material=material,
                                       fixed=fixed, loads=[tip_load], probes=probes, options=options,
                                       metrics=_static_metrics(ref), info=info)
     if not dynamic:
@@ -72,17 +74,17 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     period_ref = euler_bernoulli_period(length, height, E, rho, nu, plane)
     dt = period_ref / steps_per_period
     dynamic_scene = functools.partial(
-        nmm_run.make_solid_scene, "cantilever", cover=cover, model=model, material=material, fixed=fixed,
+        make_solid_scene, "cantilever", cover=cover, model=model, material=material, fixed=fixed,
         probes=probes, scheme=dynamics.AVERAGE_ACCELERATION, options=options, dt=dt,
         t_end=periods * period_ref, metrics=_dynamic_metrics(period_ref), info=info,
         save_every=max(steps_per_period // 4, 1))
     if from_rest:
         return dynamic_scene(loads=[tip_load])
-    state, record = jax.jit(nmm_run.static)(static, material)
+    state, record = jax.jit(nmm_step.static)(static.solid, material)
     if not bool(record.info.converged):
         raise RuntimeError(f"the static solve for the initial deflection missed its tolerance (relative "
                            f"residual {float(record.info.cg_residual):.3g}); loosen rtol or refine")
-    return dynamic_scene(u0=jnp.asarray(state.solid.u))
+    return dynamic_scene(u0=jnp.asarray(state.motion.u))
 
 
 def _static_metrics(ref):

@@ -6,7 +6,7 @@ import math
 
 from .. import reference
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..scene import make_solid_scene
 from . import _beam
 
 CENTRE, RADIUS = (0.2, 0.2), 0.05
@@ -29,7 +29,7 @@ def csm3_beam(mesh_size=None, *, order=1, E=1.4e6, nu=0.4, rho=1000.0, g=2.0, dt
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
     cover, fixed = _beam.clamped_beam(0.6 - x0, height, mesh_size, True, model,
                                       corner=(x0, CENTRE[1] - height / 2))
-    return nmm_run.make_solid_scene(
+    return make_solid_scene(
         "csm3-beam", cover=cover, model=model, material=material, fixed=fixed,
         probes=(("tip", (0.6, CENTRE[1])),), scheme=dynamics.AVERAGE_ACCELERATION,
         options=dynamics.SolverOptions(newton_iterations=newton_iterations, rtol=rtol), dt=dt,

@@ -8,9 +8,9 @@ import numpy as np
 from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
 from ..params import Params
-from ..scene import make_scene, rectangle
+from ..scene import make_scene, make_solid_scene, rectangle
 from .hydrostatic_tank import _wall_model, kernel_choice
 
 #: The rubber: E = 7.8 MPa, nu = 0.47 as in SPHinXsys's 2D elastic-gate test (Han, Zhang &
@@ -87,10 +87,10 @@ def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, m
     cover = nmm_cover.build_cover(mesh, rectangle(width, 0.0, width + thickness, gate))
     model = elastic.SolidModel(order=order, plane="strain", kinematics="svk", damping=damped)
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (width - size, gate), (width + thickness + size, gate))] = True
+    fixed[nmm_scene.patches_on(cover, (width - size, gate), (width + thickness + size, gate))] = True
     if not fixed.any():
         raise ValueError("no patch lies on the gate's clamped edge")
-    return nmm_run.make_solid_scene(
+    return make_solid_scene(
         "gate", cover=cover, model=model, material=material, fixed=fixed,
         probes=[("tip", (width + 0.5 * thickness, 0.0))], scheme=scheme,
         options=dynamics.SolverOptions(newton_iterations=newton_iterations), dt=1e-4, t_end=1.0)

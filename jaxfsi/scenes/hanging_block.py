@@ -14,9 +14,9 @@ import numpy as np
 
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
 from ..params import Params
-from ..scene import make_scene, rectangle
+from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.kernels import WendlandC2
 from ..sph.walls import VirtualParticles
 
@@ -48,8 +48,8 @@ def hanging_block(dx=0.02, *, t_end=0.25, rho_s=7800.0, E=1e9, nu=0.3, rho_w=100
     body = nmm_cover.build_cover(mesh, rectangle(x0, y0, x1, y1))
     material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g), t0=1e15, cohesion=1e15, phi=0.5)
     fixed = np.zeros((body.n_patches, 2), bool)
-    fixed[nmm_run.patches_on(body, (x0, y1), (x1, y1))] = True
-    solid = nmm_run.make_solid_scene(
+    fixed[nmm_scene.patches_on(body, (x0, y1), (x1, y1))] = True
+    solid = make_solid_scene(
         "hanging-block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
         fixed=fixed, probes=[(name, (x, 0.5 * (y0 + CRACK))) for name, x in PROBES.items()],
         scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=t_end,

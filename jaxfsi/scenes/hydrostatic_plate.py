@@ -5,11 +5,12 @@ import math
 
 import numpy as np
 
+from ..driver import simulate
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
 from ..params import Params
-from ..scene import make_scene, rectangle
+from ..scene import make_scene, make_solid_scene, rectangle
 from .hydrostatic_tank import _wall_model, kernel_choice
 
 
@@ -79,8 +80,8 @@ def _plate(width, thickness, mesh_size, order, scheme, material, options=None):
     model = elastic.SolidModel(order=order, plane="strain")
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     for x in (0.0, width):
-        fixed[nmm_run.patches_on(cover, (x, -thickness), (x, 0.0))] = True
-    return nmm_run.make_solid_scene(
+        fixed[nmm_scene.patches_on(cover, (x, -thickness), (x, 0.0))] = True
+    return make_solid_scene(
         "plate", cover=cover, model=model, material=material, fixed=fixed,
         probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, options=options, dt=1e-4,
         t_end=1.0)
@@ -92,13 +93,13 @@ def solid_alone_deflection(scene):
     on this cover."""
     solid, width, water = scene.solid, scene.get("width"), scene.get("water")
     q = scene.params.rho0 * scene.get("g") * water
-    points, forces = nmm_run.edge_load(solid.cover, (0.0, 0.0), (width, 0.0),
+    points, forces = nmm_scene.edge_load(solid.cover, (0.0, 0.0), (width, 0.0),
                                        lambda s: np.tile([0.0, -q], (len(s), 1)))
-    static = nmm_run.make_solid_scene(
-        "plate-alone", cover=solid.cover, model=solid.structure.model, material=solid.params,
+    static = make_solid_scene(
+        "plate-alone", cover=solid.cover, model=solid.structure.model, material=scene.params.solid,
         fixed=np.asarray(solid.free) == 0, loads=[(points, forces)],
         probes=[("midspan", (0.5 * width, -0.5 * scene.get("thickness")))])
-    return -float(nmm_run.simulate(static).records["midspan"][-1, 1])
+    return -float(simulate(static).records["midspan"][-1, 1])
 
 
 def _metrics(scene, records, final, frames):

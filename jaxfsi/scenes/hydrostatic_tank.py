@@ -8,10 +8,10 @@ import numpy as np
 from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
 from ..observers import KineticEnergy, PressureProbe
 from ..params import Params
-from ..scene import make_scene, rectangle
+from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.kernels import CubicSpline, ModifiedGaussian, WendlandC2
 from ..sph.walls import DummyParticles, VirtualParticles
 
@@ -89,8 +89,8 @@ def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newma
     cover = nmm_cover.build_cover(mesh, body)
     model = elastic.SolidModel(order=order, plane="strain")
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
-    return nmm_run.make_solid_scene("tank-walls", cover=cover, model=model, material=material, fixed=fixed,
+    fixed[nmm_scene.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
+    return make_solid_scene("tank-walls", cover=cover, model=model, material=material, fixed=fixed,
                                     probes=probes, scheme=dynamics.dissipative(newmark_gamma), dt=dt,
                                     t_end=t_end)
 
@@ -167,7 +167,7 @@ def _bottom_loads(scene, records, window, ref):
     columns, which = np.unique(column, return_inverse=True)
     per_column = np.bincount(which, load[under])
     x = (columns + 0.5) * dx
-    margin = 3.0 * scene.structure.h
+    margin = 3.0 * scene.fluid.structure.h
     inner = (x > margin) & (x < width - margin)
     mean = float(np.mean(per_column[inner]))
     metrics = {

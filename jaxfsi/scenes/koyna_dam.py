@@ -20,9 +20,10 @@ import numpy as np
 from ..nmm import contact as nmm_contact
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
-from ..nmm import run as nmm_run
+from ..nmm import scene as nmm_scene
+from ..nmm import step as nmm_step
 from ..params import Params
-from ..scene import make_scene, rectangle
+from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.walls import VirtualParticles
 from .hydrostatic_tank import kernel_choice
 
@@ -51,7 +52,7 @@ def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=100
     model = elastic.SolidModel(order=order, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
     fixed, load = _base_and_water(cover, model, mesh_size, water, rho_w, g)
-    return nmm_run.make_solid_scene(
+    return make_solid_scene(
         "koyna-dam-static", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         probes=[("crack_tip", tip)], info={"water": water, "mesh_size": mesh_size, "neck_width": width})
 
@@ -75,12 +76,12 @@ def _base_and_water(cover, model, size, water, rho_w, g):
     """The fixed DOFs of the patches on the base and the hydrostatic pressure rho_w g (water -
     y) on the upstream face as point loads."""
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_run.patches_on(cover, (-size, 0.0), (VERTICES[1, 0] + size, 0.0))] = True
+    fixed[nmm_scene.patches_on(cover, (-size, 0.0), (VERTICES[1, 0] + size, 0.0))] = True
 
     def pressure(s):  # s along the face from the foot (0, 0) to the water line (0, water)
         return np.stack([rho_w * g * water * (1.0 - s), 0.0 * s], axis=1)
 
-    return fixed, nmm_run.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
+    return fixed, nmm_scene.edge_load(cover, (0.0, 0.0), (0.0, water), pressure)
 
 
 def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, ground_amplitude=0.0,
@@ -108,7 +109,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     the run; dt defaults to the fluid's bound, which the solid shares. Returns a coupled
     :class:`~jaxfsi.scene.Scene`. ``reservoir="hydrostatic"``: the water's pressure on the
     face, rho_w g (water - y), no hydrodynamic part; dt defaults to 0.01 s; returns the
-    :class:`~jaxfsi.nmm.run.SolidScene`.
+    solid scene.
 
     A horizontal crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
     edge) into the upstream face at the neck (66.5 m), growing inside the step by
@@ -138,7 +139,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     fixed, load = _base_and_water(cover, model, size, water, rho_w, g)
     # tol: steps a tip off its edge, well above float32's round-off at the dam's coordinates
     rule = fracturing.GrowthRule(radius=tip_radius, direction_radius=direction_radius, tol=1e-4 * size)
-    scene = nmm_run.make_solid_scene(
+    scene = make_solid_scene(
         "koyna-dam", cover=cover, model=model, material=material, fixed=fixed, loads=[load],
         scheme=dynamics.dissipative(0.6), dt=dt, t_end=t_end, load_ramp=load_ramp,
         ground=(ground_amplitude, ground_frequency),
@@ -156,7 +157,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     if not bool(info.converged):
         raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
                          f"{float(info.cg_residual):.2g}): run it in float64 (--x64)")
-    scene = eqx.tree_at(lambda s: s.u0, scene, u0)
+    scene = eqx.tree_at(lambda s: s.solid.u0, scene, u0)
     if reservoir == "hydrostatic":
         return scene
     return _with_reservoir(scene, water, reservoir_length or water, dx or size, rho_w, g, c0, alpha,
@@ -172,8 +173,8 @@ def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ra
     if not (length > 0 and dx > 0):
         raise ValueError(f"reservoir_length and dx must be positive, got {length}, {dx}")
     length = max(round(length / dx), 1) * dx  # a whole number of spacings: the back wall off the lattice
-    dam = eqx.tree_at(lambda s: (s.load_points, s.load_forces), dam,
-                      (jax.tree.map(lambda a: a[:0], dam.load_points), dam.load_forces[:0]))
+    dam = eqx.tree_at(lambda s: (s.solid.load_points, s.solid.load_forces), dam,
+                      (jax.tree.map(lambda a: a[:0], dam.solid.load_points), dam.solid.load_forces[:0]))
     g_max = g * (1.0 + load_ramp * t_end) + abs(ground_amplitude)
     c0 = 10.0 * math.sqrt(g_max * water) if c0 is None else c0
     kernel, h_factor = kernel_choice(kernel)
@@ -202,10 +203,11 @@ def _contact_rule(contact, fracture_energy):
 def _equilibrium(scene):
     """The static displacement under the loads at t = 0 on the cracked topology, and the
     solve's :class:`~jaxfsi.nmm.dynamics.StepInfo`."""
-    S = scene.structure
-    f = nmm_run.external_force(scene, scene.params)
-    return dynamics.static_solve(S.model, scene.params, scene.quadrature, scene.elements, scene.free, f,
-                                 scene.u0, S.options)
+    solid, material = scene.solid, scene.params
+    S = solid.structure
+    f = nmm_step.external_force(solid, material)
+    return dynamics.static_solve(S.model, material, solid.quadrature, solid.elements, solid.free, f, solid.u0,
+                                 S.options)
 
 
 def _metrics(scene, records, state, frames):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ..nmm import dynamics, elastic
-from ..nmm import run as nmm_run
+from ..scene import make_solid_scene
 from . import _beam
 
 KL = 1.8751040687  # first root of cos(kL) cosh(kL) = -1
@@ -49,7 +49,7 @@ def oscillating_plate(length=0.2, height=0.02, E=2.0e6, nu=0.3975, rho=1000.0, v
         v0[:, 4] = scale * dphi  # A_i[1, 0] = dv_y/dx at the patch's node
     v0[fixed] = 0.0
     T = plate_period(length, height, E, nu, rho)
-    return nmm_run.make_solid_scene(
+    return make_solid_scene(
         "oscillating-plate", cover=cover, model=model, material=material, fixed=fixed,
         probes=(("tip", (length, 0.5 * height)),), scheme=dynamics.AVERAGE_ACCELERATION,
         options=dynamics.SolverOptions(rtol=rtol), dt=T / steps_per_period, t_end=periods * T,

@@ -17,6 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..errors import CapacityError
+
 CELL_OVERFLOW = 1
 NEIGHBOR_OVERFLOW = 2
 
@@ -204,6 +206,3 @@ def check(spec: NeighborSpec, neighbors: NeighborList) -> None:
             f"neighbors; rerun with max_neighbors >= {int(math.ceil(1.25 * need))}"
         )
 
-
-class CapacityError(RuntimeError):
-    """A fixed capacity was exceeded during a run (the neighbour search's, a crack's)."""

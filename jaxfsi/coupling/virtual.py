@@ -1,4 +1,5 @@
-"""NMM-SPH coupling (paper section 4): virtual particles on the solid's wetted boundary.
+"""Virtual particles on a solid's wetted boundary (paper section 4): built, moved with
+the solid, and the loads they carry back to it.
 
 Each virtual particle is a material point of the solid (a point of a manifold element,
 located once on the host): its position and velocity are the solid's, x = X + u(X),
@@ -12,7 +13,7 @@ point load per particle, spread through the weight functions, by one of two mode
   neighbours (``fluid.rates(..., reactions=True)``), so the momentum the fluid gains is
   exactly what the solid loses (to round-off).
 
-A cracking solid's faces (issue 6, build 5): the interface keeps ``per_face`` virtual
+A cracking solid's faces: the interface keeps ``per_face`` virtual
 particles on each face of every spare slot's cut chord (:func:`with_crack_faces`), laid
 out in the step from the current topology (:func:`in_pieces`). Each stands for its share
 of the chord and acts on the fluid only where the crack there is open wider than
@@ -30,9 +31,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .nmm import elastic, topology
-from .nmm.cover import Cover
-from .sph.walls import VirtualParticles, WallState, merge_layers
+from ..nmm import elastic, topology
+from ..nmm.cover import Cover
+from ..sph.walls import VirtualParticles, WallState, merge_layers
 
 #: ``"pressure"``: eq. 10 at the virtual particles; ``"reaction"``: the pair forces.
 LOAD_MODELS = ("pressure", "reaction")
@@ -51,7 +52,10 @@ class Interface(eqx.Module):
     element matrices [kg/(m s)] of the fluid's acoustic impedance on it (:func:`impedance`),
     or None. The last
     ``n_faces`` rows stand on crack faces (:func:`with_crack_faces`), ``per_face`` a face
-    of a cut chord, acting where the crack is open wider than ``face_opening`` [m]."""
+    of a cut chord, acting where the crack is open wider than ``face_opening`` [m].
+    How the exchange runs: ``load_model`` (:data:`LOAD_MODELS`), ``load_relaxation`` w
+    (the solid's load w times the fluid's new one plus (1 - w) times its last) and
+    ``interface_impedance`` (the fluid's acoustic impedance taken implicitly)."""
 
     points: elastic.Points
     x0: jax.Array
@@ -64,6 +68,9 @@ class Interface(eqx.Module):
     n_faces: int = eqx.field(static=True, default=0)
     per_face: int = eqx.field(static=True, default=0)
     face_opening: float = eqx.field(static=True, default=0.0)
+    load_model: str = eqx.field(static=True, default="pressure")
+    load_relaxation: float = eqx.field(static=True, default=1.0)
+    interface_impedance: bool = eqx.field(static=True, default=False)
 
     @property
     def n_virtual(self) -> int:
@@ -133,9 +140,11 @@ def with_crack_faces(iface: Interface, cover: Cover, topo: topology.Topology, dx
     dtype = iface.x0.dtype
     grow = lambda a, b: jnp.concatenate([a, jnp.asarray(b, dtype)])  # noqa: E731
     zero = np.zeros(n)
-    return Interface(points, grow(iface.x0, waiting), grow(iface.normal0, np.tile([1.0, 0.0], (n, 1))),
-                     grow(iface.size, zero), grow(iface.depth, zero), grow(iface.reach, zero),
-                     iface.added_mass, iface.impedance, n, per_face, float(dx))
+    return dataclasses.replace(
+        iface, points=points, x0=grow(iface.x0, waiting),
+        normal0=grow(iface.normal0, np.tile([1.0, 0.0], (n, 1))), size=grow(iface.size, zero),
+        depth=grow(iface.depth, zero), reach=grow(iface.reach, zero), n_faces=n, per_face=per_face,
+        face_opening=float(dx))
 
 
 def in_pieces(model, iface: Interface, topo: topology.Topology, u) -> Interface:
@@ -191,7 +200,7 @@ def added_mass(model, iface: Interface, mass, n_elements):
     """Element matrices (ne, 3k, 3k) [kg/m] of the added mass sum_k m_k N_k^T n_k n_k^T N_k:
     ``mass`` (nv,) [kg/m] the fluid mass that each boundary particle's pressure law moves
     with its normal acceleration (Adami's moving-wall term, measured by
-    :func:`jaxfsi.simulate.added_mass`), at its foot, along its normal."""
+    :func:`jaxfsi.coupling.exchange.with_matrices`), at its foot, along its normal."""
     return elastic.normal_mass_matrices(model, iface.points, mass, iface.normal0, n_elements)
 
 
@@ -222,7 +231,7 @@ def virtual_wall(model, iface: Interface, u, v, a) -> WallState:
 
 
 def initial_pieces(solid, iface: Interface) -> Interface:
-    """The interface of ``solid`` (a :class:`~jaxfsi.nmm.run.SolidScene`) in its pieces at
+    """The interface of ``solid`` (a :class:`~jaxfsi.nmm.scene.Solid`) in its pieces at
     t = 0: a cracking solid's on its initial cracks' topology (:func:`in_pieces`)."""
     if solid.fracture is None:
         return iface

@@ -1,0 +1,241 @@
+"""What a run reports, on the host: its frames, its records by name and ``summary.json``'s
+figures (sizes, timings, the guards' counts, the solid's CG report, the interface's
+momentum and energy balance, a cracking solid's crack, the scene's own metrics).
+"""
+
+import warnings
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .nmm import crack as crack_mod
+from .nmm import topology
+from .nmm.fracturing import CrackRecord
+from .scene import Scene
+from .sph import eos
+
+EXCLUSION_CAUSES = ("left_domain", "density", "speed")
+
+
+class Result(NamedTuple):
+    """What :func:`jaxfsi.simulate` returns: the JSON-ready ``summary``, the ``final``
+    state, ``frames`` (``(t, x, p, active)`` numpy snapshots of the fluid), ``records``
+    (numpy arrays by name, every step: :func:`records_by_name`), ``solid_frames``
+    (``(t, u, boundary)``: the solid's patch DOFs and, coupled, its boundary particles'
+    x, normal, depth, size; None alone) and, where cracks grow, ``crack_frames`` (``(t,
+    u, topology, cracks)``), all taken every ``save_every`` steps."""
+
+    summary: dict
+    final: object
+    frames: list
+    records: dict
+    solid_frames: list = []
+    crack_frames: list = []
+
+
+class Frames:
+    """The snapshots a run keeps, one call of :meth:`take` a chunk."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.fluid, self.solid, self.crack = [], [], []
+
+    def take(self, params, state):
+        scene, t = self.scene, float(state.t)
+        if scene.fluid is not None:
+            f = state.fluid
+            p = eos.pressure(f.rho, params.rho0, params.c0)
+            self.fluid.append((t, np.asarray(f.x), np.asarray(p), np.asarray(f.active)))
+        if scene.solid is not None:
+            boundary = None
+            if scene.interface is not None:
+                rows = jax.tree.map(lambda a: a[-scene.interface.n_virtual:], state.wall)
+                boundary = tuple(np.asarray(a) for a in (rows.x, rows.normal, rows.depth, rows.size))
+            self.solid.append((t, np.asarray(state.solid.motion.u), boundary))
+        if scene.solid is not None and state.solid.fracture is not None:
+            fs = jax.device_get(state.solid.fracture)
+            self.crack.append((t, np.asarray(state.solid.motion.u), fs.topology, fs.cracks))
+
+
+def records_by_name(scene: Scene, record) -> dict:
+    """A run's stacked :class:`~jaxfsi.step.Record` (host arrays) by name: ``t``, each
+    observer's, each solid probe's displacement (n, 2) and ``solid_probes`` (n, P, 2),
+    the solid's CG report (``cg_iterations``, ``cg_residual``, ``cg_converged``,
+    ``newton_residual``) and, alone, its ``energy``; coupled, the interface's
+    ``solid_probe_stress``, ``solid_energy_change``, ``interface_work``, ``virtual_load``,
+    ``interface_load`` and ``interface_reaction``; a crack's (:func:`crack_summary`)."""
+    out = {"t": np.asarray(record.t)}
+    out.update({name: np.asarray(value) for name, value in record.observers.items()})
+    solid = record.solid
+    if solid is not None:
+        for j, name in enumerate(scene.solid.structure.probe_names):
+            out[name] = np.asarray(solid.probes[:, j])
+        info = solid.info
+        out.update({"solid_probes": np.asarray(solid.probes), "cg_iterations": np.asarray(info.cg_iterations),
+                    "cg_residual": np.asarray(info.cg_residual), "cg_converged": np.asarray(info.converged),
+                    "newton_residual": np.asarray(info.newton_residual)})
+        if solid.energy is not None:
+            out["energy"] = np.asarray(solid.energy)
+    if record.interface is not None:
+        r = record.interface
+        out.update({"solid_probe_stress": r.probe_stress, "solid_energy_change": r.energy_change,
+                    "interface_work": r.work, "virtual_load": r.virtual_load, "interface_load": r.load,
+                    "interface_reaction": r.reaction})
+    return {name: np.asarray(value) for name, value in out.items()}
+
+
+def cg_report(converged, residual, iterations):
+    """``(all converged, metrics)`` of a run's per-step CG records (host arrays); a missed
+    tolerance is a warning naming the first step that missed it."""
+    ok = bool(np.all(converged))
+    if not ok:
+        k = int(np.argmin(converged))
+        warnings.warn(f"a CG solve missed its tolerance at step {k + 1} (relative residual "
+                      f"{float(residual[k]):.3g} after {int(iterations[k])} iterations)", stacklevel=5)
+    return ok, {"cg_iterations_max": int(np.max(iterations)), "cg_residual_max": float(np.max(residual))}
+
+
+def energy_balance(records):
+    """The solid's energy against the work the fluid did on it: the gain E(t) - E(0) of
+    its energy with the fluid layer it carries (:func:`jaxfsi.nmm.step.carried_energy`)
+    [J/m], the work W(t) of the load each step solved with (the fluid's plus the
+    added-mass term; the two ends of a step weighted (1 - gamma, gamma)), and the largest
+    excess max_t (E - E(0) - W) over the largest |W| (<= 0: the solid does not create
+    energy; a discrete balance, so to the step's truncation, not to round-off)."""
+    gain = np.cumsum(records["solid_energy_change"])
+    work = np.cumsum(records["interface_work"])
+    scale = max(float(np.max(np.abs(work))), 1e-300)
+    return {"solid_energy_gain_max_j": float(np.max(gain)), "interface_work_j": float(work[-1]),
+            "solid_energy_excess_over_work_rel": float(np.max(gain - work)) / scale}
+
+
+def solid_intrusions(scene: Scene, frames, solid_frames):
+    """The most active fluid particles found inside the solid in any saved frame: on the
+    solid's side of the nearest foot of a boundary particle on the deformed wetted
+    boundary (within a kernel support of it; crack-face particles where they are open)
+    and under that foot's piece of the face (within 0.6 spacings of it along the face:
+    feet stand at most a spacing apart, so a point under a face is within half a spacing
+    of one; a point past the end of a wetted polyline, over an unwetted edge, is not
+    under it), unless the particle stands in front of another face, over one of its feet
+    (within a spacing of it along the face): beside a corner of the body, in an open
+    crack, the nearest foot may be on the next face."""
+    S = scene.fluid.structure
+    support, spacing = S.kernel.support * S.h, S.dx
+    worst = 0
+    for (_, x, _, active), (_, _, (wall_x, normal, depth, size)) in zip(frames, solid_frames):
+        acting = size > 0
+        foot, normal = (wall_x + depth[:, None] * normal)[acting], normal[acting]
+        x = x[active]
+        for rows in np.array_split(np.arange(len(x)), max(len(x) // 512, 1)):
+            d = x[rows, None, :] - foot[None]
+            dist = np.sum(d * d, axis=2)
+            height = np.sum(d * normal[None], axis=2)  # in front of each foot's face (> 0)
+            near = np.argmin(dist, axis=1)
+            at = np.arange(len(rows))
+            h = height[at, near]
+            under = dist[at, near] - h**2 <= (0.6 * spacing) ** 2
+            behind = (dist[at, near] < support**2) & (h < -1e-9 * support) & under
+            over_a_face = np.any((height >= 0) & (height < support) & (dist - height**2 < spacing**2), axis=1)
+            worst = max(worst, int(np.sum(behind & ~over_a_face))) if len(rows) else worst
+    return worst
+
+
+def crack_summary(scene: Scene, rec: CrackRecord, fracture, summary, records, recompiles):
+    """A cracking run's records, metrics and series (``summary.json``'s crack keys), after
+    the capacities are checked (a :class:`~jaxfsi.errors.CapacityError` naming the one
+    that overflowed); ``fracture``: the final state's."""
+    solid = scene.solid
+    fs = jax.device_get(fracture)
+    crack_mod.check(fs.cracks)
+    topology.check(fs.topology, solid.elements.shape[0] - solid.cover.n_elements,
+                   solid.structure.n_patches - solid.cover.n_patches)
+    records.update({"crack_length": np.asarray(rec.length), "crack_opening": np.asarray(rec.opening),
+                    "tension_fraction": np.asarray(rec.tension_fraction),
+                    "growth_events": np.asarray(rec.events)})
+    if rec.penetration is not None:
+        records["crack_penetration"] = np.asarray(rec.penetration)
+        summary["metrics"]["crack_penetration_max_m"] = float(np.max(rec.penetration))
+    first = float(fs.first_growth)
+    S = solid.structure
+    c = fs.cracks
+    used = np.asarray(c.owner) == 0
+    path = np.asarray(c.segments)[used]
+    path = np.concatenate([path[:, 0], path[-1:, 1]]) if len(path) else np.zeros((0, 2))
+    summary["metrics"].update({
+        "crack_length_m": float(rec.length[-1]), "tension_fraction": float(rec.tension_fraction[-1]),
+        "crack_end_x_m": float(c.tip[0, 0]), "crack_end_y_m": float(c.tip[0, 1]),
+        "growth_events": int(np.sum(rec.events)), "time_first_growth_s": first if first >= 0 else None,
+        "load_factor_first_growth": S.load_factor(first) if first >= 0 and S.load_ramp else None,
+        "n_recompiles": int(recompiles)})
+    summary["series"].update({
+        "crack": {"x": path[:, 0].tolist(), "y": path[:, 1].tolist()},
+        "crack_length": {"t": np.asarray(records["t"]).tolist(), "length_m": np.asarray(rec.length).tolist(),
+                         "opening_m": np.asarray(rec.opening[:, 0]).tolist()}})
+
+
+def _fluid_entries(scene: Scene, state, n_steps, run_s):
+    S = scene.fluid.structure
+    excluded = np.asarray(state.status.excluded)
+    if excluded.sum() > 0.01 * S.n_fluid:
+        warnings.warn(f"{int(excluded.sum())} of {S.n_fluid} fluid particles were excluded "
+                      f"({dict(zip(EXCLUSION_CAUSES, excluded.tolist()))})", stacklevel=4)
+    nbr = state.fluid.neighbors
+    return {"n_virtual": S.n_wall, "dt_bound_s": scene.dt_bound,
+            "particle_steps_per_s": S.n_fluid * n_steps / run_s,
+            "excluded": dict(zip(EXCLUSION_CAUSES, excluded.tolist())), "neighbor_builds": int(nbr.n_builds),
+            "capacities": {"cell_capacity": S.spec.cell_capacity, "max_neighbors": S.spec.max_neighbors,
+                           "max_cell_seen": int(nbr.max_cell), "max_neighbors_seen": int(nbr.max_count)}}
+
+
+def _solid_entries(scene: Scene, records):
+    solid = scene.solid
+    converged, cg_metrics = cg_report(records["cg_converged"], records["cg_residual"],
+                                      records["cg_iterations"])
+    entries = {"n_patches": solid.cover.n_patches, "n_elements": solid.cover.n_elements,
+               "n_dof": solid.cover.n_patches * solid.structure.model.dofs_per_patch,
+               "cg_converged": converged,
+               "capacity": {"patches": solid.structure.n_patches, "elements": int(solid.elements.shape[0])},
+               "cover_order": solid.structure.model.order}
+    return entries, cg_metrics
+
+
+def _interface_metrics(scene: Scene, records, frames: Frames):
+    """The momentum balance across the interface: mean |sum of the loads on the solid -
+    sum of the reactions of the fluid's pair forces| over the mean |sum of the reactions|
+    (0 to round-off for the "reaction" model); the energy balance; intrusions."""
+    gap = np.linalg.norm(records["interface_load"] - records["interface_reaction"], axis=1)
+    size = np.linalg.norm(records["interface_reaction"], axis=1)
+    metrics = {"interface_force_imbalance_rel": float(np.mean(gap) / max(np.mean(size), 1e-300))}
+    metrics.update(energy_balance(records))
+    metrics["solid_intrusions"] = solid_intrusions(scene, frames.fluid, frames.solid)
+    return metrics
+
+
+def summary(scene: Scene, state, record, frames: Frames, *, n_steps, compile_s, run_s, recompiles):
+    """``(summary, records)`` of a finished run: ``summary.json``'s figures and the records
+    by name (:func:`records_by_name`)."""
+    records = records_by_name(scene, record)
+    dtype = state.t.dtype
+    out = {"scene": scene.name, "precision": "float64" if dtype == jnp.float64 else "float32",
+           "n_fluid": scene.n_fluid, "n_virtual": 0, "n_patches": 0, "n_elements": 0, "n_steps": n_steps,
+           "dt_s": scene.dt, "t_end_s": float(state.t), "compile_s": compile_s, "run_s": run_s,
+           "particle_steps_per_s": 0.0, "finite": True, "metrics": {}, "series": {}}
+    if scene.fluid is not None:
+        out.update(_fluid_entries(scene, state, n_steps, run_s))
+    if scene.solid is not None:
+        entries, cg_metrics = _solid_entries(scene, records)
+        out.update(entries)
+        out["metrics"].update(cg_metrics)
+    if scene.interface is not None:
+        out["load_model"] = scene.interface.load_model
+        out["metrics"].update(_interface_metrics(scene, records, frames))
+    if scene.solid is not None and state.solid.fracture is not None:
+        crack_summary(scene, record.solid.crack, state.solid.fracture, out, records, recompiles)
+    if scene.metrics is not None:
+        metrics, series = scene.metrics(scene, records, state, frames.fluid or frames.solid)
+        out["metrics"].update(metrics)
+        out["series"].update(series)
+    return out, records
+
