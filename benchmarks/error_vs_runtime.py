@@ -1,4 +1,4 @@
-"""Error against run time (issue 7, builds 1 and 5): every validation scene at a ladder of
+"""Error against run time: every validation scene at a ladder of
 resolutions, in float32 and float64, each rung's error against its reference beside its
 compile and run time. Writes ``benchmarks/results/error_vs_runtime.{json,csv,md,png}``
 (rows ``scene``, ``quantity``, ``precision``, ``resolution``, ``n_fluid``, ``n_dof``,
@@ -390,7 +390,7 @@ def markdown(result):
         falls = {True: "yes", False: "no", None: ""}[s["decreasing"]]
         lines.append(f"| {s['scene']} | {s['quantity']} | {s['precision']} | {f(s['order'], '.2f')} | "
                      f"{f(s['difference_order'], '.2f')} | {falls} | {f(s['finest_error'], '.2e')} | {why} |")
-    lines += ["", "Precision (issue 7, build 5): float32 against float64 at each scene's finest rung "
+    lines += ["", "Precision: float32 against float64 at each scene's finest rung "
               "both ran; float32 is the precision to use where its error there is within the suite's "
               "acceptance bound, or, where float64 misses it too or there is none, within a tenth of "
               "float64's error (or 1e-3); float64 otherwise:", "",

@@ -1,5 +1,5 @@
 """Cost of a gradient through a whole run against the run itself, and its memory against
-the run's length T, with and without checkpointing (issue 5), float64.
+the run's length T, with and without checkpointing, float64.
 
 For a fluid run (a collapsing column), the dynamic cantilever and the coupled hydrostatic
 plate: the forward run and value-and-grad of a loss on its record (each compiled once,

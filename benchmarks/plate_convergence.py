@@ -1,4 +1,4 @@
-"""The hydrostatic plate (issue 4) at three fluid resolutions: mean mid-span deflection
+"""The hydrostatic plate at three fluid resolutions: mean mid-span deflection
 over [0.25, 0.5] s against thin-plate theory and against the NMM plate alone under the
 water's weight, with each run's time. Writes ``benchmarks/results/plate_convergence.{json,md}``.
 

@@ -1,4 +1,4 @@
-"""Stability on stiff and extreme cases (issue 7, build 3): each case ends stable (with its
+"""Stability on stiff and extreme cases: each case ends stable (with its
 error where it has a reference), stopped with a diagnosis (step, quantity, cause), or
 failed silently (a run that finished without complaint though an independent check of its
 result fails: a bug). Writes ``benchmarks/results/stability.{json,md,png}`` (rows

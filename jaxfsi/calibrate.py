@@ -98,7 +98,7 @@ def _transform(bounds, log_space):
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(loss, names, transforms, mode):
+def value_and_grad_fn(loss, names, transforms, mode):
     """theta, params -> (loss, d loss / d theta), compiled once per loss, names and mode
     (every start and every line-search trial reuses it). ``mode`` "reverse": one
     value-and-grad (a backward pass over the run, checkpointed as the loss's rollout is);
@@ -123,6 +123,51 @@ def _compiled(loss, names, transforms, mode):
     return jax.jit(value_and_grad)
 
 
+def _start_and_maps(params, names, start, bounds, log_space):
+    """The start values by name (the params' own unless given) and each name's (theta ->
+    value, value -> theta) maps, checked: known names, starts inside their bounds."""
+    for name in names:
+        params_mod.get(params, name)  # unknown names raise here
+    start = {n: float(np.asarray(params_mod.get(params, n)).reshape(-1)[0]) for n in names} | (start or {})
+    bounds = {n: tuple(float(b) for b in v) for n, v in (bounds or {}).items()}
+    logs = {n: log_space if isinstance(log_space, bool) else log_space.get(n, True) for n in names}
+    for n in names:
+        low, high = bounds.get(n, (0.0 if logs[n] else -math.inf, math.inf))
+        if not low < start[n] < high:
+            raise ValueError(f"the start of {n}, {start[n]}, must lie in ({low}, {high})")
+    return start, {n: _transform(bounds.get(n), logs[n]) for n in names}
+
+
+def _bfgs_step(evaluate, theta, value, grad, inverse_hessian, max_step):
+    """One BFGS iteration: the direction (a steepest-descent step of at most ``max_step``
+    in theta before the first curvature pair), an Armijo backtracking line search (a
+    sufficient decrease, halving the step), the inverse-Hessian update. Returns ``(step,
+    value, grad, inverse Hessian)`` at the new point, or None where the line search finds
+    no decrease."""
+    if inverse_hessian is None:
+        direction = -grad * min(1.0, max_step / max(float(np.max(np.abs(grad))), 1e-300))
+    else:
+        direction = -inverse_hessian @ grad
+    alpha, slope = 1.0, float(grad @ direction)
+    for _ in range(30):
+        new_value, new_grad = evaluate(theta + alpha * direction)
+        if np.isfinite(new_value) and new_value <= value + 1e-4 * alpha * slope:
+            break
+        alpha *= 0.5
+    else:
+        return None
+    step = alpha * direction
+    change = new_grad - grad
+    curvature = float(step @ change)
+    if curvature > 1e-12 * float(np.linalg.norm(step) * np.linalg.norm(change)):
+        if inverse_hessian is None:  # scaled first guess (Nocedal & Wright eq. 6.20)
+            inverse_hessian = curvature / float(change @ change) * np.eye(len(theta))
+        rho, eye = 1.0 / curvature, np.eye(len(theta))
+        left = eye - rho * np.outer(step, change)
+        inverse_hessian = left @ inverse_hessian @ left.T + rho * np.outer(step, step)
+    return step, new_value, new_grad, inverse_hessian
+
+
 def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict | None = None,
               bounds: dict | None = None, log_space: bool | dict = True, optimizer=None,
               max_iterations: int = 50, loss_tol: float = 1e-12, step_tol: float = 1e-7,
@@ -140,23 +185,14 @@ def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict
     ``loss_tol``, when an iteration moves no theta by more than ``step_tol``, when the line
     search finds no decrease, or after ``max_iterations``. ``mode``: how the gradient is
     taken, "reverse" (value-and-grad) or "forward" (one ``jax.jvp`` sweep a parameter:
-    the cheaper for one or two parameters, see :func:`_compiled`). ``callback(entry)``
+    the cheaper for one or two parameters, see :func:`value_and_grad_fn`). ``callback(entry)``
     sees each history entry.
     """
     names = (names,) if isinstance(names, str) else tuple(names)
     if mode not in ("reverse", "forward"):
         raise ValueError(f"mode must be 'reverse' or 'forward', got {mode!r}")
-    for name in names:
-        params_mod.get(params, name)  # unknown names raise here
-    start = {n: float(np.asarray(params_mod.get(params, n)).reshape(-1)[0]) for n in names} | (start or {})
-    bounds = {n: tuple(float(b) for b in v) for n, v in (bounds or {}).items()}
-    logs = {n: log_space if isinstance(log_space, bool) else log_space.get(n, True) for n in names}
-    maps = {n: _transform(bounds.get(n), logs[n]) for n in names}
-    for n in names:
-        low, high = bounds.get(n, (0.0 if logs[n] else -math.inf, math.inf))
-        if not low < start[n] < high:
-            raise ValueError(f"the start of {n}, {start[n]}, must lie in ({low}, {high})")
-    value_and_grad = _compiled(loss, names, tuple(maps[n][0] for n in names), mode)
+    start, maps = _start_and_maps(params, names, start, bounds, log_space)
+    value_and_grad = value_and_grad_fn(loss, names, tuple(maps[n][0] for n in names), mode)
 
     def evaluate(theta):
         value, grad = value_and_grad(jnp.asarray(theta, jnp.result_type(float)), params)
@@ -191,28 +227,11 @@ def calibrate(loss: Callable, params, names: str | Sequence[str], *, start: dict
         if k == max_iterations:
             break
         if optimizer is None:
-            if inverse_hessian is None:
-                direction = -grad * min(1.0, max_step / max(float(np.max(np.abs(grad))), 1e-300))
-            else:
-                direction = -inverse_hessian @ grad
-            alpha, slope = 1.0, float(grad @ direction)
-            for _ in range(30):  # Armijo: a sufficient decrease, halving the step
-                new_value, new_grad = evaluate(theta + alpha * direction)
-                if np.isfinite(new_value) and new_value <= value + 1e-4 * alpha * slope:
-                    break
-                alpha *= 0.5
-            else:
+            found = _bfgs_step(evaluate, theta, value, grad, inverse_hessian, max_step)
+            if found is None:
                 reason = "line_search"
                 break
-            step = alpha * direction
-            change = new_grad - grad
-            curvature = float(step @ change)
-            if curvature > 1e-12 * float(np.linalg.norm(step) * np.linalg.norm(change)):
-                if inverse_hessian is None:  # scaled first guess (Nocedal & Wright eq. 6.20)
-                    inverse_hessian = curvature / float(change @ change) * np.eye(len(theta))
-                rho, eye = 1.0 / curvature, np.eye(len(theta))
-                left = eye - rho * np.outer(step, change)
-                inverse_hessian = left @ inverse_hessian @ left.T + rho * np.outer(step, step)
+            step, new_value, new_grad, inverse_hessian = found
         else:
             updates, state = update(jnp.asarray(grad), state, jnp.asarray(theta))
             step = np.asarray(updates, np.float64)

@@ -4,7 +4,6 @@ calibrate CASE [options]``."""
 import argparse
 import inspect
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -48,69 +47,10 @@ def scene_kwargs(function, assignments):
     return kwargs
 
 
-#: One-line figures of a series: (series, x key, y key, label, y label, file, reference metric).
-_LINE_FIGURES = (
-    ("bottom_pressure", "t_s", "p_pa", "bottom (mean of probes)", "p [Pa]", "bottom_pressure.png",
-     "bottom_pressure_ref_pa"),
-    ("wall_displacement", "t_s", "ux_m", "right wall top u_x", "u [m]", "wall_displacement.png", None),
-    ("midspan", "t_s", "w_m", "plate mid-span deflection", "w [m]", "midspan_deflection.png",
-     "midspan_deflection_ref_m"),
-    # the paper's Fig. 12b
-    ("bottom_point_load", "x_m", "load_n", "fluid load on the bottom per particle spacing", "load [N/m]",
-     "bottom_load.png", "bottom_point_load_ref_n"),
-)
-
-
-def _write_figures(scene, result, out):
-    from . import plot
-
-    series = result.summary["series"]
-    if scene.fluid is None:
-        if result.crack_frames:  # the pieces a crack cuts are drawn from its topology's points
-            plot.crack_snapshots(scene, result.crack_frames, out / "crack.png")
-            plot.crack_history(series["crack_length"], out / "crack_length.png")
-            return ["crack.png", "crack_length.png"]
-        static = scene.solid.structure.scheme is None
-        plot.deformed_body(scene, result.solid_frames, out / "deformed.png", n=1 if static else 3)
-        written = ["deformed.png"]
-        if "tip" in series and len(series["tip"]["t"]) > 1:
-            s = series["tip"]
-            plot.time_series(s["t"], [s["ux"], s["uy"]], ["tip u_x", "tip u_y"], "displacement [m]",
-                             out / "tip_displacement.png")
-            written.append("tip_displacement.png")
-        return written
-    time_scale = None
-    if scene.get("H") is not None:
-        time_scale = math.sqrt(scene.get("g") / scene.get("H"))
-    plot.snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
-    written = ["snapshots.png"]
-    if result.crack_frames:  # the cracking solid with its water (an uncut drawing would hide the crack)
-        plot.crack_snapshots(scene, result.crack_frames, out / "crack.png", fluid_frames=result.frames)
-        plot.crack_history(series["crack_length"], out / "crack_length.png")
-        written += ["crack.png", "crack_length.png"]
-    elif scene.solid is not None:
-        plot.coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png",
-                               time_scale=time_scale)
-        written.append("fsi.png")
-    if "p1" in series:
-        plot.p1_history(series["p1"], out / "p1_pressure.png")
-        written.append("p1_pressure.png")
-    if "gate_tip" in series:
-        plot.gate_tip(series["gate_tip"], out / "gate_tip.png")
-        written.append("gate_tip.png")
-    metrics = result.summary["metrics"]
-    for key, x, y, label, ylabel, name, ref in _LINE_FIGURES:
-        if key in series:
-            s = series[key]
-            plot.time_series(s[x], [s[y]], [label], ylabel, out / name, metrics.get(ref) if ref else None,
-                             xlabel="x [m]" if x == "x_m" else "t [s]")
-            written.append(name)
-    return written
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="jaxfsi", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+def parser() -> argparse.ArgumentParser:
+    """The ``jaxfsi`` command's argument parser (its subcommands and flags)."""
+    top = argparse.ArgumentParser(prog="jaxfsi", description=__doc__)
+    sub = top.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="print the built-in scenes")
     run = sub.add_parser("run", help="run a built-in scene, write summary.json and figures")
     run.add_argument("scene")
@@ -128,7 +68,11 @@ def main(argv=None):
     cal.add_argument("--start-factor", type=float, default=0.5,
                      help="start at this factor times the true (or literature) value (default 0.5)")
     cal.add_argument("--max-iterations", type=int, default=30)
-    args = parser.parse_args(argv)
+    return top
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
 
     import jax
 
@@ -136,15 +80,22 @@ def main(argv=None):
         jax.config.update("jax_enable_x64", True)
     if args.command == "calibrate":
         return _calibrate(args)
-    from . import scenes
-    from .driver import simulate
-    from .errors import CapacityError, SimulationError
-
     if args.command == "list":
+        from . import scenes
+
         for name, function in scenes.REGISTRY.items():
             doc = (function.__doc__ or "").strip().splitlines()[0]
             print(f"{name:20s} {doc}")
         return 0
+    return _run(args)
+
+
+def _run(args):
+    """``jaxfsi run``: the scene's run, its ``summary.json`` and figures."""
+    from . import plot, scenes
+    from .driver import simulate
+    from .errors import CapacityError, SimulationError
+
     if args.scene not in scenes.REGISTRY:
         raise SystemExit(f"unknown scene {args.scene!r}; the scenes are: {', '.join(scenes.REGISTRY)}")
     function = scenes.REGISTRY[args.scene]
@@ -179,7 +130,7 @@ def main(argv=None):
         print(f"error: {err}", file=sys.stderr)
         return 1
     (out / "summary.json").write_text(json.dumps(result.summary, indent=2))
-    figures = _write_figures(scene, result, out)
+    figures = plot.write_figures(scene, result, out)
     s = result.summary
     rate = f", {s['particle_steps_per_s']:.3g} particle-steps/s" if s["n_fluid"] else ""
     print(f"{s['n_steps']} steps in {s['run_s']:.1f} s (+{s['compile_s']:.1f} s compile){rate}",

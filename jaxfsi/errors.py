@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Int
 
 
 class SimulationError(RuntimeError):
@@ -70,10 +71,10 @@ class Status(NamedTuple):
     out of bounds, too fast), the status word (:class:`Failure` bits), the first step that
     set a bit and the first where a neighbour capacity overflowed (-1: none)."""
 
-    excluded: jax.Array
-    nonfinite: jax.Array
-    nonfinite_step: jax.Array
-    overflow_step: jax.Array
+    excluded: Int[Array, "3"]
+    nonfinite: Int[Array, ""]
+    nonfinite_step: Int[Array, ""]
+    overflow_step: Int[Array, ""]
 
 
 def first(recorded, happened, step):

@@ -1,5 +1,7 @@
 """Matplotlib figures of a run (written to files; the Agg backend, no display needed)."""
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -234,3 +236,63 @@ def calibration(result: dict, path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+#: One-line figures of a series: (series, x key, y key, label, y label, file, reference metric).
+LINE_FIGURES = (
+    ("bottom_pressure", "t_s", "p_pa", "bottom (mean of probes)", "p [Pa]", "bottom_pressure.png",
+     "bottom_pressure_ref_pa"),
+    ("wall_displacement", "t_s", "ux_m", "right wall top u_x", "u [m]", "wall_displacement.png", None),
+    ("midspan", "t_s", "w_m", "plate mid-span deflection", "w [m]", "midspan_deflection.png",
+     "midspan_deflection_ref_m"),
+    # the paper's Fig. 12b
+    ("bottom_point_load", "x_m", "load_n", "fluid load on the bottom per particle spacing", "load [N/m]",
+     "bottom_load.png", "bottom_point_load_ref_n"),
+)
+
+
+def write_figures(scene, result, out) -> list[str]:
+    """The figures a finished run of ``scene`` calls for, written to the folder ``out``: their
+    file names."""
+    series = result.summary["series"]
+    if scene.fluid is None:
+        if result.crack_frames:  # the pieces a crack cuts are drawn from its topology's points
+            crack_snapshots(scene, result.crack_frames, out / "crack.png")
+            crack_history(series["crack_length"], out / "crack_length.png")
+            return ["crack.png", "crack_length.png"]
+        static = scene.solid.structure.scheme is None
+        deformed_body(scene, result.solid_frames, out / "deformed.png", n=1 if static else 3)
+        written = ["deformed.png"]
+        if "tip" in series and len(series["tip"]["t"]) > 1:
+            s = series["tip"]
+            time_series(s["t"], [s["ux"], s["uy"]], ["tip u_x", "tip u_y"], "displacement [m]",
+                             out / "tip_displacement.png")
+            written.append("tip_displacement.png")
+        return written
+    time_scale = None
+    if scene.get("H") is not None:
+        time_scale = math.sqrt(scene.get("g") / scene.get("H"))
+    snapshots(scene, result.frames, out / "snapshots.png", time_scale=time_scale)
+    written = ["snapshots.png"]
+    if result.crack_frames:  # the cracking solid with its water (an uncut drawing would hide the crack)
+        crack_snapshots(scene, result.crack_frames, out / "crack.png", fluid_frames=result.frames)
+        crack_history(series["crack_length"], out / "crack_length.png")
+        written += ["crack.png", "crack_length.png"]
+    elif scene.solid is not None:
+        coupled_snapshots(scene, result.frames, result.solid_frames, out / "fsi.png",
+                               time_scale=time_scale)
+        written.append("fsi.png")
+    if "p1" in series:
+        p1_history(series["p1"], out / "p1_pressure.png")
+        written.append("p1_pressure.png")
+    if "gate_tip" in series:
+        gate_tip(series["gate_tip"], out / "gate_tip.png")
+        written.append("gate_tip.png")
+    metrics = result.summary["metrics"]
+    for key, x, y, label, ylabel, name, ref in LINE_FIGURES:
+        if key in series:
+            s = series[key]
+            time_series(s[x], [s[y]], [label], ylabel, out / name, metrics.get(ref) if ref else None,
+                             xlabel="x [m]" if x == "x_m" else "t [s]")
+            written.append(name)
+    return written

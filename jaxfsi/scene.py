@@ -26,11 +26,11 @@ from .nmm.scene import Solid
 from .observers import AbstractObserver
 from .params import Params
 from .sph import neighbors
-from .sph.integrators import AbstractIntegrator, Leapfrog
-from .sph.kernels import AbstractKernel, WendlandC2
+from .sph.integrators import INTEGRATORS, AbstractIntegrator, Leapfrog
+from .sph.kernels import KERNELS, AbstractKernel, WendlandC2
 from .sph.step import Fluid, FluidStructure
 from .sph.timestep import stable_dt
-from .sph.walls import AbstractWallModel, VirtualParticles
+from .sph.walls import WALL_MODELS, AbstractWallModel, VirtualParticles
 
 
 class Parts(eqx.Module):
@@ -108,10 +108,10 @@ def make_scene(
     t_end: float,
     dt: float | None = None,
     force_dt: bool = False,
-    kernel: AbstractKernel = WendlandC2(),
+    kernel: AbstractKernel | str = WendlandC2(),
     h_factor: float = 1.3,
-    wall_model: AbstractWallModel = VirtualParticles(),
-    integrator: AbstractIntegrator = Leapfrog(),
+    wall_model: AbstractWallModel | str = VirtualParticles(),
+    integrator: AbstractIntegrator | str = Leapfrog(),
     shepard_every: int = 30,
     delta_sph: bool = False,
     observers=(),
@@ -124,7 +124,7 @@ def make_scene(
     max_neighbors: int | None = None,
     solid: Scene | None = None,
     wetted=(),
-    load_model: str = "pressure",
+    load_model: coupling.AbstractLoadModel | str = "pressure",
     load_relaxation: float = 1.0,
     crack_faces: bool = True,
     artificial_viscosity: bool = True,
@@ -138,6 +138,9 @@ def make_scene(
         the lattice ``lattice_origin + (i + 1/2, j + 1/2) dx``.
       walls: polylines (m, 2) [m], the fluid on their left; boundary particles by
         ``wall_model``.
+      kernel, wall_model, integrator: objects (:mod:`jaxfsi.sph.kernels`, ``walls``,
+        ``integrators``) or their names (``KERNELS``, ``WALL_MODELS``, ``INTEGRATORS``:
+        "wendland", "dummy", "symplectic", ...).
       lower, upper: the computational domain [m]; particles leaving it are excluded.
       initial_pressure: ``p(points (n, 2)) -> (n,)`` [Pa], e.g. hydrostatic; 0 if None.
       v_ref: the largest flow speed expected [m/s], for the time-step bound.
@@ -171,6 +174,50 @@ def make_scene(
         causes) once it has excluded more than this fraction of its fluid particles (left
         the domain, density out of bounds, moved too far in a step): a flow that blew up.
     """
+    _check_numbers(dx=dx, h_factor=h_factor, t_end=t_end, v_ref=v_ref, shepard_every=shepard_every,
+                   load_relaxation=load_relaxation, max_excluded_fraction=max_excluded_fraction)
+    kernel = _chosen("kernel", kernel, AbstractKernel, KERNELS)
+    integrator = _chosen("integrator", integrator, AbstractIntegrator, INTEGRATORS)
+    wall_model = _chosen("wall_model", wall_model, AbstractWallModel, WALL_MODELS)
+    load_model = _chosen("load_model", load_model, coupling.AbstractLoadModel, coupling.LOAD_MODELS)
+    params, solid = _coupled_params(params, solid, observers, interface_impedance)
+    lower, upper = _domain(lower, upper, observers)
+    h = h_factor * dx
+    r_cut = kernel.support * h
+    x_f = _fluid_points(fluid, dx, lower, upper, lattice_origin)
+    if solid is not None:
+        _check_solid(solid, x_f, wetted, lower, upper, load_model, wall_model, interface_impedance)
+    _check_walls(x_f, walls, wetted, dx, r_cut)
+    wall, iface = _boundary(walls, solid, wetted, dx, r_cut, wall_model, lattice_origin, crack_faces,
+                            load_model=load_model, load_relaxation=float(load_relaxation),
+                            interface_impedance=bool(interface_impedance))
+    dt, bound = _time_step(params, h, v_ref, artificial_viscosity, dt, force_dt)
+    x_all = np.concatenate([x_f, np.asarray(wall.x)]) if wall is not None else x_f
+    is_fluid = np.arange(len(x_all)) < len(x_f)
+    spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), is_fluid, r_cut=r_cut,
+                              lower=lower, upper=upper, skin=skin, cell_capacity=cell_capacity,
+                              max_neighbors=max_neighbors)
+    p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
+    n_wall = 0 if wall is None else int(wall.x.shape[0])
+    structure = FluidStructure(
+        kernel=kernel, integrator=integrator, walls=wall_model if n_wall else None, spec=spec,
+        dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
+        shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
+        reactions=iface is not None, artificial_viscosity=bool(artificial_viscosity),
+        max_excluded_fraction=float(max_excluded_fraction),
+    )
+    dtype = jnp.result_type(float)
+    part = Fluid(structure, jnp.asarray(x_f, dtype), jnp.zeros((len(x_f), 2), dtype), jnp.asarray(p0, dtype),
+                 jnp.full((len(x_f),), dx * dx, dtype), wall)
+    n_total = max(int(math.ceil(t_end / dt)), 1)
+    return Scene(
+        name=name, fluid=part, solid=solid, interface=iface, params=params, dt=float(dt),
+        dt_bound=float(bound), t_end=float(t_end), save_every=int(save_every or max(n_total // 40, 1)),
+        metrics=metrics, info=tuple((info or {}).items()),
+    )
+
+
+def _check_numbers(*, dx, h_factor, t_end, v_ref, shepard_every, load_relaxation, max_excluded_fraction):
     _positive("dx", dx)
     _positive("h_factor", h_factor)
     if not 0 < max_excluded_fraction <= 1:
@@ -182,10 +229,22 @@ def make_scene(
         raise ValueError(f"v_ref must be non-negative, got {v_ref}")
     if not isinstance(shepard_every, int) or shepard_every < 0:
         raise ValueError(f"shepard_every must be a non-negative integer, got {shepard_every!r}")
-    for label, obj, base in (("kernel", kernel, AbstractKernel), ("integrator", integrator,
-                             AbstractIntegrator), ("wall_model", wall_model, AbstractWallModel)):
-        if not isinstance(obj, base):
-            raise TypeError(f"{label} must be a {base.__name__}, got {type(obj).__name__}")
+
+
+def _chosen(label, value, base, names):
+    """``value`` if it is a ``base``, else the object its name stands for in ``names``."""
+    if isinstance(value, str):
+        if value not in names:
+            raise ValueError(f"{label} must be one of {sorted(names)} or a {base.__name__}, got {value!r}")
+        return names[value]
+    if not isinstance(value, base):
+        raise TypeError(f"{label} must be a {base.__name__}, got {type(value).__name__}")
+    return value
+
+
+def _coupled_params(params, solid, observers, interface_impedance):
+    """The run's one parameter tree (a coupled solid's material in ``params.solid``) and the
+    solid's part, checked."""
     params = Params() if params is None else params
     if not isinstance(params, Params):
         raise TypeError(f"params must be a Params, got {type(params).__name__}")
@@ -194,28 +253,32 @@ def make_scene(
                          "has none")
     if solid is None and params.solid is not None:
         raise ValueError("params.solid is set but the scene has no solid")
-    if solid is not None:
-        if not (isinstance(solid, Scene) and solid.solid is not None and solid.fluid is None
-                and solid.solid.structure.scheme is not None):
-            raise TypeError("solid must be a dynamic solid scene (make_solid_scene with a scheme)")
-        clash = {name for name, _ in observers} & set(solid.solid.structure.probe_names)
-        if clash:
-            raise ValueError(f"an observer and a solid probe share the name {sorted(clash)[0]!r}")
-        if params.solid is None:  # the coupled run's one parameter tree
-            params = params.replace(solid=solid.params)
-        solid = solid.solid
+    if solid is None:
+        return params, None
+    if not (isinstance(solid, Scene) and solid.solid is not None and solid.fluid is None
+            and solid.solid.structure.scheme is not None):
+        raise TypeError("solid must be a dynamic solid scene (make_solid_scene with a scheme)")
+    clash = {name for name, _ in observers} & set(solid.solid.structure.probe_names)
+    if clash:
+        raise ValueError(f"an observer and a solid probe share the name {sorted(clash)[0]!r}")
+    return (params.replace(solid=solid.params) if params.solid is None else params), solid.solid
+
+
+def _domain(lower, upper, observers):
     lower = tuple(float(v) for v in lower)
     upper = tuple(float(v) for v in upper)
     if not (upper[0] > lower[0] and upper[1] > lower[1]):
         raise ValueError(f"domain upper {upper} must exceed lower {lower}")
-
     for label, observer in observers:
         if not isinstance(observer, AbstractObserver):
             raise TypeError(f"observer {label!r} must be an AbstractObserver, got {type(observer).__name__}")
         observer.check(lower, upper)
+    return lower, upper
 
-    h = h_factor * dx
-    r_cut = kernel.support * h
+
+def _fluid_points(fluid, dx, lower, upper, origin):
+    """The fluid particles (n, 2) [m]: the lattice ``origin + (i + 1/2, j + 1/2) dx`` inside
+    each polygon."""
     points = []
     for polygon in fluid:
         polygon = np.asarray(polygon, np.float64)
@@ -225,31 +288,37 @@ def make_scene(
         if np.any(lo < np.array(lower) - 1e-12) or np.any(hi > np.array(upper) + 1e-12):
             raise ValueError(f"fluid region {lo.tolist()}-{hi.tolist()} lies outside the "
                              f"domain {lower}-{upper}")
-        cand = geometry.lattice(lo, hi, dx, lattice_origin)
+        cand = geometry.lattice(lo, hi, dx, origin)
         points.append(cand[geometry.inside_polygon(cand, polygon)])
     x_f = np.concatenate(points) if points else np.zeros((0, 2))
     if len(x_f) == 0:
         raise ValueError("the fluid regions hold no particle at this dx")
-    if solid is not None:
-        if not wetted:
-            raise ValueError("a coupled solid needs its wetted boundary polylines")
-        coupling.check_load_model(load_model, wall_model)
-        uncut = [what for what, asked in {  # what is built on the uncut elements
-            "interface_impedance": interface_impedance,
-            "a hydrostatic wall model's added mass (VirtualParticles(hydrostatic=False) has none)":
-                wall_model.hydrostatic}.items() if asked]
-        if solid.fracture is not None and uncut:
-            raise ValueError(f"{uncut[0]} is built on the uncut elements and cannot follow a crack's cuts: a "
-                             "solid that may crack runs without it")
-        inside = solid.cover.contains(x_f)
-        if np.any(inside):
-            raise ValueError(f"the solid overlaps the fluid: the particle at "
-                             f"{x_f[np.argmax(inside)].round(6).tolist()} lies inside it")
-        for line in wetted:
-            line = np.asarray(line, np.float64)
-            if np.any(line < np.array(lower) - 1e-12) or np.any(line > np.array(upper) + 1e-12):
-                raise ValueError(f"a wetted boundary {line.tolist()} lies outside the fluid's domain "
-                                 f"{lower}-{upper}")
+    return x_f
+
+
+def _check_solid(solid: Solid, x_f, wetted, lower, upper, load_model, wall_model, interface_impedance):
+    if not wetted:
+        raise ValueError("a coupled solid needs its wetted boundary polylines")
+    load_model.check(wall_model)
+    uncut = [what for what, asked in {  # what is built on the uncut elements
+        "interface_impedance": interface_impedance,
+        "a hydrostatic wall model's added mass (VirtualParticles(hydrostatic=False) has none)":
+            wall_model.hydrostatic}.items() if asked]
+    if solid.fracture is not None and uncut:
+        raise ValueError(f"{uncut[0]} is built on the uncut elements and cannot follow a crack's cuts: a "
+                         "solid that may crack runs without it")
+    inside = solid.cover.contains(x_f)
+    if np.any(inside):
+        raise ValueError(f"the solid overlaps the fluid: the particle at "
+                         f"{x_f[np.argmax(inside)].round(6).tolist()} lies inside it")
+    for line in wetted:
+        line = np.asarray(line, np.float64)
+        if np.any(line < np.array(lower) - 1e-12) or np.any(line > np.array(upper) + 1e-12):
+            raise ValueError(f"a wetted boundary {line.tolist()} lies outside the fluid's domain "
+                             f"{lower}-{upper}")
+
+
+def _check_walls(x_f, walls, wetted, dx, r_cut):
     for k, line in enumerate([*walls, *wetted]):
         line = np.asarray(line, np.float64)
         if line.ndim != 2 or line.shape[1] != 2 or len(line) < 2:
@@ -263,54 +332,39 @@ def make_scene(
             raise ValueError(f"fluid overlaps a wall: the particle at {where} is within dx/2 of "
                              "the wall or on its outer side")
 
-    dtype = jnp.result_type(float)
-    wall = None
+
+def _boundary(walls, solid, wetted, dx, r_cut, wall_model, origin, crack_faces, **exchange):
+    """The boundary particles (the rigid walls', then the solid's virtual particles where
+    it starts) and the solid's interface (``exchange``: its static options), or None."""
+    wall = iface = None
     if walls:
-        wall = wall_model.layout([np.asarray(w, np.float64) for w in walls], dx, r_cut, lattice_origin)
-    iface = None
-    if solid is not None:
-        iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, lattice_origin)
-        iface = dataclasses.replace(iface, load_model=load_model, load_relaxation=float(load_relaxation),
-                                    interface_impedance=bool(interface_impedance))
-        _warn_if_wetted_through(iface, dx, r_cut)
-        if solid.fracture is not None and crack_faces:
-            iface = coupling.with_crack_faces(iface, solid.cover, solid.fracture.topology, dx)
-        virtual = jax.jit(coupling.initial_wall)(solid, iface)
-        wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
-    n_wall = 0 if wall is None else int(wall.x.shape[0])
+        wall = wall_model.layout([np.asarray(w, np.float64) for w in walls], dx, r_cut, origin)
+    if solid is None:
+        return wall, None
+    iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, origin)
+    iface = dataclasses.replace(iface, **exchange)
+    _warn_if_wetted_through(iface, dx, r_cut)
+    if solid.fracture is not None and crack_faces:
+        iface = coupling.with_crack_faces(iface, solid.cover, solid.fracture.topology, dx)
+    virtual = jax.jit(coupling.initial_wall)(solid, iface)
+    wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)
+    return wall, iface
+
+
+def _time_step(params, h, v_ref, artificial_viscosity, dt, force_dt):
+    """``(dt, bound)`` [s]: the step (the bound unless given; above it refused unless
+    ``force_dt``) and the stability bound (:func:`~jaxfsi.sph.timestep.stable_dt`)."""
     g = float(np.linalg.norm(np.asarray(params.gravity)))
     bound, which = stable_dt(h=h, c0=float(params.c0), v_max=v_ref, g=g, nu=float(params.nu),
                              alpha=float(params.alpha) if artificial_viscosity else 0.0)
     if dt is None:
-        dt = bound
-    else:
-        _positive("dt", dt)
-        if dt > bound * (1 + 1e-9) and not force_dt:
-            raise ValueError(f"dt={dt:.4g} s exceeds the stability bound {bound:.4g} s (the {which} "
-                             "limit); lower it or pass force_dt=True")
+        return bound, bound
+    _positive("dt", dt)
+    if dt > bound * (1 + 1e-9) and not force_dt:
+        raise ValueError(f"dt={dt:.4g} s exceeds the stability bound {bound:.4g} s (the {which} "
+                         "limit); lower it or pass force_dt=True")
+    return dt, bound
 
-    x_all = np.concatenate([x_f, np.asarray(wall.x)]) if wall is not None else x_f
-    is_fluid = np.arange(len(x_all)) < len(x_f)
-    spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), is_fluid, r_cut=r_cut,
-                              lower=lower, upper=upper, skin=skin, cell_capacity=cell_capacity,
-                              max_neighbors=max_neighbors)
-    p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
-    structure = FluidStructure(
-        kernel=kernel, integrator=integrator, walls=wall_model if n_wall else None, spec=spec,
-        dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
-        shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
-        reactions=iface is not None, artificial_viscosity=bool(artificial_viscosity),
-        max_excluded_fraction=float(max_excluded_fraction),
-    )
-    part = Fluid(structure, jnp.asarray(x_f, dtype), jnp.zeros((len(x_f), 2), dtype), jnp.asarray(p0, dtype),
-                 jnp.full((len(x_f),), dx * dx, dtype), wall)
-    n_total = max(int(math.ceil(t_end / dt)), 1)
-    return Scene(
-        name=name, fluid=part, solid=solid, interface=iface, params=params, dt=float(dt),
-        dt_bound=float(bound), t_end=float(t_end), save_every=int(save_every or max(n_total // 40, 1)),
-        metrics=metrics,
-        info=tuple((info or {}).items()),
-    )
 
 def _warn_if_wetted_through(iface, dx, r_cut):
     """Warn where two opposite wetted faces of the solid are closer than the kernel support
@@ -322,7 +376,7 @@ def _warn_if_wetted_through(iface, dx, r_cut):
         thin = float(np.min(np.where(facing, gap, np.inf)))
         warnings.warn(f"the solid is {thin:.3g} m thick between two wetted faces: fluid particles on its two "
                       f"sides come within the kernel support ({r_cut:.3g} m) of each other through it; dx <= "
-                      f"{thin * dx / (r_cut - dx):.3g} m keeps them apart", stacklevel=3)
+                      f"{thin * dx / (r_cut - dx):.3g} m keeps them apart", stacklevel=5)
 
 
 def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: Material, fixed, loads=(),

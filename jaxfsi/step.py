@@ -9,8 +9,8 @@ branching on the static structure).
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Float, Int
 
 from .coupling import exchange
 from .coupling.virtual import Interface
@@ -31,15 +31,15 @@ class State(NamedTuple):
     solid: nmm_step.SolidState | None
     exchange: exchange.Exchange | None
     status: Status
-    step: jax.Array
-    t: jax.Array
+    step: Int[Array, ""]
+    t: Float[Array, ""]
 
 
 class Record(NamedTuple):
     """Per step: time t [s], each fluid observer's value by name, the solid's
     :class:`~jaxfsi.nmm.step.Record` and the coupling's :class:`~jaxfsi.coupling.exchange.Record`."""
 
-    t: jax.Array
+    t: Float[Array, ""]
     observers: dict
     solid: nmm_step.Record | None
     interface: exchange.Record | None

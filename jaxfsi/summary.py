@@ -229,7 +229,7 @@ def summary(scene: Scene, state, record, frames: Frames, *, n_steps, compile_s, 
         out.update(entries)
         out["metrics"].update(cg_metrics)
     if scene.interface is not None:
-        out["load_model"] = scene.interface.load_model
+        out["load_model"] = scene.interface.load_model.name
         out["metrics"].update(_interface_metrics(scene, records, frames))
     if scene.solid is not None and state.solid.fracture is not None:
         crack_summary(scene, record.solid.crack, state.solid.fracture, out, records, recompiles)

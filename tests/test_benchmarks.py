@@ -1,4 +1,4 @@
-"""The benchmark command lines refuse bad input before running anything (issue 7): an
+"""The benchmark command lines refuse bad input before running anything: an
 unknown scene or precision, a resolution ladder too fine for this machine's memory
 (refused with the estimate), a bad spacing for the peers; a peer not installed is skipped
 with a message."""
@@ -68,14 +68,22 @@ def test_peers_refuse_a_bad_spacing(tmp_path):
 
 
 def test_readme_result_blocks_are_generated_from_the_results_files():
-    """The README's "Accuracy and cost" table and figure are ``benchmarks/readme.py``'s output
-    from ``benchmarks/results``, never typed: regenerating them changes nothing."""
+    """The result tables and figures of the README and of every page in ``docs/`` are
+    ``benchmarks/readme.py``'s output from ``benchmarks/results``, never typed:
+    regenerating them changes nothing (each figure linked relative to its page)."""
     spec = importlib.util.spec_from_file_location("readme", BENCHMARKS / "readme.py")
     readme = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(readme)
-    text = (BENCHMARKS.parent / "README.md").read_text()
-    assert "<!-- results:error_vs_runtime -->" in text
-    assert readme.render(text) == text
+    pages = readme.pages()
+    assert pages[0] == BENCHMARKS.parent / "README.md" and len(pages) > 1
+    assert "headline" in readme.names(pages[0].read_text())
+    blocks = set()
+    for page in pages:
+        text = page.read_text()
+        blocks.update(readme.names(text))
+        assert readme.render(text, page) == text, f"{page.name}: run python benchmarks/readme.py"
+    # every results file with a table is shown somewhere
+    assert {p.stem for p in readme.RESULTS.glob("*.md")} <= blocks
 
 
 def test_purpose_built_steps_reproduce_the_builders_runs():

@@ -1,4 +1,4 @@
-"""Calibration by gradient descent (issue 5): the cantilever's E recovered from its tip
+"""Calibration by gradient descent: the cantilever's E recovered from its tip
 record from 0.5x and 2x the true value, through the command line's contract; the coupled
 plate's is in notebooks/calibrate_plate.ipynb (executed by test_notebooks.py)."""
 
@@ -83,12 +83,12 @@ def test_forward_mode_gradient_is_the_reverse_one():
     import jax.numpy as jnp
     import numpy as np
 
-    from jaxfsi.calibrate import _compiled, calibrate
+    from jaxfsi.calibrate import calibrate, value_and_grad_fn
 
     case, scene, _, truth, _, _, loss = cases.problem("cantilever")
     theta = jnp.log(jnp.asarray([0.7 * truth, 1.3 * float(scene.params.rho[0])]))
-    (v_r, g_r), (v_f, g_f) = (_compiled(loss, ("E", "rho"), (jnp.exp, jnp.exp), mode)(theta, scene.params)
-                              for mode in ("reverse", "forward"))
+    fns = (value_and_grad_fn(loss, ("E", "rho"), (jnp.exp, jnp.exp), mode) for mode in ("reverse", "forward"))
+    (v_r, g_r), (v_f, g_f) = (fn(theta, scene.params) for fn in fns)
     assert float(v_f) == pytest.approx(float(v_r), rel=1e-12)
     assert np.all(np.abs(np.asarray(g_r)) > 0)
     np.testing.assert_allclose(np.asarray(g_f), np.asarray(g_r), rtol=1e-9)

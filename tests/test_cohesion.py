@@ -1,4 +1,4 @@
-"""Cohesive crack faces (issue 6) and the calibration of the tensile strength t0 through
+"""Cohesive crack faces and the calibration of the tensile strength t0 through
 them: a plate with a bonded joint right across it (a cohesive crack with the material's
 t0 and a fracture energy G_f, linear softening), its base fixed, its top pulled by a
 traction that ramps up until the joint softens and the top piece flies off. The joint's

@@ -1,4 +1,4 @@
-"""Crack faces in contact (issue 6): a block cut from a body by a crack right through it
+"""Crack faces in contact: a block cut from a body by a crack right through it
 rests on the crack's lower face; gravity tilted by theta makes that face an incline of
 angle theta. Released at rest from the uncut body's static equilibrium (so that no impact
 rocks it), with friction angle phi = 30 deg: at theta = 20 deg (tan theta < tan phi) it

@@ -1,4 +1,4 @@
-"""Fluid in an opening crack (issue 6, build 5): a block hangs in a tank of water from a
+"""Fluid in an opening crack: a block hangs in a tank of water from a
 rigid support along its top; a crack right through it cuts its lower part free, which
 falls away (steel, heavy enough to fall although its top face is dry while the crack is
 closed). Once the crack has opened wider than the particle spacing its faces get virtual

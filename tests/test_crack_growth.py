@@ -1,4 +1,4 @@
-"""Cracks growing in the NMM solid, quasi-static (issue 6): static solves on the topology
+"""Cracks growing in the NMM solid, quasi-static: static solves on the topology
 in arrays under a fixed load, a growth call between them, until the crack stops or runs
 through; the critical load is the one at which the stress ahead of the notch reaches t0
 (by linearity from one solve). A notched plate in uniaxial tension: nothing grows at 0.9
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import jaxfsi
-from jaxfsi.nmm import contact, cover, dynamics, elastic, fracture, fracturing, growth, topology
+from jaxfsi.nmm import contact, cover, crack, dynamics, elastic, fracturing, topology
 from jaxfsi.nmm import scene as nmm_scene
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
@@ -76,7 +76,7 @@ def _solver(spec: Specimen, material=MATERIAL):
 
     @jax.jit
     def grow(topo, cracks, u):
-        return growth.grow(MODEL, material, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
+        return crack.grow(MODEL, material, topo, cracks, u, 1e-9, RADIUS, DIRECTION_RADIUS)
 
     return solve, grow
 
@@ -85,8 +85,8 @@ def _critical(solve, topo, free, cracks):
     """The load factor at which the stress ahead of the tip reaches t0."""
     u, ok = solve(topo, free, 1.0)
     assert bool(ok)
-    stress = growth.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
-    return float(MATERIAL.t0[0]) / float(fracture.principal(stress)[0])
+    stress = crack.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+    return float(MATERIAL.t0[0]) / float(crack.principal(stress)[0])
 
 
 def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, rising=False, events=60):
@@ -102,8 +102,8 @@ def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, rising=Fa
         if not bool(grew[0]):
             if not rising:
                 break
-            stress = growth.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
-            s1 = float(fracture.principal(stress)[0])
+            stress = crack.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+            s1 = float(crack.principal(stress)[0])
             assert s1 > 0
             scale = scale * 1.001 * float(MATERIAL.t0[0]) / s1
             top = max(top, scale)
@@ -146,7 +146,7 @@ def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
     assert float(c.tip[0, 0]) >= 2.0 - H - 1e-9
     grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
     assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # within one element of the notch's line
-    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == crack.TENSION)
     assert not bool(t.overflow) and not bool(t.unsupported)
     assert solve._cache_size() == 1 and grow._cache_size() == 1
 
@@ -167,7 +167,7 @@ def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
     grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
     assert float(c.tip[0, 1]) >= 0.5  # up past mid-depth, toward the load
     assert np.all(np.abs(grown[:, :, 0] - middle) <= H)  # on the line to the load point
-    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == fracture.TENSION)
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == crack.TENSION)
     assert not bool(t.overflow) and not bool(t.unsupported)
 
 
@@ -206,7 +206,7 @@ def test_a_ramped_pull_cracks_the_plate_across_inside_one_compiled_run():
     grown = np.asarray(c.segments)[given:int(c.count)]
     assert float(c.tip[0, 0]) == pytest.approx(2.0)  # across
     assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # measured 0.83 H
-    assert np.all(np.asarray(c.mode)[given:int(c.count)] == fracture.TENSION)
+    assert np.all(np.asarray(c.mode)[given:int(c.count)] == crack.TENSION)
     assert bool(np.all(np.asarray(record.solid.info.converged))) and not bool(fs.topology.overflow)
     opening = np.asarray(record.solid.crack.opening[:, 0])
     first = int(np.argmax(np.asarray(record.solid.crack.events) > 0))
@@ -245,10 +245,10 @@ def test_a_notch_in_compression_grows_in_shear_along_the_mohr_coulomb_plane():
     topo, cracks, free = _notch(spec, np.array([0.0, 0.6]) - 0.05 * d, np.array([0.0, 0.6]) + 2 * H * d)
     solve, grow = _solver(spec, material)
     u, ok = solve(topo, free, 1.0)
-    stress = growth.tip_stress(MODEL, material, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+    stress = crack.tip_stress(MODEL, material, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
 
     def utilisation(scale):
-        failure = fracture.criterion(scale * stress, fracture.strength(material), cracks.heading[0])
+        failure = crack.criterion(scale * stress, crack.strength(material), cracks.heading[0])
         return float(failure.utilisation)
 
     low, high = 1.0, 1e9
@@ -260,7 +260,7 @@ def test_a_notch_in_compression_grows_in_shear_along_the_mohr_coulomb_plane():
     assert int(c.count) == given
     _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * high, lambda tip: False, events=6)
     grown = np.asarray(c.segments)[given:int(c.count)]
-    assert len(grown) == 6 and np.all(np.asarray(c.mode)[given:int(c.count)] == fracture.SHEAR)
+    assert len(grown) == 6 and np.all(np.asarray(c.mode)[given:int(c.count)] == crack.SHEAR)
     angles = np.degrees(np.arctan2(grown[:, 1, 1] - grown[:, 0, 1], grown[:, 1, 0] - grown[:, 0, 0]))
     assert np.all(np.abs(angles - math.degrees(plane)) <= 5.0)
 
@@ -363,7 +363,7 @@ def test_the_gradient_through_a_cracking_run_matches_central_differences():
         (up, e_up), (down, e_down) = moved
         assert np.array_equal(np.asarray(e_up), np.asarray(events))
         assert np.array_equal(np.asarray(e_down), np.asarray(events))
-        fd = (float(up) - float(down)) / (2 * h)
+        fd = (float(up) - float(down)) / (2 * h)  # central differences, the events' record kept
         g = float(params_mod.get(grad, name)[0])
         assert fd != 0.0 and np.isfinite(g)
         assert abs(g - fd) <= 1e-5 * abs(fd)

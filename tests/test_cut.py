@@ -1,4 +1,4 @@
-"""A triangle cut in two inside the compiled step (issue 6): each piece's quadrature
+"""A triangle cut in two inside the compiled step: each piece's quadrature
 integrates 1, x, y, x^2, xy, y^2 exactly (against the host's Green's-theorem moments of
 the clipped polygons), through vertices and edges as well as across."""
 
@@ -6,13 +6,13 @@ import jax
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import cut, geometry
+from jaxfsi.nmm import geometry, topology
 
 TRI = np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 1.5]])
 
 
 def _moments_by_quadrature(sub):
-    x, w = cut.sub_triangle_points(sub, 2)
+    x, w = topology.sub_triangle_points(sub, 2)
     x, w = np.asarray(x).reshape(-1, 2), np.asarray(w).reshape(-1)
     basis = np.stack([np.ones(len(x)), x[:, 0], x[:, 1], x[:, 0] ** 2, x[:, 0] * x[:, 1], x[:, 1] ** 2])
     return basis @ w
@@ -24,7 +24,7 @@ def _moments_by_quadrature(sub):
                                   ((-1.0, 0.3), (3.0, 0.35))])   # nearly along the base
 def test_the_two_pieces_integrate_like_the_clipped_polygons(p, q):
     p, q = np.asarray(p), np.asarray(q)
-    pieces = jax.jit(cut.split_triangle)(TRI, p, q)
+    pieces = jax.jit(topology.split_triangle)(TRI, p, q)
     d = q - p
     left = np.array([-d[1], d[0]])
     for k, normal in enumerate((left, -left)):
@@ -39,7 +39,8 @@ def test_the_two_pieces_integrate_like_the_clipped_polygons(p, q):
 
 
 def test_a_line_missing_the_triangle_leaves_it_whole_on_one_side():
-    pieces = cut.split_triangle(TRI, np.array([0.0, 3.0]), np.array([1.0, 3.0]))  # above: TRI is right of it
+    # above: TRI is right of it
+    pieces = topology.split_triangle(TRI, np.array([0.0, 3.0]), np.array([1.0, 3.0]))
     np.testing.assert_allclose(_moments_by_quadrature(pieces[0]), 0.0, atol=1e-14)
     np.testing.assert_allclose(_moments_by_quadrature(pieces[1]), geometry.moments(TRI), rtol=1e-12)
 
@@ -85,7 +86,7 @@ def test_star_components_split_the_patches_a_crack_crosses_like_the_host_cover()
     element_line = np.broadcast_to(line, (len(element_triangle), 2, 2))
     args = (jnp_(mesh.nodes), jnp_(mesh.triangles), jnp_(element_triangle), jnp_(element_line),
             jnp_(element_piece))
-    components = jax.jit(cut.star_components, static_argnums=6)
+    components = jax.jit(topology.star_components, static_argnums=6)
     split = 0
     for node in range(len(mesh.nodes)):
         members, label, fits = components(node, *args, 16)

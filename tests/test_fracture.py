@@ -1,4 +1,4 @@
-"""The Mohr-Coulomb criterion with a tension cut-off (issue 6): principal stresses against
+"""The Mohr-Coulomb criterion with a tension cut-off: principal stresses against
 an eigen-solver, the failure loads of uniaxial tension, uniaxial compression and pure
 shear against their closed forms, the crack directions, finite gradients at a hydrostatic
 state, and bad strengths refused."""
@@ -10,12 +10,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.nmm import elastic, fracture
+from jaxfsi.nmm import crack, elastic
 
 
 def _strength(t0, cohesion, phi_deg):
     material = elastic.Material(E=1e9, nu=0.2, rho=1.0, t0=t0, cohesion=cohesion, phi=math.radians(phi_deg))
-    return fracture.strength(material)
+    return crack.strength(material)
 
 
 # the paper's Koyna concrete: t0 = 3 MPa, C = 10 MPa, phi = 50 deg
@@ -35,7 +35,7 @@ def test_principal_stresses_match_an_eigen_solver():
     rng = np.random.default_rng(0)
     sym = rng.normal(size=(64, 2, 2))
     sym = sym + np.swapaxes(sym, 1, 2)
-    s1, s2, n1 = fracture.principal(jnp.asarray(sym))
+    s1, s2, n1 = crack.principal(jnp.asarray(sym))
     values, vectors = np.linalg.eigh(sym)
     np.testing.assert_allclose(s1, values[:, 1], rtol=1e-12)
     np.testing.assert_allclose(s2, values[:, 0], rtol=1e-12, atol=1e-12)
@@ -44,10 +44,10 @@ def test_principal_stresses_match_an_eigen_solver():
 
 def test_uniaxial_tension_fails_at_t0_and_opens_normal_to_the_load():
     up = jnp.array([0.0, 1.0])
-    below = fracture.criterion(_stress(0.9 * 3e6, 0.0, 0.0), KOYNA, up)
-    above = fracture.criterion(_stress(1.1 * 3e6, 0.0, 0.0), KOYNA, up)
-    assert int(below.mode) == fracture.INTACT and float(below.utilisation) == pytest.approx(0.9)
-    assert int(above.mode) == fracture.TENSION
+    below = crack.criterion(_stress(0.9 * 3e6, 0.0, 0.0), KOYNA, up)
+    above = crack.criterion(_stress(1.1 * 3e6, 0.0, 0.0), KOYNA, up)
+    assert int(below.mode) == crack.INTACT and float(below.utilisation) == pytest.approx(0.9)
+    assert int(above.mode) == crack.TENSION
     np.testing.assert_allclose(above.direction, [0.0, 1.0], atol=1e-12)  # across the load, toward prefer
 
 
@@ -57,40 +57,40 @@ def test_uniaxial_compression_fails_in_shear_at_the_mohr_coulomb_load_on_its_pla
     phi = math.radians(50.0)
     q_c = 2 * 10e6 * math.cos(phi) / (1 - math.sin(phi))
     prefer = jnp.array([1.0, 1.0])
-    below = fracture.criterion(_stress(0.0, -0.99 * q_c, 0.0), KOYNA, prefer)
-    above = fracture.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, prefer)
-    at = fracture.criterion(_stress(0.0, -q_c, 0.0), KOYNA, prefer)
+    below = crack.criterion(_stress(0.0, -0.99 * q_c, 0.0), KOYNA, prefer)
+    above = crack.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, prefer)
+    at = crack.criterion(_stress(0.0, -q_c, 0.0), KOYNA, prefer)
     assert float(at.utilisation) == pytest.approx(1.0, rel=1e-12)
-    assert int(below.mode) == fracture.INTACT and int(above.mode) == fracture.SHEAR
+    assert int(below.mode) == crack.INTACT and int(above.mode) == crack.SHEAR
     assert _angle_deg(above.direction) == pytest.approx(45.0 + 25.0, abs=1e-9)  # the plane nearer prefer
-    other = fracture.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, jnp.array([-1.0, 1.0]))
+    other = crack.criterion(_stress(0.0, -1.01 * q_c, 0.0), KOYNA, jnp.array([-1.0, 1.0]))
     assert _angle_deg(other.direction) == pytest.approx(180.0 - 70.0, abs=1e-9)  # its conjugate
 
 
 def test_pure_shear_reaches_the_tension_cut_off_first():
     """tau on x-y: s1 = tau along 45 deg; tension at tau = t0 (3 MPa) before Mohr-Coulomb's
     tau = C cos(phi) (6.4 MPa); the crack runs at 135 deg, across s1."""
-    at = fracture.criterion(_stress(0.0, 0.0, 1.01 * 3e6), KOYNA, jnp.array([-1.0, 1.0]))
-    assert int(at.mode) == fracture.TENSION
+    at = crack.criterion(_stress(0.0, 0.0, 1.01 * 3e6), KOYNA, jnp.array([-1.0, 1.0]))
+    assert int(at.mode) == crack.TENSION
     assert _angle_deg(at.direction) == pytest.approx(135.0, abs=1e-9)
     no_cut_off = _strength(1e9, 10e6, 50.0)  # shear then governs
     tau_c = 10e6 * math.cos(math.radians(50.0))
-    modes = [int(fracture.criterion(_stress(0.0, 0.0, f * tau_c), no_cut_off, jnp.ones(2)).mode)
+    modes = [int(crack.criterion(_stress(0.0, 0.0, f * tau_c), no_cut_off, jnp.ones(2)).mode)
              for f in (0.99, 1.01)]
-    assert modes == [fracture.INTACT, fracture.SHEAR]
+    assert modes == [crack.INTACT, crack.SHEAR]
 
 
 def test_a_hydrostatic_state_has_finite_gradients_and_fails_only_in_tension():
     def utilisation(p):
-        return fracture.criterion(_stress(p, p, 0.0), KOYNA, jnp.array([1.0, 0.0])).utilisation
+        return crack.criterion(_stress(p, p, 0.0), KOYNA, jnp.array([1.0, 0.0])).utilisation
 
     for p in (-5e6, 0.0, 4e6):
         g = jax.grad(utilisation)(jnp.float64(p))
         assert np.isfinite(float(g))
-    assert int(fracture.criterion(_stress(-5e7, -5e7, 0.0), KOYNA, jnp.ones(2)).mode) == fracture.INTACT
-    assert int(fracture.criterion(_stress(4e6, 4e6, 0.0), KOYNA, jnp.ones(2)).mode) == fracture.TENSION
+    assert int(crack.criterion(_stress(-5e7, -5e7, 0.0), KOYNA, jnp.ones(2)).mode) == crack.INTACT
+    assert int(crack.criterion(_stress(4e6, 4e6, 0.0), KOYNA, jnp.ones(2)).mode) == crack.TENSION
     def direction(s):
-        return fracture.criterion(s, KOYNA, jnp.ones(2)).direction
+        return crack.criterion(s, KOYNA, jnp.ones(2)).direction
 
     assert np.all(np.isfinite(np.asarray(jax.jacobian(direction)(_stress(4e6, 4e6, 0.0)))))
 
@@ -112,18 +112,18 @@ def test_a_growth_step_crosses_one_triangle_to_its_far_edge():
 
     mesh = cover.structured_mesh((0.0, 0.0), (3.0, 2.0), 1.0)
     nodes, tri = jnp.asarray(mesh.nodes), jnp.asarray(mesh.triangles)
-    east = fracture.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([1.0, 0.0]), 1e-9)
+    east = crack.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([1.0, 0.0]), 1e-9)
     assert bool(east.found)
     np.testing.assert_allclose(east.point, [0.25, 0.25], atol=1e-12)
     corners = np.asarray(mesh.nodes)[np.asarray(mesh.triangles)[int(east.triangle)]]
     assert np.all(corners[:, 0] <= 1.0) and np.all(corners[:, 1] <= 1.0)  # the first square's
-    again = fracture.exit_point(nodes, tri, east.point, jnp.array([1.0, 0.0]), 1e-9)
+    again = crack.exit_point(nodes, tri, east.point, jnp.array([1.0, 0.0]), 1e-9)
     np.testing.assert_allclose(again.point, [1.0, 0.25], atol=1e-12)  # the next one: to the square's edge
     rising = jnp.array([1.0, 1.0]) / math.sqrt(2)
-    diagonal = fracture.exit_point(nodes, tri, jnp.array([1.0, 0.0]), rising, 1e-9)
+    diagonal = crack.exit_point(nodes, tri, jnp.array([1.0, 0.0]), rising, 1e-9)
     assert bool(diagonal.found)
     np.testing.assert_allclose(diagonal.point, [2.0, 1.0], atol=1e-12)  # along an edge, to its vertex
-    west = fracture.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([-1.0, 0.0]), 1e-9)
+    west = crack.exit_point(nodes, tri, jnp.array([0.0, 0.25]), jnp.array([-1.0, 0.0]), 1e-9)
     assert not bool(west.found)
 
 
@@ -132,17 +132,17 @@ def test_a_crack_grows_in_its_fixed_capacity_and_reports_an_overflow():
     from jaxfsi.nmm import crack
 
     cracks = crack.from_polylines([[(0.0, 0.5), (0.25, 0.5)]], capacity=3)
-    step = jax.jit(crack.grow)
-    cracks = step(cracks, 0, jnp.array([0.5, 0.5]), fracture.TENSION)
-    cracks = step(cracks, 0, jnp.array([0.5, 0.75]), fracture.SHEAR)
+    step = jax.jit(crack.extend)
+    cracks = step(cracks, 0, jnp.array([0.5, 0.5]), crack.TENSION)
+    cracks = step(cracks, 0, jnp.array([0.5, 0.75]), crack.SHEAR)
     assert int(cracks.count) == 3 and not bool(cracks.overflow)
     np.testing.assert_allclose(cracks.tip[0], [0.5, 0.75])
     np.testing.assert_allclose(cracks.heading[0], [0.0, 1.0])
     total, tension = crack.lengths(cracks)
     assert float(total) == pytest.approx(0.75) and float(tension) == pytest.approx(0.5)
-    held = step(cracks, 0, jnp.array([0.5, 1.0]), fracture.TENSION, False)  # no event: no overflow
+    held = step(cracks, 0, jnp.array([0.5, 1.0]), crack.TENSION, False)  # no event: no overflow
     assert not bool(held.overflow)
-    full = step(cracks, 0, jnp.array([0.5, 1.0]), fracture.TENSION)
+    full = step(cracks, 0, jnp.array([0.5, 1.0]), crack.TENSION)
     assert bool(full.overflow) and int(full.count) == 3
     np.testing.assert_allclose(full.tip[0], [0.5, 0.75])  # unchanged
     with pytest.raises(CapacityError, match="crack_capacity=3"):
@@ -157,7 +157,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     """A crack into a strip at y = 0.5 (cut in the step), a uniform strain e_yy (constant
     covers, nu = 0: sigma_yy = E e_yy): at 0.9 t0 nothing grows; at 1.1 t0 each call
     moves the tip across one element along y = 0.5, in tension, onto the next edge."""
-    from jaxfsi.nmm import cover, crack, elastic, growth, topology
+    from jaxfsi.nmm import cover, crack, elastic, topology
 
     mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
     body = cover.build_cover(mesh, np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]))
@@ -172,7 +172,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
     nodes_of = np.asarray(topo.patch_node)
     node_y = np.where(nodes_of >= 0, mesh.nodes[np.maximum(nodes_of, 0), 1], 0.0)
     def grow(topo, cracks, u):
-        return growth.grow(model, material, topo, cracks, u, 1e-9, 0.75, 0.75)
+        return crack.grow(model, material, topo, cracks, u, 1e-9, 0.75, 0.75)
 
     step = jax.jit(grow)
     for factor, expect in ((0.9, [[0.5, 0.5]]), (1.1, [[1.0, 0.5], [1.5, 0.5], [2.0, 0.5]])):
@@ -183,7 +183,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
             np.testing.assert_allclose(c.tip[0], point if factor > 1 else expect[0], atol=1e-12)
         assert bool(grew[0]) == (factor > 1)
     assert not bool(t.overflow) and not bool(t.unsupported) and int(c.count) == 4
-    assert np.all(np.asarray(c.mode)[1:4] == fracture.TENSION)
+    assert np.all(np.asarray(c.mode)[1:4] == crack.TENSION)
 
 
 @pytest.mark.parametrize("tilt_deg", [5.0, -12.0, 30.0])
@@ -196,13 +196,13 @@ def test_a_tension_crack_inclined_to_a_uniaxial_load_turns_back_toward_normal_to
     tilt = math.radians(tilt_deg)
     heading = jnp.array([math.cos(tilt), math.sin(tilt)])
     stress = _stress(0.0, 1.01 * 3e6, 0.0)
-    theta = float(fracture.kink_angle(stress, heading))
+    theta = float(crack.kink_angle(stress, heading))
     assert theta == pytest.approx(-0.5 * math.atan(2.0 * math.tan(tilt)), abs=1e-12)
     assert abs(tilt + theta) <= abs(tilt) ** 3
-    at = fracture.criterion(stress, KOYNA, heading)
-    assert int(at.mode) == fracture.TENSION
+    at = crack.criterion(stress, KOYNA, heading)
+    assert int(at.mode) == crack.TENSION
     assert abs(math.atan2(float(at.direction[1]), float(at.direction[0]))) <= abs(tilt) ** 3
     east = jnp.array([1.0, 0.0])
     for along in (-5e6, 0.0, 8e6):  # the T-stress
-        assert float(fracture.kink_angle(_stress(along, 2e6, 0.0), east)) == 0.0
-    assert float(fracture.kink_angle(_stress(1e6, -2e6, 0.5e6), east)) == 0.0  # closed
+        assert float(crack.kink_angle(_stress(along, 2e6, 0.0), east)) == 0.0
+    assert float(crack.kink_angle(_stress(1e6, -2e6, 0.5e6), east)) == 0.0  # closed

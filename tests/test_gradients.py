@@ -1,4 +1,4 @@
-"""Gradients of whole runs (issue 5) in float64: each Params leaf against central
+"""Gradients of whole runs in float64: each Params leaf against central
 differences on a fluid run, the cantilever (static and dynamic) and a coupled plate, each
 also forward mode (jvp) against reverse mode (vjp); the finite-difference error against
 its step; one compiled step per scene structure.
@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import central_difference, small_tank
 
 import jaxfsi
 from jaxfsi import params as P
@@ -44,8 +45,8 @@ def _checked_gradient(f: Compiled, params, steps, rel=1e-4):
     for (name, index), step in steps.items():
         x0 = float(P.get(params, name).reshape(-1)[index])
         eps = step * abs(x0)
-        fd = (float(f.value(_at(params, name, index, x0 + eps)))
-              - float(f.value(_at(params, name, index, x0 - eps)))) / (2 * eps)
+        fd = central_difference(lambda x, name=name, index=index: f.value(_at(params, name, index, x)), x0,
+                                eps)
         ad = float(P.get(grad, name).reshape(-1)[index])
         assert abs(fd) > 0, f"the run does not depend on {name}"
         assert ad == pytest.approx(fd, rel=rel), name
@@ -104,8 +105,7 @@ def test_central_difference_error_against_its_step(column):
     errors = []
     for step in steps:
         eps = step * c0
-        fd = (float(f.value(scene.params.replace(c0=c0 + eps)))
-              - float(f.value(scene.params.replace(c0=c0 - eps)))) / (2 * eps)
+        fd = central_difference(lambda c: f.value(scene.params.replace(c0=c)), c0, eps)
         errors.append(abs(fd - ad) / abs(ad))
     print("\n".join(f"step {s:.0e}: relative error {e:.2e}" for s, e in zip(steps, errors)))
     chosen = errors[steps.index(FLUID_STEPS["c0", 0])]
@@ -149,7 +149,7 @@ def test_coupled_plate_gradient_matches_central_differences():
 
 
 def test_new_parameters_reuse_the_compiled_step():
-    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid")
+    scene = small_tank()
     first = jaxfsi.simulate(scene, n_steps=20, progress=False)
     params = scene.params.replace(alpha=0.2)
     second = jaxfsi.simulate(scene, n_steps=20, params=params, progress=False)

@@ -1,4 +1,4 @@
-"""A horizontal harmonic ground acceleration of the supports (issue 6's Koyna load): the
+"""A horizontal harmonic ground acceleration of the supports (the Koyna dam's load): the
 solid runs in the supports' frame under the body force -rho a_g(t). Far below the body's
 first frequency the response follows the static one under the same body force: a clamped
 column shaken at 1/100 of its first frequency, at the first peak of a_g, deflects as the

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import small_tank
 
 import jaxfsi
 from jaxfsi import cli
@@ -87,7 +88,7 @@ def test_cli_lists_the_scenes(capsys):
 def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
     import equinox as eqx
 
-    scene = jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid")
+    scene = small_tank()
     v = scene.fluid.v.at[3, 0].set(float("nan"))
     scene = eqx.tree_at(lambda s: s.fluid.v, scene, v)
     with pytest.raises(jaxfsi.SimulationError, match=r"non-finite position and velocity .* step 1 "):

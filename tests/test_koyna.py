@@ -1,4 +1,4 @@
-"""The Koyna dam's section under its weight and 100 m of water (issue 6): the loads
+"""The Koyna dam's section under its weight and 100 m of water: the loads
 balance, and the hydrostatic load alone leaves the neck in compression, far below the
 concrete's 3 MPa tensile strength (beam theory at the 66.5 m section: -0.12 MPa at the
 upstream face), so the fracture scene must drive the crack by an overload."""
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxfsi
-from jaxfsi.nmm import elastic, fracture
+from jaxfsi.nmm import crack, elastic
 from jaxfsi.nmm import step as nmm_step
 from jaxfsi.scenes.koyna_dam import CONCRETE, NECK, VERTICES, koyna_dam_static
 
@@ -31,7 +31,7 @@ def test_hydrostatic_load_leaves_the_neck_in_compression():
     solid = scene.solid
     Q = solid.quadrature
     stress = elastic.stress(solid.structure.model, p, Q, state.motion.u)
-    s1 = np.asarray(fracture.principal(stress)[0])
+    s1 = np.asarray(crack.principal(stress)[0])
     nodes = solid.cover.mesh.nodes[solid.cover.patch_node][np.asarray(Q.patches[:, 0])]
     x = np.asarray(Q.rel[:, 0, :]) + nodes
     tip = np.array([scene.get("mesh_size"), NECK])
@@ -93,7 +93,7 @@ def test_a_strong_ground_motion_cracks_the_dam_from_its_initial_crack():
 
 
 def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
-    """The coupled scene (issue 6): 100 m of SPH water every 3 m behind the dam (3 m cover,
+    """The coupled scene: 100 m of SPH water every 3 m behind the dam (3 m cover,
     2/s mass-proportional damping) loads the upstream face through virtual particles; at
     t = 0 that load is the hydrostatic rho g H^2 / 2 (measured 0.998 of it); its gravity
     ramped at 4/s, the crack grows from the initial crack's tip across the neck and down,
@@ -101,7 +101,7 @@ def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
     growth at a load factor of 2.6 — the reservoir's acoustic oscillation, +-30 % of the
     face load, and the dam's response make it earlier than the hydrostatic scene's
     quasi-static 6.4 —, 15 events to (19.9, 61.2) m). The figures of the CLI are drawn."""
-    from jaxfsi import cli, simulate
+    from jaxfsi import plot, simulate
     from jaxfsi.scenes.koyna_dam import koyna_dam
 
     scene = koyna_dam(3.0, dx=3.0, load_ramp=4.0, t_end=1.5, damping=2.0)
@@ -119,7 +119,7 @@ def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
     assert 1.0 < m["load_factor_first_growth"] and "SPH reservoir" in m["load"]
     assert m["crack_penetration_max_m"] < 1e-3 * scene.get("mesh_size")
     assert len(result.crack_frames) == len(result.frames)
-    written = cli._write_figures(scene, result, tmp_path)
+    written = plot.write_figures(scene, result, tmp_path)
     assert written[:3] == ["snapshots.png", "crack.png", "crack_length.png"]
     from jaxfsi.scene import make_scene, rectangle
     from jaxfsi.sph.walls import VirtualParticles

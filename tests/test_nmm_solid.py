@@ -7,14 +7,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import central_difference
 
 import jaxfsi
 from jaxfsi.nmm import cg, dynamics, elastic
 from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm import step as nmm_step
-from jaxfsi.scenes._beam import clamped_beam
 from jaxfsi.scenes.cantilever import cantilever, euler_bernoulli_period
 from jaxfsi.scenes.oscillating_plate import oscillating_plate
+from jaxfsi.scenes.shared import clamped_beam
 
 E, NU = 7.0e10, 0.3
 
@@ -142,7 +143,7 @@ def test_gradient_of_a_static_solve_is_implicit_and_matches_finite_differences()
     tip = float(tip_of(E0, nu0))
     assert float(dE) == pytest.approx(-tip / E0, rel=1e-9)  # u scales exactly as 1/E
     h = 1e-4
-    fd = (float(tip_of(E0, nu0 + h)) - float(tip_of(E0, nu0 - h))) / (2 * h)
+    fd = central_difference(lambda nu: tip_of(E0, nu), nu0, h)
     assert float(dnu) == pytest.approx(fd, rel=1e-6)
 
 
@@ -281,10 +282,10 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
     assert t[np.argmin(uy)] == pytest.approx(r_t[np.argmin(r_uy)], rel=0.05)
     assert float(np.max(records.solid.info.newton_residual)) < 1e-6
     # its summary over a run shorter than the benchmark's window: the run's second half
-    from jaxfsi.scenes.csm3_beam import _metrics
+    from jaxfsi.scenes.csm3_beam import metrics
 
     solid = records.solid
-    out, _ = _metrics(10.0)(scene, {"t": t, "tip": np.asarray(solid.probes[:, 0]),
+    out, _ = metrics(10.0)(scene, {"t": t, "tip": np.asarray(solid.probes[:, 0]),
                                     "newton_residual": np.asarray(solid.info.newton_residual)}, state, [])
     assert out["window_s"] == pytest.approx([0.5 * t[-1], t[-1]]) and np.isfinite(out["tip_uy_mean_m"])
 
@@ -382,7 +383,7 @@ def test_guesses_change_the_cost_not_the_answer_nor_its_gradient(guess):
     assert int(np.sum(fast.info.cg_iterations)) < 0.9 * int(np.sum(plain.info.cg_iterations))
     tip = jax.jit(lambda E_value: _final_tip(guessed)(E_value)[0])
     h = 1e-4 * E0
-    fd = (float(tip(E0 + h)) - float(tip(E0 - h))) / (2 * h)
+    fd = central_difference(tip, E0, h)
     assert float(g_fast) == pytest.approx(fd, rel=1e-4)
 
 

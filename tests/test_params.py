@@ -1,4 +1,4 @@
-"""The parameter tree (issue 5): dotted names, validation on concrete and traced values,
+"""The parameter tree: dotted names, validation on concrete and traced values,
 a tree that does not match its scene, parameters a scene does not use, sensors outside the
 body or the domain; gradients that stay finite at the switching points (coincident
 particles, a pair at the kernel's cut-off, a particle on a cell boundary, CG with a zero

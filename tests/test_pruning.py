@@ -12,6 +12,7 @@ import collections
 import jax
 import jax.extend
 import numpy as np
+from helpers import small_tank
 
 import jaxfsi
 from jaxfsi import step as step_mod
@@ -62,7 +63,7 @@ def _cracked_block():
 
 
 def test_a_fluid_only_step_has_no_solver_loop_and_no_solid():
-    primitives, scopes = _step(jaxfsi.scenes.hydrostatic_tank(dx=0.05, depth=0.3, walls="rigid"))
+    primitives, scopes = _step(small_tank())
     assert primitives["sort"] >= 1 and "neighbors" in scopes  # the cell list is there
     assert primitives["while"] == 0 and primitives["custom_linear_solve"] == 0  # no CG
     assert not {"nmm", "fracture", "contact", "crack_faces"} & scopes

@@ -1,4 +1,4 @@
-"""The fast stability cases (issue 7, build 3; ``benchmarks/stability.py --quick``): none
+"""The fast stability cases (``benchmarks/stability.py --quick``): none
 fails silently, every stop names its step and cause, and a light plate (rho_s / rho_f =
 0.1) that the default boundary loses runs stably with the remedy (the water's impedance
 taken implicitly), its deflection that of the plate alone under the same load."""
@@ -26,7 +26,7 @@ def test_a_light_plate_runs_with_the_impedance_where_the_default_boundary_runs_a
     the run at its step (sub-iterating the coupled step to converged loads, a quarter of the
     time step or a water layer's added mass taken implicitly do not remove it: measured,
     see the README). With the water's impedance rho0 c0 taken implicitly it runs to the end
-    on either boundary, its mean deflection the plate alone's within 5 % (issue 4's bound
+    on either boundary, its mean deflection the plate alone's within 5 % (the plate's bound
     for the plate against its reference) with the paper's virtual particles and eq. 10."""
     plain = stability.run(_case("plate E/(rho c0^2)=3.44e+04 rho_s/rho_f=0.1"))
     assert plain["outcome"] == "stopped" and plain["step"] > 0, plain

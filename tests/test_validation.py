@@ -1,4 +1,4 @@
-"""The paper's dam break with rigid walls against its references (issue 2's must-shows).
+"""The paper's dam break with rigid walls against its references.
 
 Dam break (paper 5.2), the README's main job: pressure at Buchner's sensor P1 against
 the measurement; no particle crosses a wall. (The tank: ``test_validation_tank.py``.)

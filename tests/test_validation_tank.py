@@ -1,4 +1,4 @@
-"""The paper's hydrostatic tank with rigid walls (paper 5.1, issue 2's must-shows): bottom
+"""The paper's hydrostatic tank with rigid walls (paper 5.1): bottom
 pressure against rho g d, the fluid at rest at 1.1 s, no particle crossing a wall; for
 both wall models. A module of its own, so that it runs beside the dam break."""
 

@@ -1,4 +1,4 @@
-"""jaxfsi against the codes a user would pick instead (issue 7, build 2): PySPH 1.0b2
+"""jaxfsi against the codes a user would pick instead: PySPH 1.0b2
 (serial and OpenMP) and jax-sph 0.1.0, each in its own environment (``setup.sh``), on the
 same dam break at the same resolution, measured in one run: the column of Martin & Moyce's
 n^2 = 2 case (PySPH's own example: 1 m wide, 2 m high, g = 9.81 m/s^2, c = 10 sqrt(2 g H),

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ..errors import Failure
 from ..nmm import elastic, fracturing
@@ -32,7 +33,7 @@ class Exchange(NamedTuple):
     last step (the work weighs a step's two ends (1 - gamma, gamma))."""
 
     loads: Loads
-    felt: jax.Array
+    felt: Float[Array, "n_patches k"]
 
 
 class Record(NamedTuple):
@@ -41,12 +42,12 @@ class Record(NamedTuple):
     load it solved with [J/m], the point loads (nv, 2) [N/m] on the solid, their sum (2,)
     and the sum (2,) of the reactions of the fluid's pair forces on the virtual particles."""
 
-    probe_stress: jax.Array
-    energy_change: jax.Array
-    work: jax.Array
-    virtual_load: jax.Array
-    load: jax.Array
-    reaction: jax.Array
+    probe_stress: Float[Array, "n_probes 3"]
+    energy_change: Float[Array, ""]
+    work: Float[Array, ""]
+    virtual_load: Float[Array, "n_virtual 2"]
+    load: Float[Array, "2"]
+    reaction: Float[Array, "2"]
 
 
 def virtual_rows(iface: Interface, wall: WallState) -> WallState:
@@ -84,7 +85,7 @@ def with_matrices(fluid: sph_step.Fluid, solid: Solid, iface: Interface, params)
     def load(a):
         wall = _with_acceleration(iface, fluid.wall, a)
         boundary = sph_step.initial_state(fluid, params, wall)[1]
-        return virtual.solid_forces(iface.load_model, virtual_rows(iface, wall), loads_of(iface, boundary))
+        return iface.load_model.forces(virtual_rows(iface, wall), loads_of(iface, boundary))
 
     _, change = jax.jvp(load, (jnp.zeros_like(normal),), (normal,))
     mass = jnp.maximum(-jnp.sum(change * normal, axis=1), 0.0)
@@ -103,7 +104,7 @@ def in_pieces(solid: Solid, iface: Interface, state: nmm_step.SolidState) -> Int
 def solid_load(solid: Solid, iface: Interface, wall: WallState, loads: Loads, state: nmm_step.SolidState):
     """The generalised force (n_patches, k) of the fluid on the solid and the point forces
     (nv, 2) [N/m] it is made of at the virtual rows of ``wall``, by the load model."""
-    forces = virtual.solid_forces(iface.load_model, virtual_rows(iface, wall), loads)
+    forces = iface.load_model.forces(virtual_rows(iface, wall), loads)
     pieces = in_pieces(solid, iface, state)
     return virtual.generalised_force(solid.structure.model, pieces, forces, solid.structure.n_patches), forces
 
@@ -116,7 +117,7 @@ def initial(fluid: sph_step.Fluid, solid: Solid, iface: Interface, params, dt):
     wall = fluid.wall
     state, boundary = sph_step.initial_state(fluid, params, wall)
     pieces = virtual.initial_pieces(solid, iface)
-    forces = virtual.solid_forces(iface.load_model, virtual_rows(iface, wall), loads_of(iface, boundary))
+    forces = iface.load_model.forces(virtual_rows(iface, wall), loads_of(iface, boundary))
     force = virtual.generalised_force(solid.structure.model, pieces, forces, solid.structure.n_patches)
     solid_state = nmm_step.initial_state(solid, params.solid, dt, force, iface.added_mass)
     if iface.added_mass is not None:
@@ -171,7 +172,7 @@ def next_loads(iface: Interface, fluid: sph_step.Fluid, params, boundary: sph_st
     """The loads the fluid's step left at the virtual particles: with reaction loads the
     virtual rows take the momentum of the keep-out's push; relaxed, w new + (1 - w) last."""
     loads = loads_of(iface, boundary)
-    if iface.load_model == "reaction":
+    if iface.load_model.takes_pushes:
         S = fluid.structure
         impulse = (params.rho0 * fluid.volume)[:, None] * boundary.pushed / dt
         first_row = S.n_wall - iface.n_virtual

@@ -22,6 +22,7 @@ Closed, it has no length (no force either way) and no reach (it keeps no fluid o
 the rows cost a fixed number of wall particles and never change a shape.
 """
 
+import abc
 import dataclasses
 import math
 from typing import NamedTuple
@@ -30,13 +31,72 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, Float
 
 from ..nmm import elastic, topology
 from ..nmm.cover import Cover
 from ..sph.walls import VirtualParticles, WallState, merge_layers
 
-#: ``"pressure"``: eq. 10 at the virtual particles; ``"reaction"``: the pair forces.
-LOAD_MODELS = ("pressure", "reaction")
+
+def pressure_loads(wall: WallState, p):
+    """Eq. (10): the force F = -P h n [N/m] (nv, 2) of the fluid on the solid at each
+    virtual particle (n into the fluid)."""
+    return -(p * wall.size)[:, None] * wall.normal
+
+
+class Loads(NamedTuple):
+    """What the fluid's last rate evaluation left at the virtual particles: pressure p
+    (nv,) [Pa] (eq. 9) and the reaction (nv, 2) [N/m] of the pair forces they exerted."""
+
+    pressure: Float[Array, " n_virtual"]
+    reaction: Float[Array, "n_virtual 2"]
+
+
+class AbstractLoadModel(eqx.Module):
+    """How the fluid loads the solid: point forces at its virtual particles from what the
+    fluid's last rate evaluation left there."""
+
+    name: eqx.AbstractClassVar[str]
+    #: the keep-out's push on a fluid particle is the solid's too (momentum balanced)
+    takes_pushes: eqx.AbstractClassVar[bool]
+
+    @abc.abstractmethod
+    def forces(self, wall: WallState, loads: Loads):
+        """Point forces (nv, 2) [N/m] on the solid at the virtual rows ``wall``."""
+
+    def check(self, wall_model) -> None:
+        """Refuse a wall model this load model cannot read."""
+
+
+class PressureLoads(AbstractLoadModel):
+    """The paper's eq. (10): F = -P h n at each virtual particle (boundary pieces only)."""
+
+    name = "pressure"
+    takes_pushes = False
+
+    def forces(self, wall, loads):
+        return pressure_loads(wall, loads.pressure)
+
+    def check(self, wall_model):
+        if not wall_model.surface:
+            raise ValueError("eq. 10 (load_model='pressure') needs virtual particles on the boundary; "
+                             "dummy particles load the solid by their reactions (load_model='reaction')")
+
+
+class ReactionLoads(AbstractLoadModel):
+    """Minus the sum of the pair forces each boundary particle puts on its fluid neighbours
+    (``fluid.rates(..., reactions=True)``) and of the keep-out's pushes: the momentum the
+    fluid gains is what the solid loses, to round-off (any wall model)."""
+
+    name = "reaction"
+    takes_pushes = True
+
+    def forces(self, wall, loads):
+        return loads.reaction
+
+
+#: the load models by name
+LOAD_MODELS = {"pressure": PressureLoads(), "reaction": ReactionLoads()}
 
 
 class Interface(eqx.Module):
@@ -68,7 +128,7 @@ class Interface(eqx.Module):
     n_faces: int = eqx.field(static=True, default=0)
     per_face: int = eqx.field(static=True, default=0)
     face_opening: float = eqx.field(static=True, default=0.0)
-    load_model: str = eqx.field(static=True, default="pressure")
+    load_model: AbstractLoadModel = eqx.field(static=True, default=PressureLoads())
     load_relaxation: float = eqx.field(static=True, default=1.0)
     interface_impedance: bool = eqx.field(static=True, default=False)
 
@@ -243,36 +303,6 @@ def initial_wall(solid, iface: Interface) -> WallState:
     return virtual_wall(solid.structure.model, initial_pieces(solid, iface), solid.u0, solid.v0, 0 * solid.u0)
 
 
-def pressure_loads(wall: WallState, p):
-    """Eq. (10): the force F = -P h n [N/m] (nv, 2) of the fluid on the solid at each
-    virtual particle (n into the fluid)."""
-    return -(p * wall.size)[:, None] * wall.normal
-
-
-class Loads(NamedTuple):
-    """What the fluid's last rate evaluation left at the virtual particles: pressure p
-    (nv,) [Pa] (eq. 9) and the reaction (nv, 2) [N/m] of the pair forces they exerted."""
-
-    pressure: jax.Array
-    reaction: jax.Array
-
-
-def solid_forces(load_model: str, wall: WallState, loads: Loads):
-    """Point forces (nv, 2) [N/m] on the solid by ``load_model`` (:data:`LOAD_MODELS`;
-    dummy particles, volume particles, take the reactions only)."""
-    if load_model == "pressure":
-        return pressure_loads(wall, loads.pressure)
-    return loads.reaction
-
-
 def generalised_force(model, iface: Interface, forces, n_patches):
     """The point forces spread to the patches through the weight functions (n_patches, k)."""
     return elastic.nodal_force(model, iface.points, forces, n_patches)
-
-
-def check_load_model(load_model, wall_model):
-    if load_model not in LOAD_MODELS:
-        raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
-    if load_model == "pressure" and not wall_model.surface:
-        raise ValueError("eq. 10 (load_model='pressure') needs virtual particles on the boundary; "
-                         "dummy particles load the solid by their reactions (load_model='reaction')")

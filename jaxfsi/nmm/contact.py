@@ -1,5 +1,5 @@
 """Contact of crack faces: a penalty on their interpenetration with Coulomb friction,
-and optionally cohesion (issue 6, build 4).
+and optionally cohesion.
 
 Each cut manifold element (its piece 1 in a spare slot, :class:`~.topology.Topology`) has
 its cut line's chord through its triangle; :func:`faces` puts ``points`` Gauss points on

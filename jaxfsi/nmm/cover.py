@@ -289,16 +289,9 @@ def _inside_triangle(tri_xy, x, tol):
     return True
 
 
-def build_cover(mesh: Mesh, body, *, holes=(), cracks=(), materials=None, tol=1e-9) -> Cover:
-    """Cut ``mesh`` by the body polygons (outer boundaries), ``holes`` and ``cracks``.
-
-    Args:
-      body: a polygon (m, 2) [m] or a list of them (disjoint), in any orientation.
-      holes: polygons removed from the body.
-      cracks: polylines (k >= 2, 2) [m]; a polyline's interior vertices must not lie
-        inside a mesh triangle (only its tips may).
-      materials: per body polygon, its material index (default 0 for all).
-    """
+def _outlines(body, holes, cracks, materials):
+    """The body's outer rings (counter-clockwise), its holes' (clockwise), a material
+    index per body polygon and the crack polylines, checked."""
     if isinstance(body, np.ndarray) and body.ndim == 2:
         body = [body]
     outers = [_ring(p, f"body polygon {k}", ccw=True) for k, p in enumerate(body)]
@@ -314,7 +307,37 @@ def build_cover(mesh: Mesh, body, *, holes=(), cracks=(), materials=None, tol=1e
         if c.ndim != 2 or c.shape[1] != 2 or len(c) < 2:
             raise ValueError(f"crack {k} must be a polyline of shape (k >= 2, 2), got {c.shape}")
         crack_lines.append(c)
+    return outers, inner, materials, crack_lines
 
+
+def _near_and_owner(xy, outers, inner, segments):
+    """Per mesh triangle (xy (m, 3, 2)): whether its bounding box meets an edge of the body,
+    a hole or a crack (it is clipped), and the body polygon its centroid lies in (-1: none)."""
+    edges = [(r[i], r[(i + 1) % len(r)]) for r in outers + inner for i in range(len(r))] + segments
+    e_lo = np.array([np.minimum(a, b) for a, b in edges])
+    e_hi = np.array([np.maximum(a, b) for a, b in edges])
+    t_lo, t_hi = xy.min(axis=1), xy.max(axis=1)
+    near = np.any(np.all((t_lo[:, None] <= e_hi[None]) & (e_lo[None] <= t_hi[:, None]), axis=2), axis=1)
+    centroid = xy.mean(axis=1)
+    owner = np.full(len(xy), -1)
+    for k, ring in enumerate(outers):
+        owner[inside_polygon(centroid, ring) & (owner < 0)] = k
+    for ring in inner:
+        owner[inside_polygon(centroid, ring)] = -1
+    return near, owner
+
+
+def build_cover(mesh: Mesh, body, *, holes=(), cracks=(), materials=None, tol=1e-9) -> Cover:
+    """Cut ``mesh`` by the body polygons (outer boundaries), ``holes`` and ``cracks``.
+
+    Args:
+      body: a polygon (m, 2) [m] or a list of them (disjoint), in any orientation.
+      holes: polygons removed from the body.
+      cracks: polylines (k >= 2, 2) [m]; a polyline's interior vertices must not lie
+        inside a mesh triangle (only its tips may).
+      materials: per body polygon, its material index (default 0 for all).
+    """
+    outers, inner, materials, crack_lines = _outlines(body, holes, cracks, materials)
     nodes, tri = mesh.nodes, mesh.triangles
     xy = nodes[tri]  # (m, 3, 2)
     basis = np.concatenate([np.ones((len(tri), 3, 1)), xy], axis=2)
@@ -329,17 +352,8 @@ def build_cover(mesh: Mesh, body, *, holes=(), cracks=(), materials=None, tol=1e
     segments = [(c[i], c[i + 1]) for c in crack_lines for i in range(len(c) - 1)]
 
     # Triangles near a boundary or crack edge are clipped; the rest are whole or empty.
-    edges = [(r[i], r[(i + 1) % len(r)]) for r in outers + inner for i in range(len(r))] + segments
-    e_lo = np.array([np.minimum(a, b) for a, b in edges])
-    e_hi = np.array([np.maximum(a, b) for a, b in edges])
     t_lo, t_hi = xy.min(axis=1), xy.max(axis=1)
-    near = np.any(np.all((t_lo[:, None] <= e_hi[None]) & (e_lo[None] <= t_hi[:, None]), axis=2), axis=1)
-    centroid = xy.mean(axis=1)
-    owner = np.full(len(tri), -1)
-    for k, ring in enumerate(outers):
-        owner[inside_polygon(centroid, ring) & (owner < 0)] = k
-    for ring in inner:
-        owner[inside_polygon(centroid, ring)] = -1
+    near, owner = _near_and_owner(xy, outers, inner, segments)
 
     element_triangle, element_rings, element_material, whole = [], [], [], []
     body_area = sum(geometry.signed_area(r) for r in outers + inner)

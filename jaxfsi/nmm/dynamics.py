@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from . import cg, elastic, recycle
 from . import coarse as coarse_mod
@@ -59,9 +60,8 @@ class SolverOptions:
     (dense Cholesky), and the factor is CG's preconditioner, so that CG meets the
     tolerance in an iteration or two, forward and in the adjoint (no recycled basis
     there: :meth:`recycles`): a linear run
-    factorises once and keeps the inverse (one product a step; the 1e3-DOF cantilever's
-    step 1.9 -> 0.6 ms), St. Venant-Kirchhoff every Newton iteration (0: never; static
-    solves always use the matrix-free PCG)."""
+    factorises once and keeps the inverse (one product a step), St. Venant-Kirchhoff
+    every Newton iteration (0: never; static solves always use the matrix-free PCG)."""
 
     newton_iterations: int = 1
     rtol: float | None = None
@@ -93,9 +93,9 @@ class Motion(NamedTuple):
     [m/s^2]; ``basis``: past step corrections for the next solve's guess (:mod:`.recycle`;
     None: every solve starts from the predictor)."""
 
-    u: jax.Array
-    v: jax.Array
-    a: jax.Array
+    u: Float[Array, "n_patches k"]
+    v: Float[Array, "n_patches k"]
+    a: Float[Array, "n_patches k"]
     basis: recycle.Basis | None = None
 
 

@@ -409,7 +409,7 @@ def assemble_blocks(A, element_patches, P: Pattern, k):
 
 def apply_blocks(B, neighbors, v):
     """The product of the assembled rows B (:func:`assemble_blocks`) with v (n_patches, k):
-    one gather, no scatter (2.4x the element-by-element product at 1e4 DOFs, linear covers)."""
+    one gather, no scatter (cheaper than the element-by-element product: benchmarks/solid_solve.py)."""
     v_pad = jnp.concatenate([v, jnp.zeros((1,) + v.shape[1:], v.dtype)])
     return jnp.einsum("pic,pc->pi", B, v_pad[neighbors].reshape(B.shape[0], -1))
 

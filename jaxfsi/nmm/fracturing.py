@@ -1,4 +1,4 @@
-"""A solid whose cracks grow inside the compiled step (issue 6).
+"""A solid whose cracks grow inside the compiled step.
 
 The scene's part is a :class:`Fracture`: the cover's :class:`~.topology.Topology` with the
 scene's initial cracks already cut into it (:func:`prepare`, on the host), the
@@ -6,7 +6,7 @@ scene's initial cracks already cut into it (:func:`prepare`, on the host), the
 opening) and the :class:`GrowthRule`. The run's part is a :class:`FractureState` in the
 scan carry: the topology, the cracks, the free-DOF mask and the linear Newmark system of
 the current topology. After each Newmark step :func:`grow` lets every tip grow across one
-element at most (:func:`.growth.grow`), carries the patch arrays over to the patches split
+element at most (:func:`.crack.grow`), carries the patch arrays over to the patches split
 off (the field continuous at the moment of splitting) and, only where a tip grew, rebuilds
 the system (``lax.cond``), so the step compiles once whatever the cracks do. A tip moves
 one element a step: the crack speed is bounded by the element size over dt.
@@ -22,13 +22,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import contact as contact_mod
-from . import crack, elastic, fracture, growth, recycle, topology
+from . import crack, elastic, recycle, topology
 from .cover import Cover
 
 
 @dataclasses.dataclass(frozen=True)
 class GrowthRule:
-    """How tips grow (:func:`.growth.grow`): the stress checked against the criterion is
+    """How tips grow (:func:`.crack.grow`): the stress checked against the criterion is
     the mean within ``radius`` [m] ahead of the tip, the direction that of the mean within
     ``direction_radius`` [m]; ``tol`` [m] steps a tip off the edge it sits on."""
 
@@ -93,7 +93,7 @@ def _snap(cover: Cover, line, scale):
     a, b = line[-2], line[-1]
     d = (b - a) / np.linalg.norm(b - a)
     nodes, tri = jnp.asarray(cover.mesh.nodes), jnp.asarray(cover.mesh.triangles)
-    ahead = jax.jit(fracture.exit_point)(nodes, tri, jnp.asarray(b - 1e-6 * scale * d), jnp.asarray(d),
+    ahead = jax.jit(crack.exit_point)(nodes, tri, jnp.asarray(b - 1e-6 * scale * d), jnp.asarray(d),
                                          1e-9 * scale)  # compiled: op by op it costs seconds
     if bool(ahead.found):
         line = line.copy()
@@ -181,12 +181,12 @@ def opening(model, fr: Fracture, topo: topology.Topology, u):
 
 @jax.named_scope("fracture")
 def grow(model, material, fr: Fracture, solid, fs: FractureState, t, rebuild):
-    """One growth call after a step (:func:`.growth.grow`): the solid state (u, v, a) and
+    """One growth call after a step (:func:`.crack.grow`): the solid state (u, v, a) and
     the free mask carried over to the split patches; the system rebuilt, ``rebuild(topology,
     free)``, where a tip grew (and the recycled basis emptied). Returns ``(solid, fs,
     CrackRecord)``."""
     rule = fr.rule
-    topo, cracks, u, source, grew = growth.grow(model, material, fs.topology, fs.cracks, solid.u, rule.tol,
+    topo, cracks, u, source, grew = crack.grow(model, material, fs.topology, fs.cracks, solid.u, rule.tol,
                                                 rule.radius, rule.direction_radius)
     events = jnp.sum(grew.astype(jnp.int32))
     free = fs.free[source]

@@ -122,39 +122,15 @@ def solid(*, cover: Cover, model: elastic.SolidModel, material: elastic.Material
       ground: (amplitude [m/s^2], frequency [Hz]) of a horizontal harmonic acceleration of
         the supports (the solid then moves in their frame).
     """
-    if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
-            and spare_patches >= 0 and spare_elements >= 0):
-        raise ValueError(f"spare capacities must be non-negative integers, got {spare_patches}, "
-                         f"{spare_elements}")
     k = model.dofs_per_patch
     fixed = np.asarray(fixed, bool)
-    if fixed.shape != (cover.n_patches, k):
-        raise ValueError(f"fixed must have shape {(cover.n_patches, k)}, got {fixed.shape}")
-    if scheme is None or scheme.velocity_factor == 0:
-        held = rigid_modes(cover, model)[:, fixed]
-        if held.shape[1] < 3 or np.linalg.matrix_rank(held.T, tol=1e-9 * max(np.abs(held).max(), 1.0)) < 3:
-            raise ValueError("the constraints leave the body free to move (a rigid-body mode is "
-                             "unconstrained): fix more DOFs for a static solve")
+    _check(cover, model, fixed, scheme, spare_patches, spare_elements, load_ramp, ground)
     options = options or dynamics.SolverOptions()
-    if not (math.isfinite(load_ramp) and load_ramp >= 0):
-        raise ValueError(f"load_ramp must be a non-negative rate [1/s], got {load_ramp}")
     ground = tuple(float(g) for g in ground)
-    if not (len(ground) == 2 and all(math.isfinite(g) for g in ground) and ground[1] >= 0):
-        raise ValueError(f"ground must be (amplitude [m/s^2], frequency >= 0 [Hz]), got {ground}")
-    fracture = None
-    if contact is not None and not len(cracks):
-        raise ValueError("contact is for crack faces: give the scene cracks")
-    if len(cracks):
-        if scheme is None:
-            raise ValueError("cracks grow in a dynamic scene only: give it a time scheme")
-        if growth_rule is None or material.t0 is None:
-            raise ValueError("growing cracks need a growth_rule and a material with a strength (t0, "
-                             "cohesion, phi)")
-        if contact is not None and material.phi is None:
-            raise ValueError("crack faces in contact need the material's friction angle phi")
-        fracture = fracturing.prepare(cover, model, cracks, growth_rule, spare_elements=spare_elements,
-                                      spare_patches=spare_patches, crack_capacity=crack_capacity,
-                                      contact=contact)
+    fracture = _fracture(cover, model, material, scheme, cracks, growth_rule, contact,
+                         spare_elements=spare_elements, spare_patches=spare_patches,
+                         crack_capacity=crack_capacity)
+    if fracture is not None:
         coarse_groups = 0
     dtype = jnp.result_type(float)
 
@@ -196,6 +172,43 @@ def solid(*, cover: Cover, model: elastic.SolidModel, material: elastic.Material
         free=jnp.asarray(free, dtype), load_points=load_points, load_forces=jnp.asarray(load_f, dtype),
         probes=probes, aggregates=agg, pattern=pattern, u0=padded(u0), v0=padded(v0), fracture=fracture,
     )
+
+def _check(cover: Cover, model, fixed, scheme, spare_patches, spare_elements, load_ramp, ground):
+    """Refuse what a solid part cannot be built from, naming it."""
+    if not (isinstance(spare_patches, int) and isinstance(spare_elements, int)
+            and spare_patches >= 0 and spare_elements >= 0):
+        raise ValueError(f"spare capacities must be non-negative integers, got {spare_patches}, "
+                         f"{spare_elements}")
+    k = model.dofs_per_patch
+    if fixed.shape != (cover.n_patches, k):
+        raise ValueError(f"fixed must have shape {(cover.n_patches, k)}, got {fixed.shape}")
+    if scheme is None or scheme.velocity_factor == 0:
+        held = rigid_modes(cover, model)[:, fixed]
+        if held.shape[1] < 3 or np.linalg.matrix_rank(held.T, tol=1e-9 * max(np.abs(held).max(), 1.0)) < 3:
+            raise ValueError("the constraints leave the body free to move (a rigid-body mode is "
+                             "unconstrained): fix more DOFs for a static solve")
+    if not (math.isfinite(load_ramp) and load_ramp >= 0):
+        raise ValueError(f"load_ramp must be a non-negative rate [1/s], got {load_ramp}")
+    ground = tuple(float(g) for g in ground)
+    if not (len(ground) == 2 and all(math.isfinite(g) for g in ground) and ground[1] >= 0):
+        raise ValueError(f"ground must be (amplitude [m/s^2], frequency >= 0 [Hz]), got {ground}")
+
+
+def _fracture(cover: Cover, model, material, scheme, cracks, growth_rule, contact, **capacities):
+    """The cracks' :class:`fracturing.Fracture` (None without cracks), checked."""
+    if contact is not None and not len(cracks):
+        raise ValueError("contact is for crack faces: give the scene cracks")
+    if not len(cracks):
+        return None
+    if scheme is None:
+        raise ValueError("cracks grow in a dynamic scene only: give it a time scheme")
+    if growth_rule is None or material.t0 is None:
+        raise ValueError("growing cracks need a growth_rule and a material with a strength (t0, "
+                         "cohesion, phi)")
+    if contact is not None and material.phi is None:
+        raise ValueError("crack faces in contact need the material's friction angle phi")
+    return fracturing.prepare(cover, model, cracks, growth_rule, contact=contact, **capacities)
+
 
 def patches_on(cover: Cover, a, b, tol=1e-9):
     """Mask (n_patches,) of the physical patches whose node lies on the segment a-b [m]:

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from . import cg, dynamics, elastic, fracturing, recycle
 from . import contact as contact_mod
@@ -30,8 +31,8 @@ class Record(NamedTuple):
     the step's :class:`dynamics.StepInfo` and, where cracks grow, their
     :class:`fracturing.CrackRecord`."""
 
-    probes: jax.Array
-    energy: jax.Array | None
+    probes: Float[Array, "n_probes 2"]
+    energy: Float[Array, ""] | None
     info: dynamics.StepInfo
     crack: fracturing.CrackRecord | None = None
 
@@ -41,9 +42,9 @@ class Loads(NamedTuple):
     (:func:`scene_loads`): gravity's, a unit horizontal acceleration of the supports'
     (None without a ground motion) and the point loads' at factor 1 (None without)."""
 
-    gravity: jax.Array
-    ground: jax.Array | None = None
-    points: jax.Array | None = None
+    gravity: Float[Array, "n_patches k"]
+    ground: Float[Array, "n_patches k"] | None = None
+    points: Float[Array, "n_patches k"] | None = None
 
 
 class Constants(NamedTuple):

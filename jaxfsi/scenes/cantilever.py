@@ -12,7 +12,7 @@ from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
 from ..scene import make_solid_scene
-from . import _beam
+from . import shared
 
 
 def timoshenko_tip_deflection(length, height, E, nu, load, plane="stress"):
@@ -55,7 +55,7 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     mesh_size = height / 4 if mesh_size is None else mesh_size
     model = elastic.SolidModel(order=order, plane=plane, damping=damping is not None)
     material = elastic.Material(E=E, nu=nu, rho=rho, damping=damping or 0.0)
-    cover, fixed = _beam.clamped_beam(length, height, mesh_size, conforming, model)
+    cover, fixed = shared.clamped_beam(length, height, mesh_size, conforming, model)
 
     def traction(s):
         y = s * height
@@ -92,17 +92,17 @@ def _static_metrics(ref):
         tip = -float(records["tip"][-1, 1])
         return ({"tip_deflection_m": tip, "tip_deflection_ref_m": ref,
                  "tip_deflection_rel_error": abs(tip - ref) / ref},
-                {"tip": _beam.tip_series(records)})
+                {"tip": shared.tip_series(records)})
 
     return metrics
 
 
 def _dynamic_metrics(period_ref):
     def metrics(scene, records, final, frames):
-        T = _beam.period(records["t"], records["tip"][:, 1])
+        T = shared.period(records["t"], records["tip"][:, 1])
         return ({"period_s": T, "period_ref_s": period_ref,
                  "period_rel_error": abs(T - period_ref) / period_ref,
-                 "energy_drift_rel": _beam.energy_drift(records["energy"])},
-                {"tip": _beam.tip_series(records)})
+                 "energy_drift_rel": shared.energy_drift(records["energy"])},
+                {"tip": shared.tip_series(records)})
 
     return metrics

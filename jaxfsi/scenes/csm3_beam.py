@@ -7,7 +7,7 @@ import math
 from .. import reference
 from ..nmm import dynamics, elastic
 from ..scene import make_solid_scene
-from . import _beam
+from . import shared
 
 CENTRE, RADIUS = (0.2, 0.2), 0.05
 
@@ -27,21 +27,22 @@ def csm3_beam(mesh_size=None, *, order=1, E=1.4e6, nu=0.4, rho=1000.0, g=2.0, dt
     mesh_size = height / 2 if mesh_size is None else mesh_size
     model = elastic.SolidModel(order=order, plane="strain", kinematics="svk")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
-    cover, fixed = _beam.clamped_beam(0.6 - x0, height, mesh_size, True, model,
+    cover, fixed = shared.clamped_beam(0.6 - x0, height, mesh_size, True, model,
                                       corner=(x0, CENTRE[1] - height / 2))
     return make_solid_scene(
         "csm3-beam", cover=cover, model=model, material=material, fixed=fixed,
         probes=(("tip", (0.6, CENTRE[1])),), scheme=dynamics.AVERAGE_ACCELERATION,
         options=dynamics.SolverOptions(newton_iterations=newton_iterations, rtol=rtol), dt=dt,
-        t_end=t_end, metrics=_metrics(min(t_end, 10.0)),
+        t_end=t_end, metrics=metrics(min(t_end, 10.0)),
         info={"length": 0.6 - x0, "height": height}, save_every=100)
 
 
-def _metrics(horizon):
-    """Compared over the second half of the run up to ``horizon`` [s] (the benchmark's
-    [5, 10] s for a full run; a run stopped sooner, by ``n_steps``, its own second half)."""
+def metrics(horizon):
+    """The scene's ``metrics(scene, records, final, frames)``: the tip's motion against the
+    reference over the second half of the run up to ``horizon`` [s] (the benchmark's [5, 10]
+    s for a full run; a run stopped sooner, by ``n_steps``, its own second half)."""
 
-    def metrics(scene, records, final, frames):
+    def summarise(scene, records, final, frames):
         t, tip = records["t"], records["tip"]
         end = min(horizon, float(t[-1]))
         window = (0.5 * end, end)
@@ -58,6 +59,6 @@ def _metrics(horizon):
                 out.update({"frequency_hz": freq, "frequency_ref_hz": r_freq,
                             "frequency_rel_error": abs(freq - r_freq) / r_freq})
         out["newton_residual_max_n"] = float(records["newton_residual"].max())
-        return out, {"tip": _beam.tip_series(records)}
+        return out, {"tip": shared.tip_series(records)}
 
-    return metrics
+    return summarise

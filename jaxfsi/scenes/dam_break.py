@@ -15,7 +15,7 @@ from ..nmm import elastic
 from ..observers import PressureProbe, RunUp, SurgeFront
 from ..params import Params
 from ..scene import make_scene, rectangle
-from .hydrostatic_tank import CONCRETE, _wall_model, kernel_choice, tank_walls
+from .shared import CONCRETE, kernel_choice, tank_walls, wall_model_choice
 
 P1_HEIGHT = 0.16
 
@@ -81,7 +81,7 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
         params=params, initial_pressure=lambda x: column_pressure(x, H, L, rho0, g),
         v_ref=2.0 * math.sqrt(g * H), t_end=t_end, dt=dt, force_dt=force_dt,
         kernel=kernel, h_factor=h_factor,
-        wall_model=_wall_model(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
+        wall_model=wall_model_choice(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
         observers=(("p1", PressureProbe(((tank_length, P1_HEIGHT), (tank_length, 0.2 * H)))),
                    ("front", SurgeFront(y0=0.0, band=3 * dx)),
                    ("run_up", RunUp(x0=tank_length, band=3 * dx))),

@@ -11,7 +11,7 @@ from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .hydrostatic_tank import _wall_model, kernel_choice
+from .shared import kernel_choice, wall_model_choice
 
 #: The rubber: E = 7.8 MPa, nu = 0.47 as in SPHinXsys's 2D elastic-gate test (Han, Zhang &
 #: Hu; tests/2d_examples/test_2d_elastic_gate), also a St. Venant-Kirchhoff plane model at
@@ -67,7 +67,7 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
         lower=(-margin, -margin), upper=(x1 + floor + margin, top + margin), params=params,
         initial_pressure=lambda x: rho0 * g * (water - x[:, 1]), v_ref=v_max,
         t_end=t_end, dt=dt, force_dt=force_dt, kernel=kernel, h_factor=h_factor,
-        wall_model=_wall_model(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
+        wall_model=wall_model_choice(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
         metrics=_metrics, info={"width": width, "water": water}, max_neighbors=max_neighbors,
         cell_capacity=cell_capacity, skin=skin, solid=solid,
         # each face its own layers; the free end's first, so that it keeps the corners

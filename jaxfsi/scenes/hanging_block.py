@@ -1,4 +1,4 @@
-"""A block cut free by a crack falls away in water (issue 6, build 5: water entering an
+"""A block cut free by a crack falls away in water (water entering an
 opening crack).
 
 A block hangs in a tank of water from a rigid support along its top edge; a crack right

@@ -1,4 +1,4 @@
-"""A water column on a clamped elastic plate (issue 4): the plate's mean deflection
+"""A water column on a clamped elastic plate: the plate's mean deflection
 under the water's weight and its own against clamped-clamped plate theory."""
 
 import math
@@ -11,7 +11,7 @@ from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .hydrostatic_tank import _wall_model, kernel_choice
+from .shared import kernel_choice, wall_model_choice
 
 
 def midspan_deflection(width, water, thickness, E, nu, rho_f, rho_s, g):
@@ -61,7 +61,7 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
         lower=(-margin, -thickness - margin), upper=(width + margin, top + margin),
         params=params, initial_pressure=lambda x: rho0 * g * (water - x[:, 1]),
         v_ref=math.sqrt(g * water), t_end=t_end, dt=dt, force_dt=force_dt, kernel=kernel,
-        h_factor=h_factor, wall_model=_wall_model(wall_model), shepard_every=shepard_every,
+        h_factor=h_factor, wall_model=wall_model_choice(wall_model), shepard_every=shepard_every,
         delta_sph=delta_sph, metrics=_metrics,
         info={"ref": ref, "width": width, "water": water, "thickness": thickness, "g": g},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,

@@ -6,18 +6,11 @@ import math
 import numpy as np
 
 from .. import reference
-from ..nmm import cover as nmm_cover
-from ..nmm import dynamics, elastic
-from ..nmm import scene as nmm_scene
+from ..nmm import elastic
 from ..observers import KineticEnergy, PressureProbe
 from ..params import Params
-from ..scene import make_scene, make_solid_scene, rectangle
-from ..sph.kernels import CubicSpline, ModifiedGaussian, WendlandC2
-from ..sph.walls import DummyParticles, VirtualParticles
-
-#: Concrete (normal-weight, C30/37 class of EN 1992-1-1: E_cm = 33 GPa, nu = 0.2,
-#: 2400 kg/m^3): the tank walls' default material.
-CONCRETE = {"E": 3.3e10, "nu": 0.2, "rho": 2400.0}
+from ..scene import make_scene, rectangle
+from .shared import CONCRETE, kernel_choice, tank_walls, wall_model_choice
 
 
 def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls="nmm", *,
@@ -67,7 +60,7 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
         info={"width": width, "depth": depth, "g": g, "rho0": rho0, "dx": dx, "walls": walls},
         max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
     )
-    model = _wall_model(wall_model or "dummy")
+    model = wall_model_choice(wall_model or "dummy")
     if walls == "rigid":
         return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
     dt = 1e-4 if dt is None else dt
@@ -76,48 +69,6 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
                        probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))])
     return make_scene("hydrostatic-tank", dt=dt, wall_model=model, solid=solid,
                       wetted=[inner], load_model=load_model, **common)
-
-
-def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma, probes):
-    """A U-shaped tank ``width`` x ``height`` inside, walls ``wall`` thick [m] (plane strain)
-    on a cover of ``mesh_size`` [m], its outer bottom face fixed, under its own weight,
-    stepped by dissipative Newmark; ``probes`` pairs (name, point)."""
-    body = np.array([[-wall, -wall], [width + wall, -wall], [width + wall, height], [width, height],
-                     [width, 0.0], [0.0, 0.0], [0.0, height], [-wall, height]])
-    mesh = nmm_cover.structured_mesh((-wall, -wall), (width + wall, height), mesh_size,
-                                     origin=(-wall, -wall))
-    cover = nmm_cover.build_cover(mesh, body)
-    model = elastic.SolidModel(order=order, plane="strain")
-    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
-    fixed[nmm_scene.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
-    return make_solid_scene("tank-walls", cover=cover, model=model, material=material, fixed=fixed,
-                                    probes=probes, scheme=dynamics.dissipative(newmark_gamma), dt=dt,
-                                    t_end=t_end)
-
-
-#: kernel name -> (kernel, h / dx): each at the h/dx where its lattice sum is 1 +- 1e-3
-#: (the paper's Gaussian at h = dx, cut off at 3h) or where it is commonly used.
-KERNELS = {
-    "gaussian": (ModifiedGaussian(), 1.0),
-    "wendland": (WendlandC2(), 1.3),
-    "cubic": (CubicSpline(), 1.3),
-}
-
-
-def kernel_choice(name):
-    """(kernel, h_factor) for a kernel name of :data:`KERNELS`."""
-    if name not in KERNELS:
-        raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {name!r}")
-    return KERNELS[name]
-
-
-def _wall_model(name):
-    if name == "virtual":
-        return VirtualParticles()
-    elif name == "dummy":
-        return DummyParticles()
-    else:
-        raise ValueError(f"wall_model must be 'virtual' or 'dummy', got {name!r}")
 
 
 def _metrics(scene, records, final, frames):

@@ -25,7 +25,7 @@ from ..nmm import step as nmm_step
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.walls import VirtualParticles
-from .hydrostatic_tank import kernel_choice
+from .shared import kernel_choice
 
 #: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
 #: the downstream slope changing at 66.5 m (Chopra & Chakrabarti 1973; some sources give a
@@ -91,7 +91,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
               t0=CONCRETE["t0"], cohesion=CONCRETE["cohesion"], phi_deg=CONCRETE["phi_deg"],
               tip_radius=3.0, direction_radius=8.0, spare_elements=80, spare_patches=160, crack_capacity=96,
               contact=True, fracture_energy=None, damping=None):
-    """The Koyna dam cracking under an overload (paper section 5.3, issue 6): the section on
+    """The Koyna dam cracking under an overload (paper section 5.3): the section on
     a fixed base (plane strain, constant covers of about ``mesh_size`` [m]), under its
     weight and the water, ``water`` [m] deep, on the upstream face, the water's body force
     scaled by the load factor 1 + ``load_ramp`` t (the standard overload analysis), and/or
@@ -146,8 +146,8 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
         cracks=[np.array([(-0.5 * size, NECK), (crack_length, NECK)])], growth_rule=rule,
         crack_capacity=crack_capacity, spare_elements=spare_elements, spare_patches=spare_patches,
         contact=_contact_rule(contact, fracture_energy),
-        # PCG, not the dense factor: refactorised at each event and two triangular solves a step,
-        # the factor took 46 s for the 2 m cover's 600 steps against PCG's 9.5 s (the same answer)
+        # PCG, not the dense factor: the factor would be refactorised at each growth event and
+        # cost two triangular solves a step, several times PCG's time for the same answer
         options=dynamics.SolverOptions(dense_max_dofs=0), metrics=_metrics,
         save_every=max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
@@ -211,7 +211,7 @@ def _equilibrium(scene):
 
 
 def _metrics(scene, records, state, frames):
-    """The load the run was driven by, stated (issue 6)."""
+    """The load the run was driven by, stated."""
     ramp, (amplitude, frequency) = scene.get("load_ramp"), scene.get("ground")
     depth = scene.get("water")
     water = (f"the SPH reservoir's gravity ({depth} m of water)" if scene.get("reservoir") == "sph"

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..nmm import dynamics, elastic
 from ..scene import make_solid_scene
-from . import _beam
+from . import shared
 
 KL = 1.8751040687  # first root of cos(kL) cosh(kL) = -1
 
@@ -38,7 +38,7 @@ def oscillating_plate(length=0.2, height=0.02, E=2.0e6, nu=0.3975, rho=1000.0, v
     mesh_size = height / 4 if mesh_size is None else mesh_size
     model = elastic.SolidModel(order=order, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho)
-    cover, fixed = _beam.clamped_beam(length, height, mesh_size, True, model)
+    cover, fixed = shared.clamped_beam(length, height, mesh_size, True, model)
     c0 = math.sqrt(E / (3 * (1 - 2 * nu)) / rho)
     x_node = cover.mesh.nodes[cover.patch_node]
     phi, dphi = mode_shape(x_node[:, 0], length)
@@ -59,11 +59,11 @@ def oscillating_plate(length=0.2, height=0.02, E=2.0e6, nu=0.3975, rho=1000.0, v
 
 def _metrics(period_ref):
     def metrics(scene, records, final, frames):
-        T = _beam.period(records["t"], records["tip"][:, 1])
+        T = shared.period(records["t"], records["tip"][:, 1])
         return ({"period_s": T, "period_ref_s": period_ref,
                  "period_rel_error": abs(T - period_ref) / period_ref,
-                 "energy_drift_rel": _beam.energy_drift(records["energy"]),
+                 "energy_drift_rel": shared.energy_drift(records["energy"]),
                  "tip_amplitude_m": float(np.max(np.abs(records["tip"][:, 1])))},
-                {"tip": _beam.tip_series(records)})
+                {"tip": shared.tip_series(records)})
 
     return metrics

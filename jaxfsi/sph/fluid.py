@@ -164,7 +164,7 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
     vx, vy = P.v[:nf, 0, None] - q.vx, P.v[:nf, 1, None] - q.vy  # v_ij
     vol_j = q.m / q.rho
 
-    terms = [rho_i * vol_j * (vx * gx + vy * gy)]  # eq. (5)
+    terms = {"continuity": rho_i * vol_j * (vx * gx + vy * gy)}  # eq. (5)
     scalar = q.m * (p_i + q.p) / (rho_i * q.rho)
     if artificial_viscosity:
         with jax.named_scope("artificial_viscosity"):
@@ -183,44 +183,49 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
         hat = jnp.maximum(1.0 - along2 / spacing**2, 0.0)
         backstop = 2.0 * params.c0**2 / spacing**2 * crossed * hat  # along the normal
         ax, ay = ax + backstop * q.nx, ay + backstop * q.ny
-    terms += [ax, ay]
+    terms.update(ax=ax, ay=ay)
     if delta_sph:
         with jax.named_scope("delta_sph"):
             hydro = -params.rho0 * (params.gravity[0] * q.dx + params.gravity[1] * q.dy) / params.c0**2
             psi = 2.0 * (q.rho - rho_i - hydro) * (-f * r2) / (r2 + eta2)
-            terms.append(jnp.where(q.is_fluid, params.delta * h * params.c0 * vol_j * psi, 0.0))
+            terms["diffusion"] = jnp.where(q.is_fluid, params.delta * h * params.c0 * vol_j * psi, 0.0)
+    push = gamma = None
     if surface_walls:
         w = jnp.where(q.valid, kernel.w(q.r, h), 0.0)
         wl = jnp.where(q.is_fluid, 0.0, w * q.length)
         push = (q.p + p_i) / rho_i * wl  # along the normal
-        terms += [push * q.nx, push * q.ny, -rho_i * wl * (vx * q.nx + vy * q.ny),
-                  jnp.where(q.is_fluid, vol_j * w, 0.0)]
-    sums = [jnp.sum(t, axis=1) for t in terms]
+        terms.update(push_x=push * q.nx, push_y=push * q.ny, flux=-rho_i * wl * (vx * q.nx + vy * q.ny),
+                     completeness=jnp.where(q.is_fluid, vol_j * w, 0.0))
+    sums = {name: jnp.sum(t, axis=1) for name, t in terms.items()}
 
-    drho, dv = sums[0], jnp.stack(sums[1:3], axis=1)
+    drho, dv = sums["continuity"], jnp.stack([sums["ax"], sums["ay"]], axis=1)
     if delta_sph:
-        drho = drho + sums[3]
+        drho = drho + sums["diffusion"]
     if surface_walls:
         w0 = kernel.w(jnp.zeros((), q.r.dtype), h)
-        gamma = P.m[:nf] / P.rho[:nf] * w0 + sums[-1]
-        dv = (dv + jnp.stack(sums[-4:-2], axis=1)) / gamma[:, None]
-        drho = (drho + sums[-2]) / gamma
-    if not reactions:
-        return Rates(dv + params.gravity, drho, None, crossing)
-    # The wall's share of m_i dv_i, pair by pair: m_i (push + backstop) / gamma_i for
-    # boundary pieces (dv is renormalised by gamma), m_i times the pair's momentum terms
-    # (pressure, viscosity, backstop) for volume particles.
+        gamma = P.m[:nf] / P.rho[:nf] * w0 + sums["completeness"]
+        dv = (dv + jnp.stack([sums["push_x"], sums["push_y"]], axis=1)) / gamma[:, None]
+        drho = (drho + sums["flux"]) / gamma
+    reaction = _wall_reactions(P, q, idx, (ax, ay), push, backstop, gamma) if reactions else None
+    return Rates(dv + params.gravity, drho, reaction, crossing)
+
+
+def _wall_reactions(P: Particles, q: Pairs, idx, accelerations, push, backstop, gamma):
+    """The reaction (n_wall, 2) [N/m] on each wall row: the wall's share of m_i dv_i, pair
+    by pair, with the opposite sign: m_i (push + backstop) / gamma_i for boundary pieces
+    (``push`` given: dv is renormalised by gamma), m_i times the pair's momentum terms
+    (``accelerations``: pressure, viscosity, backstop) for volume particles."""
+    nf = idx.shape[0]
     wall_pair = q.valid & ~q.is_fluid
-    if surface_walls:
+    if push is not None:
         scale = (P.m[:nf] / gamma)[:, None]
         ox, oy = (scale * jnp.where(wall_pair, (push + backstop) * n, 0.0) for n in (q.nx, q.ny))
     else:
-        ox, oy = (P.m[:nf, None] * jnp.where(wall_pair, a, 0.0) for a in (ax, ay))
+        ox, oy = (P.m[:nf, None] * jnp.where(wall_pair, a, 0.0) for a in accelerations)
     n_wall = P.x.shape[0] - nf
     rows = jnp.where(wall_pair, idx - nf, n_wall)  # n_wall: dropped
     on_fluid = jnp.stack([ox, oy], axis=-1)
-    reaction = jnp.zeros((n_wall + 1, 2), on_fluid.dtype).at[rows].add(-on_fluid)[:n_wall]
-    return Rates(dv + params.gravity, drho, reaction, crossing)
+    return jnp.zeros((n_wall + 1, 2), on_fluid.dtype).at[rows].add(-on_fluid)[:n_wall]
 
 
 def shepard_density(kernel: AbstractKernel, h, particles: Particles, idx):

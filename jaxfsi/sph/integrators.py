@@ -62,3 +62,7 @@ class Symplectic(AbstractIntegrator):
         eps = -drho_half / rho_half * dt
         rho_new = rho * (2.0 - eps) / (2.0 + eps)
         return aux, x_half + 0.5 * dt * v_new, v_new, rho_new, dv_half, drho_half
+
+
+#: the integrators by name
+INTEGRATORS = {"leapfrog": Leapfrog(), "symplectic": Symplectic()}

@@ -106,3 +106,7 @@ class ModifiedGaussian(AbstractKernel):
     def f(self, r, h):
         norm, a2, _ = self._norm(h)
         return jnp.where(r < self.support * h, -2.0 / a2 * jnp.exp(-(r**2) / a2) / norm, 0.0)
+
+
+#: the kernels by the names a user types (CLI, scene keywords, :func:`jaxfsi.make_scene`)
+KERNELS = {"gaussian": ModifiedGaussian(), "wendland": WendlandC2(), "cubic": CubicSpline()}

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float, Int
 
 from ..errors import FLUID_FIELDS, Failure, Status, first
 from ..observers import AbstractObserver
@@ -57,10 +58,10 @@ class Fluid(eqx.Module):
     solid's virtual particles), or None."""
 
     structure: FluidStructure = eqx.field(static=True)
-    x: jax.Array
-    v: jax.Array
-    p: jax.Array
-    volume: jax.Array
+    x: Float[Array, "n_fluid 2"]
+    v: Float[Array, "n_fluid 2"]
+    p: Float[Array, " n_fluid"]
+    volume: Float[Array, " n_fluid"]
     wall: WallState | None
 
 
@@ -69,12 +70,12 @@ class FluidState(NamedTuple):
     bool, the rates last evaluated, dv_dt [m/s^2] and drho_dt [kg/m^3/s], and the
     neighbour list of every row."""
 
-    x: jax.Array
-    v: jax.Array
-    rho: jax.Array
-    active: jax.Array
-    dv_dt: jax.Array
-    drho_dt: jax.Array
+    x: Float[Array, "n_fluid 2"]
+    v: Float[Array, "n_fluid 2"]
+    rho: Float[Array, " n_fluid"]
+    active: Bool[Array, " n_fluid"]
+    dv_dt: Float[Array, "n_fluid 2"]
+    drho_dt: Float[Array, " n_fluid"]
     neighbors: neighbors.NeighborList
 
 
@@ -84,10 +85,10 @@ class Boundary(NamedTuple):
     the last rate evaluation; the keep-out's velocity change (nf, 2) [m/s] of each fluid
     particle and the row that pushed it (None before a step)."""
 
-    pressure: jax.Array
-    reaction: jax.Array | None
-    pushed: jax.Array | None = None
-    row: jax.Array | None = None
+    pressure: Float[Array, " n_wall"]
+    reaction: Float[Array, "n_wall 2"] | None
+    pushed: Float[Array, "n_fluid 2"] | None = None
+    row: Int[Array, " n_fluid"] | None = None
 
 
 def _all_positions(S: FluidStructure, x_f, wall):

@@ -149,6 +149,10 @@ class DummyParticles(AbstractWallModel):
         return points[keep], _nearest_normals(points[keep], line), dist[keep]
 
 
+#: the wall models by name: "virtual" (the paper's single layer, eq. 9), "dummy" (Adami et al.)
+WALL_MODELS = {"virtual": VirtualParticles(), "dummy": DummyParticles()}
+
+
 def merge_layers(layers, dx, origin):
     """The dummy particles (x, normal, depth) of the ``layers`` (x, normal, depth) of several
     polylines: a lattice point is one particle, of the nearest face (a tie: the first
