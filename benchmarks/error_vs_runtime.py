@@ -293,7 +293,7 @@ def summarise(rows):
 #: Why an error does not fall with resolution, where it does not (read by the table).
 WHY_NOT = {
     ("dam-break", "P1 plateau t* 3-5"): "limited by the sensor height: SPH peers read the same 0.34-0.39 "
-    "at 0.16 m at every resolution; at 0.2 H the error is 5 % (README, Dam break)",
+    "at 0.16 m at every resolution; at 0.2 H the error is 5 % (docs/validation.md, dam break)",
     ("dam-break", "front vs Martin & Moyce"): "their column is twice as high as wide, the paper's half "
     "as high: the front's early acceleration differs by the shape, not the resolution",
     ("hydrostatic-plate", "deflection vs thin plate"): "converges to the 2D elastic plate's answer, "
@@ -302,7 +302,7 @@ WHY_NOT = {
     "ringing (~2e-6 m of 7.2e-5) from dx 0.05 on: what remains is the ringing's phase in the window",
     ("elastic-gate", "peak tip ux"): "above dx 2.5 mm the water on the gate's two sides reaches through "
     "the 5 mm gate (the scene warns): the coarse rungs are another model; and the reference is a "
-    "measured peak, which the water's compressibility (c0) moves ~9 % (README, Elastic gate)",
+    "measured peak, which the water's compressibility (c0) moves ~9 % (docs/validation.md, elastic gate)",
     ("elastic-gate", "peak tip uy"): "as peak tip ux",
     ("oscillating-plate", "period"): "the period rises with the mesh toward the model's limit, ~0.6 % "
     "above the reference formula's (Newmark's elongation at 50 steps a period, (2 pi / 50)^2 / 12 = "

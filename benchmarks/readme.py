@@ -9,9 +9,9 @@
 - or, for ``headline``, the table of headline figures built from the results' JSON files
   (:func:`headline`).
 
-Run it after a benchmark; the blocks are never edited by hand (``tests/test_docs.py`` and
-``tests/test_benchmarks.py`` check that regenerating them changes nothing), and no figure
-is typed in a page outside them.
+Run it after a benchmark; the blocks are never edited by hand (``tests/test_benchmarks.py``
+checks that regenerating them changes nothing, ``tests/test_docs.py`` that no figure
+appears in a page outside them).
 
     python benchmarks/readme.py            # rewrite the blocks
     python benchmarks/readme.py --check    # exit 1, naming the pages, where a block is stale
@@ -57,21 +57,27 @@ def headline(page: Path = README) -> str:
     """The headline figures: each validation quantity's error at its finest resolution in
     the precision the accuracy study recommends (``error_vs_runtime.json``), and the
     costs of a step, a solve and a gradient against their references (the performance
-    benchmarks' JSON files); each row links the docs page with the full table."""
+    benchmarks' JSON files); each table links the docs page with the full results."""
     accuracy = _load("error_vs_runtime")
     lines = [f"Accuracy ([the study]({_docs_link('accuracy', page)}), {accuracy['date'][:10]}, "
-             f"{accuracy['machine']}): each quantity at its finest resolution, in the precision the study "
-             "recommends for it.", "",
-             "| scene | quantity | precision | resolution | error | run [s] |", "|---|---|---|---|---|---|"]
+             f"{accuracy['machine']}): each quantity at the finest resolution where it has an error, in the "
+             "precision the study recommends for it.", "",
+             "| scene | quantity | precision | resolution | error | against | run [s] |",
+             "|---|---|---|---|---|---|---|"]
     for choice in accuracy["precision_table"]:
         precision = "float32" if choice["default"].startswith("float32") else "float64"
-        rows = [r for r in accuracy["rows"] if (r["scene"], r["quantity"], r["precision"]) ==
-                (choice["scene"], choice["quantity"], precision) and r["error"] is not None]
+        ladder = [r for r in accuracy["rows"] if (r["scene"], r["quantity"], r["precision"]) ==
+                  (choice["scene"], choice["quantity"], precision) and r["outcome"] == "stable"]
+        rows = [r for r in ladder if r["error"] is not None]
         if not rows:
             continue
         row = min(rows, key=lambda r: r["resolution"])
+        # no published figure: the error is against the finest rung (self-convergence)
+        finer = [r for r in ladder if r["error"] is None and r["resolution"] < row["resolution"]]
+        against = (f"the finest rung, {finer[0]['resolution_key']} {min(r['resolution'] for r in finer):g}"
+                   if finer else "the reference")
         lines.append(f"| {row['scene']} | {row['quantity']} | {precision} | {row['resolution_key']} "
-                     f"{row['resolution']:g} | {_percent(row['error'])} | {row['run_s']:.3g} |")
+                     f"{row['resolution']:g} | {_percent(row['error'])} | {against} | {row['run_s']:.3g} |")
 
     perf = _docs_link("performance", page)
     fluid = _load("fluid_throughput")

@@ -12,7 +12,7 @@ The quantities, each through the public API both revisions share (``jaxfsi.simul
 - the gradient's cost over the forward run's (jax.grad of a mean-square record through
   ``rollout``, float64): a fluid column, the cantilever, the hydrostatic plate.
 
-    python benchmarks/trunk_cost.py --base c8fefe6          # 3 repeats
+    python benchmarks/trunk_cost.py --base c8fefe6          # 3 repeats (--repeats N)
     python benchmarks/trunk_cost.py --base c8fefe6 --quick  # 1 repeat, fewer steps
 """
 
@@ -30,11 +30,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _record(records, name):
-    """A record by name from ``rollout``'s records: a dict of them, or named fields."""
+    """A record by name from ``rollout``'s records, whichever revision made them: a dict of
+    them (a fluid or coupled run before the trunk was rebuilt), a solid run's named fields
+    (then), or the composed step's :class:`jaxfsi.step.Record` (now)."""
     if isinstance(records, dict):
         return records[name]
     if name == "solid_probes":
-        return records.solid.probes
+        return records.solid.probes if hasattr(records, "solid") else records.probes
     return records.observers[name]
 
 
@@ -92,7 +94,7 @@ def worker(precision, quick):
         small = jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True, from_rest=True, periods=20,
                                          steps_per_period=50)
         m = 50 if quick else 200
-        rows = {"solid step, dynamic cantilever H/8 linear covers float64 [ms]": 1e3 * _run_s(beam, n),
+        rows = {"solid step, dynamic cantilever H/8 linear covers float64 [ms]": 1e3 * _run_s(beam, n // 2),
                 "gradient / forward, dam break H/10 float64": _gradient_ratio(column, "p1", m),
                 "gradient / forward, cantilever float64": _gradient_ratio(small, "solid_probes", m),
                 "gradient / forward, hydrostatic plate float64": _gradient_ratio(plate, "solid_probes", m)}
@@ -104,11 +106,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", required=True, help="the revision compared against (a commit)")
     parser.add_argument("--quick", action="store_true", help="1 repeat, fewer steps")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="worker runs a revision and precision (default 3)")
     parser.add_argument("--worker", choices=["float32", "float64"], help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
         return worker(args.worker, args.quick)
-    repeats = 1 if args.quick else 3
+    repeats = 1 if args.quick else args.repeats
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                           text=True, check=True).stdout.strip()
     dirty = bool(subprocess.run(["git", "status", "--porcelain", "jaxfsi"], cwd=ROOT, capture_output=True,

@@ -101,7 +101,7 @@ CASES = {
         description="the gate tip's displacement at the measured times in [0, 0.045] s (the first "
                     "measured point, 0.043 s, and the start) against Antoci et al.'s measurement (dx "
                     "2.5 mm): past ~0.045 s the run's record is not a smooth function of E (the jet "
-                    "under the opening gate), and its gradient is no guide (see the README)",
+                    "under the opening gate), and its gradient is no guide (docs/gradients.md)",
         # above 0.85 x 7.8 MPa (below it the coarse gate's coupling blows up), around the literature's
         # 7.8-12 MPa: every trial of the line search runs
         bounds=(0.85 * 7.8e6, 2.0 * 7.8e6), mode="forward"),

@@ -1,5 +1,5 @@
-"""Built-in scenes: each is a function returning a :class:`jaxfsi.Scene` (fluid) or a
-:class:`jaxfsi.SolidScene` (solid only)."""
+"""Built-in scenes: each is a function returning a :class:`jaxfsi.Scene` (a fluid, a solid,
+or both and their interface); its keywords are its options."""
 
 from .cantilever import cantilever as cantilever
 from .csm3_beam import csm3_beam as csm3_beam

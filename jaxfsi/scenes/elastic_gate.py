@@ -38,7 +38,7 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
     ``newton_iterations`` a step, :func:`~jaxfsi.nmm.dynamics.dissipative` Newmark) loaded
     through boundary particles on both faces and its free end (``wall_model``,
     ``load_model`` as for the tank; ``load_relaxation`` as in :func:`jaxfsi.make_scene`:
-    at c0 = 20 sqrt(g water), 0.5 runs at dx 5 mm but not at 2.5 mm, see the README);
+    at c0 = 20 sqrt(g water), 0.5 runs at dx 5 mm but not at 2.5 mm, see docs/validation.md);
     ``damping`` [1/s]: the rubber's mass-proportional damping rate (None: none).
     Metrics: the free end's peak horizontal and vertical
     displacement and their times, and the r.m.s. error of both curves over [0, 0.36] s
