@@ -2,6 +2,7 @@
 what it ran (:func:`provenance`), timings side by side (:func:`interleaved`), and its
 result files ``benchmarks/results/NAME.json`` and ``NAME.md`` (:func:`save`)."""
 
+import argparse
 import datetime
 import json
 import os
@@ -49,11 +50,23 @@ def json_lines(command, timeout, env=None):
     return [json.loads(line) for line in out.splitlines() if line.startswith("{")], why
 
 
-def save(name: str, result: dict, lines=None, directory=RESULTS) -> None:
+def save(name: str, result: dict, lines=None, directory=RESULTS, show=False) -> None:
     """Write ``result`` to ``NAME.json`` and, given, the markdown ``lines`` to ``NAME.md``
-    (in ``directory``, ``benchmarks/results`` unless given)."""
+    (in ``directory``, ``benchmarks/results`` unless given); ``show``: print the lines too."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     (directory / f"{name}.json").write_text(json.dumps(result, indent=2))
     if lines is not None:
         (directory / f"{name}.md").write_text("\n".join(lines) + "\n")
+        if show:
+            print("\n".join(lines))
+
+
+def dam_break_steps(description: str):
+    """The command line of a benchmark that times steps of the dam break: ``(quick,
+    resolution per H, steps, repeats)``, ``--quick`` H/25, 200 steps, 2 repeats (else H/50,
+    1000, 3)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--quick", action="store_true", help="H/25, 200 steps, 2 repeats")
+    quick = parser.parse_args().quick
+    return (quick, 25, 200, 2) if quick else (quick, 50, 1000, 3)

@@ -8,7 +8,6 @@ and ``ratio`` (the issue's bound: at most 1.5).
     python benchmarks/coupled_step.py --quick   # H/25, 200 steps, 2 repeats
 """
 
-import argparse
 import time
 
 import _results
@@ -38,10 +37,7 @@ def _runner(scene, n_steps):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="H/25, 200 steps, 2 repeats")
-    args = parser.parse_args()
-    per_h, n_steps, repeats = (25, 200, 2) if args.quick else (50, 1000, 3)
+    quick, per_h, n_steps, repeats = _results.dam_break_steps(__doc__.splitlines()[0])
     import jax
 
 
@@ -55,7 +51,7 @@ def main():
     result = {
         "benchmark": "coupled_step",
         **_results.provenance(),
-        "quick": args.quick,
+        "quick": quick,
         "precision": "float64" if jax.config.jax_enable_x64 else "float32",
         "case": f"dam break H/{per_h}",
         "n_fluid": coupled.n_fluid,
@@ -71,7 +67,7 @@ def main():
         "# Coupled step against rigid-wall step: dam break, concrete NMM walls",
         "",
         f"{result['date']}, {result['machine']}, jax {result['jax_version']}, {result['precision']}"
-        + (" (--quick)" if args.quick else ""),
+        + (" (--quick)" if quick else ""),
         "",
         "| case | fluid particles | solid patches | steps | rigid step [ms] | coupled step [ms] | ratio |",
         "|---|---|---|---|---|---|---|",
@@ -80,8 +76,7 @@ def main():
         "",
         f"Best of {repeats} alternating repeats of {n_steps} steps from the column at rest, one process.",
     ]
-    _results.save("coupled_step", result, lines)
-    print("\n".join(lines))
+    _results.save("coupled_step", result, lines, show=True)
 
 
 if __name__ == "__main__":

@@ -112,8 +112,7 @@ def main():
                       f"{precision}: {by['dam-break H/50'] / every:.2f}x the throughput."]
     lines += ["", "Particle-steps count fluid particles only; the steps start from the column at rest "
               "(the collapse), one process per precision."]
-    _results.save("fluid_throughput", result, lines)
-    print("\n".join(lines))
+    _results.save("fluid_throughput", result, lines, show=True)
 
 
 if __name__ == "__main__":

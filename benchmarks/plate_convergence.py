@@ -51,8 +51,7 @@ def main():
               f"(0.025 m linear covers, plane strain) under the same load: {rows[0]['solid_alone_m']:.4e} m "
               "(shear and the clamps' patch width make a 0.05 m thick plate ~2 % softer than thin-plate "
               "theory). Dummy boundary particles, reaction loads, dissipative Newmark (gamma = 0.6)."]
-    _results.save("plate_convergence", result, lines)
-    print("\n".join(lines))
+    _results.save("plate_convergence", result, lines, show=True)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ repeats: the best of each, and the median of their ratios). Writes ``benchmarks/
     python benchmarks/pruning.py --quick   # H/25, fewer and shorter repeats
 """
 
-import argparse
 import time
 
 import _results
@@ -140,10 +139,7 @@ def _cantilever_in_a_puddle():
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="H/25, 200 steps, 2 repeats")
-    args = parser.parse_args()
-    per_h, n_steps, repeats = (25, 200, 2) if args.quick else (50, 1000, 3)
+    quick, per_h, n_steps, repeats = _results.dam_break_steps(__doc__.splitlines()[0])
     import jax
 
     jax.config.update("jax_enable_x64", True)  # the cantilever's first-order covers need it
@@ -168,11 +164,11 @@ def main():
     # many short alternating runs (the machine's noise is a few %); the solid's steps are 100x cheaper
     purpose = _against_purpose_built((dam_break, n_steps // 3, 4 * repeats - 2),
                                      (beam, 10 * n_steps, 4 * repeats), f"H/{per_h}")
-    result = {"benchmark": "pruning", **_results.provenance(), "quick": args.quick,
+    result = {"benchmark": "pruning", **_results.provenance(), "quick": quick,
               "precision": "float64" if jax.config.jax_enable_x64 else "float32", "n_steps": n_steps,
               "rows": rows, "purpose_built": purpose, "bound": 1.05}
     stamp = (f"{result['date']}, {result['machine']}, jax {result['jax_version']}, {result['precision']}"
-             + (" (--quick)" if args.quick else ""))
+             + (" (--quick)" if quick else ""))
     lines = ["# What a step pays for", "", stamp, "",
              "The general step builder against a step written out by hand for the scene alone "
              "(`benchmarks/purpose_built.py`; the issue's bound: within 5 %):", "",
@@ -198,8 +194,7 @@ def main():
               "density bounds, movement, finite values) and leaves out the coupling's hooks; the solid's its "
               "Newton loop and the hooks for cracks, fluid loads, added mass and time-varying loads. Float64 "
               "(the cantilever's first-order covers need it)."]
-    _results.save("pruning", result, lines)
-    print("\n".join(lines))
+    _results.save("pruning", result, lines, show=True)
 
 
 if __name__ == "__main__":

@@ -148,8 +148,7 @@ def main():
              f"head {result['head']}, best of {repeats}", "",
              "| quantity | base | head | head / base |", "|---|---|---|---|"]
     lines += [f"| {r['quantity']} | {r['base']:.4g} | {r['head']:.4g} | {r['ratio']:.3f} |" for r in out]
-    _results.save("trunk_cost", result, lines)
-    print("\n".join(lines))
+    _results.save("trunk_cost", result, lines, show=True)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Float
+from jaxtyping import Array, Float, Scalar
 
 from ..errors import Failure
 from ..nmm import elastic, fracturing
@@ -43,8 +43,8 @@ class Record(NamedTuple):
     and the sum (2,) of the reactions of the fluid's pair forces on the virtual particles."""
 
     probe_stress: Float[Array, "n_probes 3"]
-    energy_change: Float[Array, ""]
-    work: Float[Array, ""]
+    energy_change: Scalar
+    work: Scalar
     virtual_load: Float[Array, "n_virtual 2"]
     load: Float[Array, "2"]
     reaction: Float[Array, "2"]
