@@ -16,7 +16,7 @@ def _inside(x, lower, upper):
 
 VIRTUAL_BIAS = pytest.mark.xfail(
     strict=True, reason="single-layer virtual particles read the bottom pressure 2.4 % low and "
-    "ring longer (r.m.s. speed 0.025 m/s at 1.1 s; see the issue note); dummy walls meet both")
+    "ring longer (r.m.s. speed 0.025 m/s at 1.1 s; docs/validation.md); dummy walls meet both")
 
 
 @pytest.fixture(scope="module", params=["dummy", "virtual"])
