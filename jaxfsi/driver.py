@@ -50,6 +50,13 @@ def _chunk(parts: Parts, params, constants, state, n: int):
 _EXECUTABLES = {}
 
 
+def clear_compiled() -> None:
+    """Forget every compiled chunk (and JAX's own caches): the memory a long-lived process
+    that has run many scenes holds in compiled code."""
+    _EXECUTABLES.clear()
+    jax.clear_caches()
+
+
 def compiled_chunk(parts: Parts, n: int, params, constants, state):
     """The compiled chunk of ``n`` steps for these parts and argument shapes, compiled once
     and reused (new parameter values never recompile). Returns ``(executable, compile_s)``

@@ -12,8 +12,19 @@ os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", CACHE)
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
 
 import jax  # noqa: E402  (after the cache's settings)
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compiled_code_freed():
+    """Each test module's compiled programs freed after it: a worker that runs many modules
+    otherwise keeps them all (the persistent cache still serves the next module)."""
+    yield
+    from jaxfsi import driver
+
+    driver.clear_compiled()
 
 
 def pytest_collection_modifyitems(items):
