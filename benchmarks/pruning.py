@@ -25,6 +25,7 @@ import purpose_built
 from coupled_step import _runner  # a compiled chunk of fluid/coupled steps and its timer
 
 import jaxfsi
+from jaxfsi.nmm.model import SolidModel
 
 
 def _timer(run, *args):
@@ -103,7 +104,7 @@ def _dam_break_with_a_block(dx):
     fixed = np.zeros((body.n_patches, 2), bool)
     fixed[nmm_scene.patches_on(body, (x0, y0), (x0 + size, y0))] = True
     block = jaxfsi.make_solid_scene(
-        "block", cover=body, model=elastic.SolidModel(order=0, plane="strain"),
+        "block", cover=body, model=SolidModel(order=0, plane="strain"),
         material=elastic.Material(E=3e10, nu=0.2, rho=2400.0, gravity=(0.0, -9.81)), fixed=fixed,
         scheme=dynamics.dissipative(0.6), dt=plain.dt, t_end=plain.t_end)
     S = plain.fluid.structure

@@ -97,7 +97,7 @@ def solid_rollout(scene, n_steps):
     a builder's run does)."""
     solid, params = scene.solid, scene.params
     S = solid.structure
-    if not (S.model.kinematics == "linear" and S.scheme is not None and solid.fracture is None
+    if not (S.model.kinematics.linear and S.scheme is not None and solid.fracture is None
             and not S.load_ramp and not S.ground[0] and not S.model.damping):
         raise ValueError("the purpose-built solid step is linear, undamped, dynamic, uncracked, "
                          "under constant loads")

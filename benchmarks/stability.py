@@ -48,6 +48,7 @@ import numpy as np  # noqa: E402
 
 import jaxfsi  # noqa: E402
 from jaxfsi.errors import CapacityError  # noqa: E402
+from jaxfsi.nmm.model import SolidModel  # noqa: E402
 
 OUTCOMES = ("stable", "stopped", "silent_failure")
 STIFFNESS_RATIOS = (1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3, 1e4, 1e5)
@@ -264,7 +265,7 @@ def _thin_plate_scene():
     (length, height), (width, water), dx = THIN["tank"], THIN["column"], THIN["dx"]
     mesh = nmm_cover.structured_mesh((x0, 0.0), (x0 + t, top), t, origin=(x0, 0.0))
     body = nmm_cover.build_cover(mesh, jaxfsi.rectangle(x0, 0.0, x0 + t, top))
-    model = elastic.SolidModel(order=0, plane="strain")
+    model = SolidModel(order=0, plane="strain")
     fixed = np.zeros((body.n_patches, 2), bool)
     fixed[nmm_scene.patches_on(body, (x0, 0.0), (x0 + t, 0.0))] = True
     c0 = 10.0 * math.sqrt(9.81 * water)

@@ -8,6 +8,7 @@ from .driver import simulate as simulate
 from .errors import CapacityError as CapacityError
 from .errors import SimulationError as SimulationError
 from .nmm.elastic import Material as Material
+from .nmm.model import SolidModel as SolidModel
 from .observers import KineticEnergy as KineticEnergy
 from .observers import PressureProbe as PressureProbe
 from .observers import SurgeFront as SurgeFront

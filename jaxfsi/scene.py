@@ -18,10 +18,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling, geometry
-from .nmm import elastic
 from .nmm import scene as nmm_scene
 from .nmm.cover import Cover
 from .nmm.elastic import Material
+from .nmm.model import SolidModel
 from .nmm.scene import Solid
 from .observers import AbstractObserver
 from .params import Params
@@ -379,7 +379,7 @@ def _warn_if_wetted_through(iface, dx, r_cut):
                       f"{thin * dx / (r_cut - dx):.3g} m keeps them apart", stacklevel=5)
 
 
-def make_solid_scene(name, *, cover: Cover, model: elastic.SolidModel, material: Material, fixed, loads=(),
+def make_solid_scene(name, *, cover: Cover, model: SolidModel, material: Material, fixed, loads=(),
                      probes=(), scheme=None, options=None, dt=None, t_end=None, u0=None, v0=None,
                      save_every=None, metrics=None, info=None, spare_patches=0, spare_elements=0,
                      coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64, load_ramp=0.0,

@@ -16,6 +16,7 @@ import jaxfsi
 from jaxfsi import calibrate
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
 from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm.model import SolidModel
 
 H, JOINT, T0, N_STEPS, DT = 0.2, 0.5, 1.0e6, 45, 1e-3
 
@@ -29,7 +30,7 @@ def scene():
     fixed[nmm_scene.patches_on(body, (0, 0), (1, 0))] = True
     top = nmm_scene.edge_load(body, (0, 1), (1, 1), lambda s: np.stack([0 * s, 0.2 * T0 + 0 * s], axis=1))
     return jaxfsi.make_solid_scene(
-        "joint", cover=body, model=elastic.SolidModel(order=0, plane="stress"), material=material,
+        "joint", cover=body, model=SolidModel(order=0, plane="stress"), material=material,
         fixed=fixed, loads=[top], scheme=dynamics.dissipative(0.6), dt=DT, t_end=N_STEPS * DT,
         load_ramp=120.0,  # the traction 0.2 t0 (1 + 120 t): t0 at 33 ms, 1.28 t0 at the end (45 ms)
         cracks=[np.array([[-0.05, JOINT], [1.05, JOINT]])], growth_rule=fracturing.GrowthRule(0.3, 0.8, 1e-9),

@@ -15,11 +15,12 @@ import jaxfsi
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
 from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm import step as nmm_step
+from jaxfsi.nmm.model import SolidModel
 
 H = 0.1  # element size [m]
 WIDTH, HEIGHT, FACE = 1.0, 0.6, 0.35  # the block: y in [FACE, HEIGHT] (mid-cell: the crack cuts elements)
 G, PHI, DT, N_STEPS = 9.81, np.radians(30.0), 1e-3, 300
-MODEL = elastic.SolidModel(order=0, plane="strain")
+MODEL = SolidModel(order=0, plane="strain")
 
 
 @pytest.fixture(scope="module")

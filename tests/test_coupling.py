@@ -12,6 +12,7 @@ from jaxfsi.nmm import cover as nmm_cover
 from jaxfsi.nmm import dynamics, elastic
 from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm import step as nmm_step
+from jaxfsi.nmm.model import SolidModel
 from jaxfsi.params import Params
 from jaxfsi.sph import fluid
 from jaxfsi.sph.kernels import ModifiedGaussian
@@ -21,7 +22,7 @@ from jaxfsi.sph.walls import WallState, crossing, keep_out
 def _block(width=1.0, height=0.2, size=0.1):
     mesh = nmm_cover.structured_mesh((0, -height), (width, 0), size)
     body = nmm_cover.build_cover(mesh, jaxfsi.rectangle(0, -height, width, 0))
-    model = elastic.SolidModel(order=1, plane="strain")
+    model = SolidModel(order=1, plane="strain")
     return body, model
 
 
@@ -69,7 +70,7 @@ def test_each_face_of_a_thin_solid_acts_on_its_own_side_only():
     assert up.sum() == (~up).sum() == 3 * 20
     np.testing.assert_allclose(iface.reach, dx)  # half the plate's thickness
     zero = jnp.zeros((body.n_patches, 6))
-    wall = coupling.virtual_wall(elastic.SolidModel(order=1, plane="strain"), iface, zero, zero, zero)
+    wall = coupling.virtual_wall(SolidModel(order=1, plane="strain"), iface, zero, zero, zero)
     xs = np.arange(0.005, 0.2, dx)
     x_above = np.stack([xs, np.full(20, 0.5 * dx)], axis=1)
     x_below = np.stack([xs, np.full(20, -2.5 * dx)], axis=1)

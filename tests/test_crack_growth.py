@@ -17,6 +17,7 @@ import pytest
 import jaxfsi
 from jaxfsi.nmm import contact, cover, crack, dynamics, elastic, fracturing, topology
 from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm.model import SolidModel
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
 # the tip stress's radii: the check on the mean within 1.5 H; the direction on the mean within
@@ -24,7 +25,7 @@ H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
 # mesh's diagonals bias each step, and an edge crack's straight path is unstable in tension)
 RADIUS, DIRECTION_RADIUS = 1.5 * H, 4 * H
 RULE = fracturing.GrowthRule(RADIUS, DIRECTION_RADIUS, 1e-9)
-MODEL = elastic.SolidModel(order=0, plane="stress")
+MODEL = SolidModel(order=0, plane="stress")
 # shear far off: tension governs
 MATERIAL = elastic.Material(E=1.0e9, nu=0.2, rho=1.0, t0=1.0e6, cohesion=1.0e8, phi=np.radians(30.0))
 

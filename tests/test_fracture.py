@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from jaxfsi.nmm import crack, elastic
+from jaxfsi.nmm.model import SolidModel
 
 
 def _strength(t0, cohesion, phi_deg):
@@ -161,7 +162,7 @@ def test_a_tip_under_tension_above_t0_crosses_one_element_a_call_straight_ahead(
 
     mesh = cover.structured_mesh((0.0, 0.0), (4.0, 2.0), 1.0)
     body = cover.build_cover(mesh, np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]))
-    model = elastic.SolidModel(order=0, plane="stress")
+    model = SolidModel(order=0, plane="stress")
     material = elastic.Material(E=1.0, nu=0.0, rho=1.0, t0=1.0, cohesion=10.0, phi=math.radians(30.0))
     topo = topology.from_cover(body, model.degree, spare_elements=8, spare_patches=8)
     mouth, tip = jnp.array([-0.5, 0.5]), jnp.array([0.5, 0.5])

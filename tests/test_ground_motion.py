@@ -15,13 +15,14 @@ import jaxfsi
 from jaxfsi.nmm import cover, dynamics, elastic
 from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm import step as nmm_step
+from jaxfsi.nmm.model import SolidModel
 
 
 def test_slow_ground_motion_deflects_the_column_as_its_static_body_force_does():
     width, height, E, rho, amplitude = 1.0, 4.0, 1e7, 1000.0, 2.0
     mesh = cover.structured_mesh((0.0, 0.0), (width, height), 0.25)
     body = cover.build_cover(mesh, np.array([[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]]))
-    model = elastic.SolidModel(order=1, plane="stress")
+    model = SolidModel(order=1, plane="stress")
     fixed = np.zeros((body.n_patches, model.dofs_per_patch), bool)
     fixed[nmm_scene.patches_on(body, (-0.1, 0.0), (width + 0.1, 0.0))] = True
     # the first bending frequency of the cantilever column, Euler-Bernoulli: about 1 Hz

@@ -13,6 +13,7 @@ import jaxfsi
 from jaxfsi.nmm import cg, dynamics, elastic
 from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm import step as nmm_step
+from jaxfsi.nmm.model import SolidModel
 from jaxfsi.scenes.cantilever import cantilever, euler_bernoulli_period
 from jaxfsi.scenes.oscillating_plate import oscillating_plate
 from jaxfsi.scenes.shared import clamped_beam
@@ -22,7 +23,7 @@ E, NU = 7.0e10, 0.3
 
 def _uniaxial_scene(order, conforming):
     """A 1 x 0.5 m plate on rollers at x = 0, pulled by sigma_xx = s at x = 1."""
-    model = elastic.SolidModel(order=order, plane="stress")
+    model = SolidModel(order=order, plane="stress")
     c, _ = clamped_beam(1.0, 0.5, 0.125, conforming, model)  # the cover only: rollers below
     x_node = c.mesh.nodes[c.patch_node]
     fixed = np.zeros((c.n_patches, model.dofs_per_patch), bool)

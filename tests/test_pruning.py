@@ -18,6 +18,7 @@ import jaxfsi
 from jaxfsi import step as step_mod
 from jaxfsi.nmm import contact, cover, dynamics, elastic, fracturing
 from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm.model import SolidModel
 
 
 def _contents(closed):
@@ -56,7 +57,7 @@ def _cracked_block():
     material = elastic.Material(E=1e10, nu=0.25, rho=2000.0, gravity=(0.0, -9.81), t0=1e6, cohesion=1e6,
                                 phi=0.5)
     return jaxfsi.make_solid_scene(
-        "block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
+        "block", cover=body, model=SolidModel(order=0, plane="strain"), material=material,
         fixed=fixed, scheme=dynamics.dissipative(0.6), dt=1e-3, t_end=0.01,
         cracks=[np.array([[-0.05, 0.35], [0.5, 0.35]])], growth_rule=fracturing.GrowthRule(0.15, 0.4, 1e-9),
         spare_elements=20, spare_patches=30, contact=contact.ContactRule())

@@ -11,7 +11,6 @@ Forces are gradients of energies, so the stiffness is never assembled: f_int = d
 K v = f_int(v) for linear elasticity and the JVP of f_int for St. Venant-Kirchhoff.
 """
 
-import dataclasses
 from typing import NamedTuple
 
 import equinox as eqx
@@ -20,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .cover import Cover
+from .model import SolidModel
 
 #: name -> (test on the value, what the value must be): the ranges of a :class:`Material`'s
 #: leaves, checked on construction and by :func:`jaxfsi.params.validate`
@@ -92,65 +92,10 @@ class Material(eqx.Module):
             out = eqx.tree_at(lambda m, name=name: getattr(m, name), out, value)
         return out
 
-    def lame(self, plane):
-        """Lame constants (lambda, mu) [Pa] per material; plane stress uses the reduced
-        lambda* = 2 lambda mu / (lambda + 2 mu)."""
-        mu = self.E / (2 * (1 + self.nu))
-        if plane == "strain":
-            lam = self.E * self.nu / ((1 + self.nu) * (1 - 2 * self.nu))
-        elif plane == "stress":
-            lam = self.E * self.nu / (1 - self.nu ** 2)
-        else:
-            raise ValueError(f"plane must be 'strain' or 'stress', got {plane!r}")
-        return lam, mu
-
     def damping_material(self) -> "Material":
         """The material whose mass matrix is the damping matrix C = damping M (density
         rho * damping [kg/(m^3 s)])."""
         return eqx.tree_at(lambda m: m.rho, self, self.rho * self.damping)
-
-
-@dataclasses.dataclass(frozen=True)
-class SolidModel:
-    """Static choices: ``order`` of the cover functions (0 constant, 1 linear),
-    ``plane`` ('strain' or 'stress'), ``kinematics`` ('linear' small strain or 'svk',
-    total-Lagrangian St. Venant-Kirchhoff for large rotations), ``mass`` ('consistent'
-    or 'lumped', lumped only with constant covers), ``damping``: whether a dynamic step
-    has the damping force C v (``Material.damping``; False leaves it out of the step, and
-    that leaf's gradient is then an exact zero)."""
-
-    order: int = 0
-    plane: str = "stress"
-    kinematics: str = "linear"
-    mass: str = "consistent"
-    damping: bool = False
-
-    def __post_init__(self):
-        if self.order not in (0, 1):
-            raise ValueError(f"order must be 0 or 1, got {self.order!r}")
-        if self.plane not in ("strain", "stress"):
-            raise ValueError(f"plane must be 'strain' or 'stress', got {self.plane!r}")
-        if self.kinematics not in ("linear", "svk"):
-            raise ValueError(f"kinematics must be 'linear' or 'svk', got {self.kinematics!r}")
-        if self.mass not in ("consistent", "lumped"):
-            raise ValueError(f"mass must be 'consistent' or 'lumped', got {self.mass!r}")
-        if self.mass == "lumped" and self.order != 0:
-            raise ValueError("a lumped mass needs constant cover functions (order 0)")
-        if self.order == 1 and jnp.result_type(float) != jnp.float64:
-            # Linear covers on a linear partition of unity are linearly dependent (M and K
-            # share a 6-dimensional null space besides K's rigid modes, and near-null modes
-            # that grow with refinement): CG stagnates and Newmark diverges in float32.
-            raise ValueError("first-order cover functions (order=1) need float64: enable "
-                             "jax_enable_x64 (jaxfsi run --x64) or use order=0")
-
-    @property
-    def dofs_per_patch(self) -> int:
-        return 2 if self.order == 0 else 6
-
-    @property
-    def degree(self) -> int:
-        """Polynomial degree the element quadrature must integrate exactly (mass)."""
-        return 2 if self.order == 0 else 4
 
 
 class Points(eqx.Module):
@@ -262,15 +207,9 @@ def rigid_modes(x, dofs_per_patch: int):
     return modes
 
 
-def _strain(model, H):
-    if model.kinematics == "linear":
-        return 0.5 * (H + jnp.swapaxes(H, 1, 2))
-    return 0.5 * (H + jnp.swapaxes(H, 1, 2) + jnp.einsum("nca,ncb->nab", H, H))
-
-
 def _energy_density(model, material: Material, mat, H):
-    lam, mu = material.lame(model.plane)
-    e = _strain(model, H)
+    lam, mu = model.plane.lame(material)
+    e = model.kinematics.strain(H)
     tr = e[:, 0, 0] + e[:, 1, 1]
     return mu[mat] * jnp.sum(e * e, axis=(1, 2)) + 0.5 * lam[mat] * tr ** 2
 
@@ -434,14 +373,10 @@ def patch_blocks(A, element_patches, n_patches, k):
 
 def stress(model, material, P: Points, u):
     """Cauchy stress (n, 2, 2) [Pa] at the points (plane strain keeps sigma_zz aside)."""
-    lam, mu = material.lame(model.plane)
+    lam, mu = model.plane.lame(material)
     _, H = _local(model, P, u)
-    e = _strain(model, H)
+    e = model.kinematics.strain(H)
     tr = e[:, 0, 0] + e[:, 1, 1]
     eye = jnp.eye(2, dtype=e.dtype)
     S = lam[P.material][:, None, None] * tr[:, None, None] * eye + 2 * mu[P.material][:, None, None] * e
-    if model.kinematics == "linear":
-        return S
-    F = eye + H
-    J = jnp.linalg.det(F)
-    return jnp.einsum("nab,nbc,ndc->nad", F, S, F) / J[:, None, None]
+    return model.kinematics.cauchy(S, H)

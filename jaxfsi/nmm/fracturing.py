@@ -24,6 +24,7 @@ import numpy as np
 from . import contact as contact_mod
 from . import crack, elastic, recycle, topology
 from .cover import Cover
+from .model import SolidModel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,7 +102,7 @@ def _snap(cover: Cover, line, scale):
     return line
 
 
-def prepare(cover: Cover, model: elastic.SolidModel, polylines, rule: GrowthRule, *, spare_elements: int,
+def prepare(cover: Cover, model: SolidModel, polylines, rule: GrowthRule, *, spare_elements: int,
             spare_patches: int, crack_capacity: int,
             contact: contact_mod.ContactRule | None = None) -> Fracture:
     """The :class:`Fracture` of ``cover`` with the cracks ``polylines`` ((k >= 2, 2) [m], each

@@ -16,6 +16,7 @@ import numpy as np
 
 from . import coarse, dynamics, elastic, fracturing, geometry, topology
 from .cover import Cover
+from .model import SolidModel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,7 +28,7 @@ class SolidStructure:
     ([m/s^2], [Hz]) of the supports, the run being in their frame (a body force -rho a_g;
     coupled, on the fluid too: its tank moves with the supports)."""
 
-    model: elastic.SolidModel
+    model: SolidModel
     scheme: dynamics.Newmark | None
     options: dynamics.SolverOptions
     n_patches: int
@@ -89,13 +90,13 @@ def edge_load(cover: Cover, a, b, traction):
     return x, forces
 
 
-def rigid_modes(cover: Cover, model: elastic.SolidModel):
+def rigid_modes(cover: Cover, model: SolidModel):
     """The three rigid-body modes as DOF arrays (3, n_patches, k): x, y translation and
     rotation about the origin."""
     return np.moveaxis(elastic.rigid_modes(cover.mesh.nodes[cover.patch_node], model.dofs_per_patch), 2, 0)
 
 
-def solid(*, cover: Cover, model: elastic.SolidModel, material: elastic.Material, fixed, loads=(), probes=(),
+def solid(*, cover: Cover, model: SolidModel, material: elastic.Material, fixed, loads=(), probes=(),
           scheme=None, options=None, u0=None, v0=None, spare_patches=0, spare_elements=0,
           coarse_groups="auto", cracks=(), growth_rule=None, crack_capacity=64, load_ramp=0.0,
           ground=(0.0, 0.0), contact=None) -> Solid:

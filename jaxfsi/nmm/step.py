@@ -59,7 +59,7 @@ class Constants(NamedTuple):
 def lumped_mass(solid: Solid, material):
     """The lumped mass (n_patches, k) [kg/m] where the model lumps it, else None."""
     S = solid.structure
-    if S.model.mass == "lumped":
+    if S.model.mass.lumped:
         return elastic.lumped_mass(S.model, material, solid.quadrature, S.n_patches)
     return None
 
@@ -111,7 +111,7 @@ def newmark_system(solid: Solid, material, dt, added=None, impedance=None):
     run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration).
     ``added``, ``impedance``: the element matrices of an added mass and damping (:func:`step`)."""
     S = solid.structure
-    if S.model.kinematics != "linear":
+    if not S.model.kinematics.linear:
         return None
     c = 1.0 / (S.scheme.beta * dt * dt)
     return dynamics.system(S.model, material, solid.quadrature, solid.elements, solid.free, solid.u0, c,
@@ -155,7 +155,7 @@ def initial_state(solid: Solid, material, dt, extra_force=None, added=None) -> S
         a0, _ = cg.solve(matvec, rhs, precondition, rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
     basis = None
-    if S.model.kinematics == "linear" and S.options.recycles(solid.u0.size):
+    if S.model.kinematics.linear and S.options.recycles(solid.u0.size):
         basis = recycle.empty(S.options.recycle, solid.u0)
     fs = None
     if solid.fracture is not None:

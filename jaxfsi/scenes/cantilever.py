@@ -11,6 +11,7 @@ import numpy as np
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
+from ..nmm.model import SolidModel
 from ..scene import make_solid_scene
 from . import shared
 
@@ -53,7 +54,7 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     damping rate (None: undamped, no damping term in the step).
     """
     mesh_size = height / 4 if mesh_size is None else mesh_size
-    model = elastic.SolidModel(order=order, plane=plane, damping=damping is not None)
+    model = SolidModel(order=order, plane=plane, damping=damping is not None)
     material = elastic.Material(E=E, nu=nu, rho=rho, damping=damping or 0.0)
     cover, fixed = shared.clamped_beam(length, height, mesh_size, conforming, model)
 

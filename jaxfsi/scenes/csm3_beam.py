@@ -6,6 +6,7 @@ import math
 
 from .. import reference
 from ..nmm import dynamics, elastic
+from ..nmm.model import SolidModel
 from ..scene import make_solid_scene
 from . import shared
 
@@ -25,7 +26,7 @@ def csm3_beam(mesh_size=None, *, order=1, E=1.4e6, nu=0.4, rho=1000.0, g=2.0, dt
     height = 0.02
     x0 = CENTRE[0] + math.sqrt(RADIUS ** 2 - (height / 2) ** 2)
     mesh_size = height / 2 if mesh_size is None else mesh_size
-    model = elastic.SolidModel(order=order, plane="strain", kinematics="svk")
+    model = SolidModel(order=order, plane="strain", kinematics="svk")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
     cover, fixed = shared.clamped_beam(0.6 - x0, height, mesh_size, True, model,
                                       corner=(x0, CENTRE[1] - height / 2))

@@ -9,6 +9,7 @@ from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
+from ..nmm.model import SolidModel
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from .shared import kernel_choice, wall_model_choice
@@ -85,7 +86,7 @@ def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, m
     # mesh lines through the clamped top edge; the free end need not lie on one
     mesh = nmm_cover.structured_mesh((width, 0.0), (width + thickness, gate), size, origin=(width, gate))
     cover = nmm_cover.build_cover(mesh, rectangle(width, 0.0, width + thickness, gate))
-    model = elastic.SolidModel(order=order, plane="strain", kinematics="svk", damping=damped)
+    model = SolidModel(order=order, plane="strain", kinematics="svk", damping=damped)
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     fixed[nmm_scene.patches_on(cover, (width - size, gate), (width + thickness + size, gate))] = True
     if not fixed.any():

@@ -15,6 +15,7 @@ import numpy as np
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
 from ..nmm import scene as nmm_scene
+from ..nmm.model import SolidModel
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.kernels import WendlandC2
@@ -50,7 +51,7 @@ def hanging_block(dx=0.02, *, t_end=0.25, rho_s=7800.0, E=1e9, nu=0.3, rho_w=100
     fixed = np.zeros((body.n_patches, 2), bool)
     fixed[nmm_scene.patches_on(body, (x0, y1), (x1, y1))] = True
     solid = make_solid_scene(
-        "hanging-block", cover=body, model=elastic.SolidModel(order=0, plane="strain"), material=material,
+        "hanging-block", cover=body, model=SolidModel(order=0, plane="strain"), material=material,
         fixed=fixed, probes=[(name, (x, 0.5 * (y0 + CRACK))) for name, x in PROBES.items()],
         scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=t_end,
         cracks=[np.array([[x0 - 0.05, CRACK], [x1 + 0.05, CRACK]])],

@@ -9,6 +9,7 @@ from ..driver import simulate
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
+from ..nmm.model import SolidModel
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from .shared import kernel_choice, wall_model_choice
@@ -77,7 +78,7 @@ def _plate(width, thickness, mesh_size, order, scheme, material, options=None):
     mesh = nmm_cover.structured_mesh((0.0, -thickness), (width, 0.0), width / cells,
                                      origin=(0.0, -thickness))
     cover = nmm_cover.build_cover(mesh, rectangle(0.0, -thickness, width, 0.0))
-    model = elastic.SolidModel(order=order, plane="strain")
+    model = SolidModel(order=order, plane="strain")
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     for x in (0.0, width):
         fixed[nmm_scene.patches_on(cover, (x, -thickness), (x, 0.0))] = True

@@ -22,6 +22,7 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
+from ..nmm.model import SolidModel
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.walls import VirtualParticles
@@ -49,7 +50,7 @@ def koyna_dam_static(mesh_size=2.0, *, water=100.0, crack_length=None, rho_w=100
                                      origin=(0.0, NECK))
     tip = (crack_length, NECK)
     cover = nmm_cover.build_cover(mesh, VERTICES, cracks=[np.array([(0.0, NECK), tip])])
-    model = elastic.SolidModel(order=order, plane="strain")
+    model = SolidModel(order=order, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g))
     fixed, load = _base_and_water(cover, model, mesh_size, water, rho_w, g)
     return make_solid_scene(
@@ -133,7 +134,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
                          f"{t_end}")
     mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), size)
     cover = nmm_cover.build_cover(mesh, VERTICES)
-    model = elastic.SolidModel(order=0, plane="strain", damping=damping is not None)
+    model = SolidModel(order=0, plane="strain", damping=damping is not None)
     material = elastic.Material(E=E, nu=nu, rho=rho, gravity=(0.0, -g), t0=t0, cohesion=cohesion,
                                 phi=np.deg2rad(phi_deg), damping=damping or 0.0)
     fixed, load = _base_and_water(cover, model, size, water, rho_w, g)

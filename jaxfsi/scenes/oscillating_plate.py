@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from ..nmm import dynamics, elastic
+from ..nmm.model import SolidModel
 from ..scene import make_solid_scene
 from . import shared
 
@@ -36,7 +37,7 @@ def oscillating_plate(length=0.2, height=0.02, E=2.0e6, nu=0.3975, rho=1000.0, v
     theory (``period_ref_s``, about 0.254 s) and ``energy_drift_rel``.
     """
     mesh_size = height / 4 if mesh_size is None else mesh_size
-    model = elastic.SolidModel(order=order, plane="strain")
+    model = SolidModel(order=order, plane="strain")
     material = elastic.Material(E=E, nu=nu, rho=rho)
     cover, fixed = shared.clamped_beam(length, height, mesh_size, True, model)
     c0 = math.sqrt(E / (3 * (1 - 2 * nu)) / rho)

@@ -6,8 +6,9 @@ import numpy as np
 
 from .. import reference
 from ..nmm import cover as nmm_cover
-from ..nmm import dynamics, elastic
+from ..nmm import dynamics
 from ..nmm import scene as nmm_scene
+from ..nmm.model import SolidModel
 from ..scene import make_solid_scene, rectangle
 from ..sph.kernels import KERNELS
 from ..sph.walls import WALL_MODELS
@@ -45,7 +46,7 @@ def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newma
     mesh = nmm_cover.structured_mesh((-wall, -wall), (width + wall, height), mesh_size,
                                      origin=(-wall, -wall))
     cover = nmm_cover.build_cover(mesh, body)
-    model = elastic.SolidModel(order=order, plane="strain")
+    model = SolidModel(order=order, plane="strain")
     fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
     fixed[nmm_scene.patches_on(cover, (-wall, -wall), (width + wall, -wall))] = True
     return make_solid_scene("tank-walls", cover=cover, model=model, material=material, fixed=fixed,
@@ -53,7 +54,7 @@ def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newma
                                     t_end=t_end)
 
 
-def clamped_beam(length, height, mesh_size, conforming, model: elastic.SolidModel, corner=(0.0, 0.0)):
+def clamped_beam(length, height, mesh_size, conforming, model: SolidModel, corner=(0.0, 0.0)):
     """Cover of the beam [0, length] x [0, height] (shifted to start at ``corner``) and the
     mask of the DOFs clamped at its left end x = corner[0].
 
