@@ -32,7 +32,8 @@ def _column():
     tank = np.array([[0.0, 0.6], [0.0, 0.0], [0.5, 0.0], [0.5, 0.6]])
     return jaxfsi.make_scene(
         "column", dx=0.025, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.3)], walls=[tank], lower=(-0.1, -0.1),
-        upper=(0.6, 0.7), params=params, v_ref=2.0, t_end=1.0, delta_sph=True, shepard_every=10,
+        upper=(0.6, 0.7), params=params, v_ref=2.0, t_end=1.0,
+        sph=jaxfsi.SPHOptions(delta_sph=True, shepard_every=10),
         observers=[("p1", jaxfsi.PressureProbe(((0.0, 0.05),)))])
 
 

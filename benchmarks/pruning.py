@@ -115,10 +115,11 @@ def _dam_break_with_a_block(dx):
         walls=[np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0], [tank_length, tank_height]])],
         lower=S.lower, upper=S.upper, params=plain.params,
         initial_pressure=lambda x: 1000.0 * 9.81 * (H - x[:, 1]),
-        v_ref=2.0 * (9.81 * H) ** 0.5, t_end=plain.t_end, dt=plain.dt, kernel=S.kernel,
-        h_factor=S.h / S.dx, shepard_every=S.shepard_every, delta_sph=S.delta_sph,
-        wall_model=S.walls, load_model="pressure" if S.walls.surface else "reaction", solid=block,
-        wetted=[ring])  # the plain scene's wall model
+        v_ref=2.0 * (9.81 * H) ** 0.5, t_end=plain.t_end, dt=plain.dt,
+        sph=jaxfsi.SPHOptions(S.kernel, h_factor=S.h / S.dx, wall_model=S.walls,
+                              shepard_every=S.shepard_every, delta_sph=S.delta_sph),  # the plain scene's
+        interface=jaxfsi.InterfaceOptions("pressure" if S.walls.surface else "reaction"), solid=block,
+        wetted=[ring])
 
 
 def _cantilever_in_a_puddle():
@@ -134,7 +135,9 @@ def _cantilever_in_a_puddle():
         "cantilever+puddle", dx=dx, fluid=[puddle], lower=(lo[0] - 0.5, lo[1] - 0.5),
         upper=(hi[0] + 0.5, hi[1] + 1.5), params=jaxfsi.Params(gravity=(0.0, 0.0)), v_ref=1.0,
         t_end=beam.t_end,
-        dt=beam.dt, force_dt=True, wall_model=jaxfsi.VirtualParticles(hydrostatic=False), solid=beam,
+        dt=beam.dt, force_dt=True,
+        sph=jaxfsi.SPHOptions(wall_model=jaxfsi.VirtualParticles(hydrostatic=False)),
+        solid=beam,
         wetted=[top])
     return beam, coupled
 

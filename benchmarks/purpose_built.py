@@ -111,7 +111,7 @@ def solid_rollout(scene, n_steps):
     def run(state):
         f = nmm_step.external_force(solid, params)
         system = nmm_step.newmark_system(solid, params, dt)
-        matvec, precondition = dynamics.operator(system, elements, free)
+        matvec, precondition = dynamics.operator(system, solid.discretisation)
         lumped = nmm_step.lumped_mass(solid, params)
 
         def K(u):

@@ -282,9 +282,11 @@ def _thin_plate_scene():
         lower=(-0.1, -0.1), upper=(length + 0.1, height + 0.1),
         params=jaxfsi.Params(c0=c0, alpha=0.05, gravity=(0.0, -9.81)),
         initial_pressure=lambda x: 1000.0 * 9.81 * np.clip(water - x[:, 1], 0.0, None),
-        v_ref=2.0 * math.sqrt(9.81 * water), t_end=0.8, kernel=jaxfsi.WendlandC2(), h_factor=1.3,
-        wall_model=jaxfsi.DummyParticles(), delta_sph=True, solid=solid, wetted=faces,
-        load_model="reaction", save_every=10, max_neighbors=90, cell_capacity=40)
+        v_ref=2.0 * math.sqrt(9.81 * water), t_end=0.8,
+        sph=jaxfsi.SPHOptions(jaxfsi.WendlandC2(), h_factor=1.3, wall_model=jaxfsi.DummyParticles(),
+                              delta_sph=True),
+        search=jaxfsi.SearchOptions(max_neighbors=90, cell_capacity=40),
+        solid=solid, wetted=faces, interface=jaxfsi.InterfaceOptions("reaction"), save_every=10)
 
 
 def _inside_thin_plate(scene, result):

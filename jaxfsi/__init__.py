@@ -12,6 +12,9 @@ from .nmm.model import SolidModel as SolidModel
 from .observers import KineticEnergy as KineticEnergy
 from .observers import PressureProbe as PressureProbe
 from .observers import SurgeFront as SurgeFront
+from .options import InterfaceOptions as InterfaceOptions
+from .options import SearchOptions as SearchOptions
+from .options import SPHOptions as SPHOptions
 from .params import Params as Params
 from .scene import Scene as Scene
 from .scene import make_scene as make_scene

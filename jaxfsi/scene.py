@@ -24,13 +24,11 @@ from .nmm.elastic import Material
 from .nmm.model import SolidModel
 from .nmm.scene import Solid
 from .observers import AbstractObserver
+from .options import InterfaceOptions, SearchOptions, SPHOptions
 from .params import Params
 from .sph import neighbors
-from .sph.integrators import INTEGRATORS, AbstractIntegrator, Leapfrog
-from .sph.kernels import KERNELS, AbstractKernel, WendlandC2
 from .sph.step import Fluid, FluidStructure
 from .sph.timestep import stable_dt
-from .sph.walls import WALL_MODELS, AbstractWallModel, VirtualParticles
 
 
 class Parts(eqx.Module):
@@ -89,11 +87,6 @@ def rectangle(x0, y0, x1, y1):
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
 
 
-def _positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-
-
 def make_scene(
     name: str,
     *,
@@ -102,34 +95,22 @@ def make_scene(
     walls=(),
     lower,
     upper,
-    params: Params | None = None,
-    initial_pressure: Callable | None = None,
     v_ref: float,
     t_end: float,
+    params: Params | None = None,
+    initial_pressure: Callable | None = None,
     dt: float | None = None,
     force_dt: bool = False,
-    kernel: AbstractKernel | str = WendlandC2(),
-    h_factor: float = 1.3,
-    wall_model: AbstractWallModel | str = VirtualParticles(),
-    integrator: AbstractIntegrator | str = Leapfrog(),
-    shepard_every: int = 30,
-    delta_sph: bool = False,
+    save_every: int | None = None,
+    lattice_origin=(0.0, 0.0),
+    sph: SPHOptions = SPHOptions(),
+    search: SearchOptions = SearchOptions(),
+    solid: Scene | None = None,
+    wetted=(),
+    interface: InterfaceOptions = InterfaceOptions(),
     observers=(),
     metrics: Callable | None = None,
     info: dict | None = None,
-    lattice_origin=(0.0, 0.0),
-    save_every: int | None = None,
-    skin: float | None = None,
-    cell_capacity: int | None = None,
-    max_neighbors: int | None = None,
-    solid: Scene | None = None,
-    wetted=(),
-    load_model: coupling.AbstractLoadModel | str = "pressure",
-    load_relaxation: float = 1.0,
-    crack_faces: bool = True,
-    artificial_viscosity: bool = True,
-    interface_impedance: bool = False,
-    max_excluded_fraction: float = 0.1,
 ) -> Scene:
     """Build a scene from fluid polygons and wall polylines.
 
@@ -137,74 +118,53 @@ def make_scene(
       dx: particle spacing [m] (> 0); fluid particles fill each polygon in ``fluid`` on
         the lattice ``lattice_origin + (i + 1/2, j + 1/2) dx``.
       walls: polylines (m, 2) [m], the fluid on their left; boundary particles by
-        ``wall_model``.
-      kernel, wall_model, integrator: objects (:mod:`jaxfsi.sph.kernels`, ``walls``,
-        ``integrators``) or their names (``KERNELS``, ``WALL_MODELS``, ``INTEGRATORS``:
-        "wendland", "dummy", "symplectic", ...).
+        ``sph.wall_model``.
       lower, upper: the computational domain [m]; particles leaving it are excluded.
-      initial_pressure: ``p(points (n, 2)) -> (n,)`` [Pa], e.g. hydrostatic; 0 if None.
       v_ref: the largest flow speed expected [m/s], for the time-step bound.
+      t_end: the end time [s]; ``save_every``: the steps between frames (default: 40
+        frames a run).
+      params: the default :class:`Params` (a coupled solid's material in ``params.solid``,
+        default the solid scene's).
+      initial_pressure: ``p(points (n, 2)) -> (n,)`` [Pa], e.g. hydrostatic; 0 if None.
       dt: the step [s]; default the stability bound; above the bound it is refused
         unless ``force_dt``.
-      h_factor: smoothing length h = h_factor dx.
-      shepard_every: density regularisation every this many steps (0: never).
-      delta_sph: add delta-SPH density diffusion (coefficient ``params.delta``).
-      artificial_viscosity: Monaghan's artificial viscosity (coefficient ``params.alpha``);
-        False leaves it out of the step (and of the time-step bound).
-      skin: Verlet-list skin [m] (default a quarter of the kernel support; 0 rebuilds the
-        list every step); cell_capacity, max_neighbors: the neighbour search's capacities
-        (default: measured on the initial state, times 1.5).
-      solid: an NMM solid (a dynamic :func:`make_solid_scene`; its part and material), stepped
-        with the fluid's dt; ``wetted``: the polylines of its boundary that the fluid
-        touches (fluid on their left), where virtual particles go every dx;
-        ``load_model``: how the fluid loads the solid, "pressure" (eq. 10) or "reaction"
-        (:mod:`jaxfsi.coupling`); ``load_relaxation`` w in (0, 1]: the solid's load is
-        w times the fluid's new one plus (1 - w) times its last (1: none), which damps the
-        period-2 mode of the staggered step (a light solid against a stiff fluid); the
-        impulse the solid lags behind the fluid stays (1 - w)/w steps' change of the load.
-        ``crack_faces``: a cracking solid's crack faces get virtual particles where they
-        open wider than dx, so the fluid can enter the crack and push on its faces
-        (:func:`jaxfsi.coupling.with_crack_faces`; False: the fluid stays out).
-        ``interface_impedance``: the solid's step takes the part of the fluid's load that
-        answers its normal velocity, rho0 c0 v_n, implicitly (:func:`jaxfsi.coupling.impedance`):
-        a solid lighter than the fluid a sound wave crosses in a step (areal mass rho_s t
-        below rho0 c0 dt) needs it, or its wet modes near omega dt ~ 1 grow; it adds
-        rho0 c0 dt of mass per unit boundary length to the slow modes (an O(dt) error).
-      max_excluded_fraction: the run stops (``SimulationError``, naming the step and the
-        causes) once it has excluded more than this fraction of its fluid particles (left
-        the domain, density out of bounds, moved too far in a step): a flow that blew up.
+      sph: the SPH step's options (:class:`~jaxfsi.options.SPHOptions`: kernel, h/dx,
+        wall model, integrator, density regularisation, viscosity, the blow-up guard).
+      search: the neighbour search's (:class:`~jaxfsi.options.SearchOptions`).
+      solid: an NMM solid (a dynamic :func:`make_solid_scene`; its part and material),
+        stepped with the fluid's dt; ``wetted``: the polylines of its boundary that the
+        fluid touches (fluid on their left), where virtual particles go every dx;
+        ``interface``: how the two exchange loads (:class:`~jaxfsi.options.InterfaceOptions`).
+      observers: pairs (name, :class:`~jaxfsi.observers.AbstractObserver`) recorded every step.
+      metrics: ``f(scene, records, final, frames) -> (metrics, series)`` for the summary;
+        ``info``: the scene's geometry for metrics and plots.
     """
-    _check_numbers(dx=dx, h_factor=h_factor, t_end=t_end, v_ref=v_ref, shepard_every=shepard_every,
-                   load_relaxation=load_relaxation, max_excluded_fraction=max_excluded_fraction)
-    kernel = _chosen("kernel", kernel, AbstractKernel, KERNELS)
-    integrator = _chosen("integrator", integrator, AbstractIntegrator, INTEGRATORS)
-    wall_model = _chosen("wall_model", wall_model, AbstractWallModel, WALL_MODELS)
-    load_model = _chosen("load_model", load_model, coupling.AbstractLoadModel, coupling.LOAD_MODELS)
-    params, solid = _coupled_params(params, solid, observers, interface_impedance)
+    _check_numbers(dx=dx, t_end=t_end, v_ref=v_ref)
+    _check_groups(sph=(sph, SPHOptions), search=(search, SearchOptions),
+                  interface=(interface, InterfaceOptions))
+    params, solid = _coupled_params(params, solid, observers, interface.impedance)
     lower, upper = _domain(lower, upper, observers)
-    h = h_factor * dx
-    r_cut = kernel.support * h
+    h = sph.h_factor * dx
+    r_cut = sph.kernel.support * h
     x_f = _fluid_points(fluid, dx, lower, upper, lattice_origin)
     if solid is not None:
-        _check_solid(solid, x_f, wetted, lower, upper, load_model, wall_model, interface_impedance)
+        _check_solid(solid, x_f, wetted, lower, upper, interface, sph.wall_model)
     _check_walls(x_f, walls, wetted, dx, r_cut)
-    wall, iface = _boundary(walls, solid, wetted, dx, r_cut, wall_model, lattice_origin, crack_faces,
-                            load_model=load_model, load_relaxation=float(load_relaxation),
-                            interface_impedance=bool(interface_impedance))
-    dt, bound = _time_step(params, h, v_ref, artificial_viscosity, dt, force_dt)
+    wall, iface = _boundary(walls, solid, wetted, dx, r_cut, sph.wall_model, lattice_origin, interface)
+    dt, bound = _time_step(params, h, v_ref, sph.artificial_viscosity, dt, force_dt)
     x_all = np.concatenate([x_f, np.asarray(wall.x)]) if wall is not None else x_f
     is_fluid = np.arange(len(x_all)) < len(x_f)
     spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), is_fluid, r_cut=r_cut,
-                              lower=lower, upper=upper, skin=skin, cell_capacity=cell_capacity,
-                              max_neighbors=max_neighbors)
+                              lower=lower, upper=upper, skin=search.skin, cell_capacity=search.cell_capacity,
+                              max_neighbors=search.max_neighbors)
     p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     structure = FluidStructure(
-        kernel=kernel, integrator=integrator, walls=wall_model if n_wall else None, spec=spec,
+        kernel=sph.kernel, integrator=sph.integrator, walls=sph.wall_model if n_wall else None, spec=spec,
         dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
-        shepard_every=shepard_every, delta_sph=bool(delta_sph), observers=tuple(observers),
-        reactions=iface is not None, artificial_viscosity=bool(artificial_viscosity),
-        max_excluded_fraction=float(max_excluded_fraction),
+        shepard_every=sph.shepard_every, delta_sph=bool(sph.delta_sph), observers=tuple(observers),
+        reactions=iface is not None, artificial_viscosity=bool(sph.artificial_viscosity),
+        max_excluded_fraction=float(sph.max_excluded_fraction),
     )
     dtype = jnp.result_type(float)
     part = Fluid(structure, jnp.asarray(x_f, dtype), jnp.zeros((len(x_f), 2), dtype), jnp.asarray(p0, dtype),
@@ -217,40 +177,32 @@ def make_scene(
     )
 
 
-def _check_numbers(*, dx, h_factor, t_end, v_ref, shepard_every, load_relaxation, max_excluded_fraction):
+def _positive(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+
+def _check_numbers(*, dx, t_end, v_ref):
     _positive("dx", dx)
-    _positive("h_factor", h_factor)
-    if not 0 < max_excluded_fraction <= 1:
-        raise ValueError(f"max_excluded_fraction must be in (0, 1], got {max_excluded_fraction}")
-    if not 0 < load_relaxation <= 1:
-        raise ValueError(f"load_relaxation must be in (0, 1], got {load_relaxation}")
     _positive("t_end", t_end)
     if v_ref < 0:
         raise ValueError(f"v_ref must be non-negative, got {v_ref}")
-    if not isinstance(shepard_every, int) or shepard_every < 0:
-        raise ValueError(f"shepard_every must be a non-negative integer, got {shepard_every!r}")
 
 
-def _chosen(label, value, base, names):
-    """``value`` if it is a ``base``, else the object its name stands for in ``names``."""
-    if isinstance(value, str):
-        if value not in names:
-            raise ValueError(f"{label} must be one of {sorted(names)} or a {base.__name__}, got {value!r}")
-        return names[value]
-    if not isinstance(value, base):
-        raise TypeError(f"{label} must be a {base.__name__}, got {type(value).__name__}")
-    return value
+def _check_groups(**groups):
+    for label, (value, cls) in groups.items():
+        if not isinstance(value, cls):
+            raise TypeError(f"{label} must be a {cls.__name__} (jaxfsi.options), got {type(value).__name__}")
 
 
-def _coupled_params(params, solid, observers, interface_impedance):
+def _coupled_params(params, solid, observers, impedance):
     """The run's one parameter tree (a coupled solid's material in ``params.solid``) and the
     solid's part, checked."""
     params = Params() if params is None else params
     if not isinstance(params, Params):
         raise TypeError(f"params must be a Params, got {type(params).__name__}")
-    if solid is None and interface_impedance:
-        raise ValueError("interface_impedance is the fluid's impedance on a coupled solid: the scene "
-                         "has none")
+    if solid is None and impedance:
+        raise ValueError("the interface's impedance is the fluid's on a coupled solid: the scene has none")
     if solid is None and params.solid is not None:
         raise ValueError("params.solid is set but the scene has no solid")
     if solid is None:
@@ -296,12 +248,12 @@ def _fluid_points(fluid, dx, lower, upper, origin):
     return x_f
 
 
-def _check_solid(solid: Solid, x_f, wetted, lower, upper, load_model, wall_model, interface_impedance):
+def _check_solid(solid: Solid, x_f, wetted, lower, upper, options: InterfaceOptions, wall_model):
     if not wetted:
         raise ValueError("a coupled solid needs its wetted boundary polylines")
-    load_model.check(wall_model)
+    options.load_model.check(wall_model)
     uncut = [what for what, asked in {  # what is built on the uncut elements
-        "interface_impedance": interface_impedance,
+        "the interface's impedance": options.impedance,
         "a hydrostatic wall model's added mass (VirtualParticles(hydrostatic=False) has none)":
             wall_model.hydrostatic}.items() if asked]
     if solid.fracture is not None and uncut:
@@ -333,18 +285,20 @@ def _check_walls(x_f, walls, wetted, dx, r_cut):
                              "the wall or on its outer side")
 
 
-def _boundary(walls, solid, wetted, dx, r_cut, wall_model, origin, crack_faces, **exchange):
+def _boundary(walls, solid, wetted, dx, r_cut, wall_model, origin, options: InterfaceOptions):
     """The boundary particles (the rigid walls', then the solid's virtual particles where
-    it starts) and the solid's interface (``exchange``: its static options), or None."""
+    it starts) and the solid's interface (with the static ``options``), or None."""
     wall = iface = None
     if walls:
         wall = wall_model.layout([np.asarray(w, np.float64) for w in walls], dx, r_cut, origin)
     if solid is None:
         return wall, None
     iface = coupling.interface(solid.cover, wetted, dx, wall_model, r_cut, origin)
-    iface = dataclasses.replace(iface, **exchange)
+    iface = dataclasses.replace(iface, load_model=options.load_model,
+                                load_relaxation=float(options.load_relaxation),
+                                interface_impedance=bool(options.impedance))
     _warn_if_wetted_through(iface, dx, r_cut)
-    if solid.fracture is not None and crack_faces:
+    if solid.fracture is not None and options.crack_faces:
         iface = coupling.with_crack_faces(iface, solid.cover, solid.fracture.topology, dx)
     virtual = jax.jit(coupling.initial_wall)(solid, iface)
     wall = virtual if wall is None else jax.tree.map(lambda a, b: jnp.concatenate([a, b]), wall, virtual)

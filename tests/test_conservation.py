@@ -13,8 +13,8 @@ def _blob(integrator, delta_sph, shepard_every):
     params = jaxfsi.Params(c0=10.0, alpha=0.05, nu=1e-4, gravity=(0.0, 0.0))
     scene = jaxfsi.make_scene(
         "blob", dx=0.02, fluid=[jaxfsi.rectangle(0.4, 0.4, 0.6, 0.6)], lower=(0.0, 0.0),
-        upper=(1.0, 1.0), params=params, v_ref=1.0, t_end=0.01, integrator=integrator,
-        delta_sph=delta_sph, shepard_every=shepard_every,
+        upper=(1.0, 1.0), params=params, v_ref=1.0, t_end=0.01,
+        sph=jaxfsi.SPHOptions(integrator=integrator, delta_sph=delta_sph, shepard_every=shepard_every),
         initial_pressure=lambda x: 50.0 * np.sin(40.0 * x[:, 0]) * np.cos(30.0 * x[:, 1]),
     )
     rng = np.random.default_rng(0)

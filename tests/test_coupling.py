@@ -285,28 +285,35 @@ def test_bad_coupled_input_is_refused_before_any_compute():
                           wetted=[np.array([[0.0, 0.05], [1.0, 0.05]])], **kw)
     with pytest.raises(ValueError, match="load_model"):
         jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], wetted=[top],
-                          load_model="magic", **kw)
+                          interface=jaxfsi.InterfaceOptions(load_model="magic"), **kw)
     thin = nmm_cover.build_cover(nmm_cover.structured_mesh((0.5, -0.2), (0.506, 0.0), 0.006),
                                  jaxfsi.rectangle(0.5, -0.2, 0.506, 0.0))  # 6 mm, thinner than dx
     wrapped = np.array([[0.5, -0.2], [0.5, 0.0], [0.506, 0.0], [0.506, -0.2]])
     with pytest.raises(ValueError, match="gets no dummy particle"):
         coupling.interface(thin, [wrapped], 0.05, jaxfsi.DummyParticles(), 0.15)
-    with pytest.raises(ValueError, match="interface_impedance.*has none"):
-        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], interface_impedance=True,
+    with pytest.raises(ValueError, match="the interface's impedance .*has none"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)],
+                          interface=jaxfsi.InterfaceOptions(impedance=True),
                           **{k: v for k, v in kw.items() if k != "solid"})
 
 
-@pytest.mark.parametrize("option, message", [
-    ({"interface_impedance": True}, "interface_impedance is built on the uncut elements"),
-    ({"wall_model": jaxfsi.VirtualParticles(hydrostatic=True)}, "a hydrostatic wall model's added mass"),
+@pytest.mark.parametrize("group, option, message", [
+    ("interface", {"impedance": True}, "the interface's impedance is built on the uncut elements"),
+    ("sph", {"wall_model": jaxfsi.VirtualParticles(hydrostatic=True)},
+     "a hydrostatic wall model's added mass"),
 ])
-def test_a_solid_that_may_crack_is_refused_what_is_built_on_its_uncut_elements(monkeypatch, option, message):
-    # the hanging block (a crack across it) with one option changed
+def test_a_solid_that_may_crack_is_refused_what_is_built_on_its_uncut_elements(monkeypatch, group, option,
+                                                                               message):
+    # the hanging block (a crack across it) with one option of a group changed
+    import dataclasses
     import importlib
 
     scene_module = importlib.import_module("jaxfsi.scenes.hanging_block")
-    monkeypatch.setattr(scene_module, "make_scene",
-                        lambda *args, **kw: jaxfsi.make_scene(*args, **{**kw, **option}))
+
+    def changed(*args, **kw):
+        return jaxfsi.make_scene(*args, **{**kw, group: dataclasses.replace(kw[group], **option)})
+
+    monkeypatch.setattr(scene_module, "make_scene", changed)
     with pytest.raises(ValueError, match=message):
         scene_module.hanging_block()
 

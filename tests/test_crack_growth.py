@@ -17,6 +17,7 @@ import pytest
 import jaxfsi
 from jaxfsi.nmm import contact, cover, crack, dynamics, elastic, fracturing, topology
 from jaxfsi.nmm import scene as nmm_scene
+from jaxfsi.nmm.discretisation import Discretisation
 from jaxfsi.nmm.model import SolidModel
 
 H = 1.0 / 9.0  # mesh lines on the specimens' edges, none on the notches' lines
@@ -71,8 +72,8 @@ def _solver(spec: Specimen, material=MATERIAL):
     @jax.jit
     def solve(topo, free, scale):
         f = elastic.nodal_force(MODEL, topology.relocate(topo, spec.load), scale * spec.forces, spec.P)
-        u, info = dynamics.static_solve(MODEL, material, topo.points, topo.element_patches, free, f,
-                                        jnp.zeros((spec.P, 2)), options)
+        D = Discretisation(MODEL, topo.points, topo.element_patches, free)
+        u, info = dynamics.static_solve(D, material, f, jnp.zeros((spec.P, 2)), options)
         return u, info.converged
 
     @jax.jit
@@ -279,8 +280,8 @@ def _pieces_move_apart_as_free_bodies(topo, cracks, load, forces, P):
     @jax.jit
     def run(state):
         def step(state, _):
-            state, info = dynamics.newmark_step(MODEL, scheme, MATERIAL, topo.points, topo.element_patches,
-                                                free, f, state, dt, dynamics.SolverOptions(), None)
+            D = Discretisation(MODEL, topo.points, topo.element_patches, free)
+            state, info = dynamics.newmark_step(D, scheme, MATERIAL, f, state, dt, dynamics.SolverOptions())
             return state, (state.v, info.converged)
 
         return jax.lax.scan(step, state, None, length=20)[1]

@@ -65,7 +65,8 @@ def _column(**overrides):
     tank = np.array([[0.0, 0.6], [0.0, 0.0], [0.5, 0.0], [0.5, 0.6]])
     kwargs = dict(dx=0.025, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.3)], walls=[tank],
                   lower=(-0.1, -0.1), upper=(0.6, 0.7), params=params, v_ref=2.0, t_end=0.1,
-                  initial_pressure=lambda x: 0.0 * x[:, 0], delta_sph=True, shepard_every=10,
+                  initial_pressure=lambda x: 0.0 * x[:, 0],
+                  sph=jaxfsi.SPHOptions(delta_sph=True, shepard_every=10),
                   observers=[("p1", jaxfsi.PressureProbe(((0.0, 0.05),)))])
     kwargs.update(overrides)
     return jaxfsi.make_scene("column", **kwargs)

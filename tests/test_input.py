@@ -109,7 +109,7 @@ def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, ca
 def test_a_lost_fluid_fraction_outside_0_1_is_refused(fraction):
     with pytest.raises(ValueError, match="max_excluded_fraction"):
         jaxfsi.make_scene("x", dx=0.1, fluid=[jaxfsi.rectangle(0, 0, 1, 1)], lower=(-1, -1), upper=(2, 2),
-                          v_ref=1.0, t_end=0.1, max_excluded_fraction=fraction)
+                          v_ref=1.0, t_end=0.1, sph=jaxfsi.SPHOptions(max_excluded_fraction=fraction))
 
 
 @pytest.mark.parametrize("w", [0.0, -0.5, 1.5])

@@ -121,10 +121,12 @@ def test_the_dam_beside_an_sph_reservoir_cracks_across_its_neck(tmp_path):
     assert len(result.crack_frames) == len(result.frames)
     written = plot.write_figures(scene, result, tmp_path)
     assert written[:3] == ["snapshots.png", "crack.png", "crack_length.png"]
+    from jaxfsi.options import SPHOptions
     from jaxfsi.scene import make_scene, rectangle
     from jaxfsi.sph.walls import VirtualParticles
 
     with pytest.raises(ValueError, match="a hydrostatic wall model.s added mass .* is built on the uncut"):
         make_scene("bad", dx=3.0, fluid=[rectangle(-30.0, 0.0, -3.0, 30.0)], lower=(-40.0, -10.0),
                    upper=(10.0, 120.0), v_ref=40.0, t_end=0.1, solid=koyna_dam(3.0, reservoir="hydrostatic"),
-                   wetted=[np.array([[0.0, 0.0], [0.0, 103.0]])], wall_model=VirtualParticles())
+                   wetted=[np.array([[0.0, 0.0], [0.0, 103.0]])],
+                   sph=SPHOptions(wall_model=VirtualParticles()))

@@ -294,10 +294,8 @@ def test_csm3_first_swing_follows_the_turek_hron_reference():
 def _two_level_condition_number(scene):
     """kappa of the two-level preconditioned stiffness on the free DOFs (dense, small)."""
     solid = scene.solid
-    m = solid.structure.model
-    S = dynamics.system(m, scene.params, solid.quadrature, solid.elements, solid.free, solid.u0, 0.0,
-                        None, solid.aggregates)
-    matvec, precondition = dynamics.operator(S, scene.solid.elements, scene.solid.free)
+    S = dynamics.system(solid.discretisation, scene.params, solid.u0, dynamics.Inertia())
+    matvec, precondition = dynamics.operator(S, solid.discretisation)
     n, k = scene.solid.u0.shape
     free = np.asarray(scene.solid.free).reshape(-1) > 0
 
@@ -330,18 +328,19 @@ def test_element_matrix_forces_equal_the_quadrature_forces(order):
 
     scene = cantilever(mesh_size=0.05, order=order)
     m = dataclasses.replace(scene.solid.structure.model, damping=True)
-    p, Q, el = scene.params.replace(damping=3.0), scene.solid.quadrature, scene.solid.elements
+    p, Q = scene.params.replace(damping=3.0), scene.solid.quadrature
+    D = dataclasses.replace(scene.solid.discretisation, model=m)
     u, v = jax.random.normal(jax.random.key(0), (2,) + scene.solid.u0.shape) * 1e-4
     f = nmm_step.external_force(scene.solid, p)
 
     @jax.jit
     def both(u, v):
-        S = dynamics.system(m, p, Q, el, scene.solid.free, scene.solid.u0, 1e6, keep_parts=True)
-        f_int, m_times, c_times = dynamics.forces(m, p, Q, el, None, S)
+        S = dynamics.system(D, p, scene.solid.u0, dynamics.Inertia(1e6), keep_parts=True)
+        f_int, m_times, c_times = dynamics.forces(D, p, None, S)
         state = dynamics.Motion(u, v, jnp.zeros_like(u))
-        return ((f_int(u), m_times(v), c_times(v), dynamics.energy(m, p, Q, state, f, None, el, S)),
+        return ((f_int(u), m_times(v), c_times(v), dynamics.energy(D, p, state, f, None, S)),
                 (elastic.internal_force(m, p, Q, u), elastic.mass_times(m, p, Q, v),
-                 3.0 * elastic.mass_times(m, p, Q, v), dynamics.energy(m, p, Q, state, f)))
+                 3.0 * elastic.mass_times(m, p, Q, v), dynamics.energy(D, p, state, f)))
 
     by_matrices, by_quadrature = both(u, v)
     for a, b in zip(by_matrices, by_quadrature):
@@ -399,9 +398,8 @@ def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_ener
     for damping in (None, rate):
         scene = cantilever(mesh_size=0.05, dynamic=True, steps_per_period=50, periods=3, damping=damping)
         p, solid, dt = scene.params, scene.solid, jnp.asarray(scene.dt)
-        model = solid.structure.model
         constants = jax.jit(nmm_step.init)(solid, p, dt)
-        _, _, c_times = dynamics.forces(model, p, solid.quadrature, solid.elements, None, constants.system)
+        _, _, c_times = dynamics.forces(solid.discretisation, p, None, constants.system)
 
         def body(carry, _, solid=solid, p=p, dt=dt, constants=constants, c_times=c_times):
             state, t = carry
@@ -412,7 +410,7 @@ def test_mass_proportional_damping_decays_at_half_its_rate_and_balances_the_ener
 
         state = jax.jit(nmm_step.initial_state)(solid, p, dt)
         zero = jnp.zeros_like(solid.u0)
-        e0 = dynamics.energy(model, p, solid.quadrature, state.motion, zero)
+        e0 = dynamics.energy(solid.discretisation, p, state.motion, zero)
         run = jax.jit(lambda s, body=body, dt=dt: jax.lax.scan(body, (s, 0 * dt), None, 150)[1])
         runs[damping] = (e0, *run(state))
     _, free_tip, _, _ = runs[None]

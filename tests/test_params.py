@@ -20,7 +20,8 @@ def _column(delta_sph=True, observers=None):
     return jaxfsi.make_scene(
         "column", dx=0.025, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.3)], walls=[tank], lower=(-0.1, -0.1),
         upper=(0.6, 0.7), params=jaxfsi.Params(c0=15.0, alpha=0.05), v_ref=2.0, t_end=0.05,
-        delta_sph=delta_sph, observers=observers or [("p1", jaxfsi.PressureProbe(((0.0, 0.05),)))])
+        sph=jaxfsi.SPHOptions(delta_sph=delta_sph),
+        observers=observers or [("p1", jaxfsi.PressureProbe(((0.0, 0.05),)))])
 
 
 def test_dotted_names_get_and_replace_leaves_and_keep_dtypes():

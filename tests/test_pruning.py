@@ -87,11 +87,11 @@ def test_a_step_without_cracks_has_no_fracture_contact_or_crack_faces():
 
 
 def _column(**switches):
-    """A small water column in a box (rigid walls), its optional terms set by ``switches``."""
+    """A small water column in a box (rigid walls), its optional SPH terms set by ``switches``."""
     box = np.array([[0.0, 0.5], [0.0, 0.0], [0.4, 0.0], [0.4, 0.5]])
     return jaxfsi.make_scene("column", dx=0.05, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.2)], walls=[box],
                              lower=(-0.1, -0.1), upper=(0.5, 0.6), v_ref=2.0, t_end=0.01,
-                             params=jaxfsi.Params(gravity=(0.0, -9.81)), **switches)
+                             params=jaxfsi.Params(gravity=(0.0, -9.81)), sph=jaxfsi.SPHOptions(**switches))
 
 
 def test_switched_off_fluid_terms_leave_no_trace():

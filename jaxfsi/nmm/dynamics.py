@@ -19,6 +19,7 @@ from jaxtyping import Array, Float
 
 from . import cg, elastic, recycle
 from . import coarse as coarse_mod
+from .discretisation import Discretisation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,26 +157,39 @@ class System(NamedTuple):
     patch_blocks: jax.Array | None = None
 
 
-def _lumped_damping(model, material, Q, lumped):
+class Inertia(NamedTuple):
+    """The Newton matrix's terms beside the stiffness: ``mass_coef`` (M + M_a) +
+    ``damping_coef`` (C + Z), M the consistent mass or, given, the ``lumped`` one
+    (n_patches, k) [kg/m], C = damping M where the model is damped, ``added`` the element
+    matrices of an added mass M_a and ``impedance`` those of an added damping Z (a
+    fluid's, :mod:`jaxfsi.coupling`)."""
+
+    mass_coef: float | jax.Array = 0.0
+    damping_coef: float | jax.Array = 0.0
+    lumped: jax.Array | None = None
+    added: jax.Array | None = None
+    impedance: jax.Array | None = None
+
+
+def _lumped_damping(D: Discretisation, material, lumped):
     """The lumped damping C = damping M (n_patches, k) [kg/(m s)] beside a lumped mass, or
     None (consistent mass, or no damping)."""
-    if lumped is None or not model.damping:
+    if lumped is None or not D.model.damping:
         return None
-    return elastic.lumped_mass(model, material.damping_material(), Q, lumped.shape[0])
+    return elastic.lumped_mass(D.model, material.damping_material(), D.quadrature, lumped.shape[0])
 
 
-def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggregates=None,
-           keep_parts=False, stiffness_coef=1.0, added=None, dense_max_dofs=0,
-           pattern: elastic.Pattern | None = None, damping_coef=0.0, invert=True, impedance=None) -> System:
-    """Build the :class:`System` of stiffness_coef K_T(u) + mass_coef (M + M_a) +
-    damping_coef (C + Z) at u (C = damping M where the model is damped; for
-    linear elasticity it does not depend on u, so a run builds it once, ``keep_parts``);
-    ``added``: element matrices of an added mass M_a, ``impedance``: of an added damping
-    Z (a fluid's, :mod:`jaxfsi.coupling`), both kept out of the parts; with ``aggregates``,
-    the coarse space too; with at most
-    ``dense_max_dofs`` DOFs, its dense Cholesky factor (and, with ``keep_parts`` and
-    ``invert``, the inverse: a product a step for a system built once a run, not where a
-    crack rebuilds it) instead of the coarse space."""
+def system(D: Discretisation, material, u, inertia: Inertia, *, stiffness_coef=1.0, keep_parts=False,
+           dense_max_dofs=0, invert=True) -> System:
+    """Build the :class:`System` of stiffness_coef K_T(u) plus the ``inertia`` terms at u
+    (for linear elasticity it does not depend on u, so a run builds it once,
+    ``keep_parts``; M_a and Z are kept out of the parts); with the discretisation's
+    aggregates, the coarse space too; with at most ``dense_max_dofs`` DOFs, its dense
+    Cholesky factor (and, with ``keep_parts`` and ``invert``, the inverse: a product a
+    step for a system built once a run, not where a crack rebuilds it) instead of the
+    coarse space."""
+    model, Q, elements, free = D.model, D.quadrature, D.elements, D.free
+    mass_coef, damping_coef, lumped, added, impedance = inertia
     n_patches, k = u.shape
     ne = elements.shape[0]
     K = M = C = None
@@ -196,7 +210,7 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
     if impedance is not None:
         A = A + damping_coef * impedance
     diagonal = None if consistent else mass_coef * lumped
-    lumped_c = _lumped_damping(model, material, Q, lumped)
+    lumped_c = _lumped_damping(D, material, lumped)
     if lumped_c is not None:
         diagonal = diagonal + damping_coef * lumped_c
     blocks = elastic.patch_blocks(A, elements, n_patches, k)
@@ -210,12 +224,12 @@ def system(model, material, Q, elements, free, u, mass_coef, lumped=None, aggreg
                                free.reshape(-1))
         if keep_parts and invert:  # built once a run: a product a step instead of two triangular solves
             inverse = jax.scipy.linalg.cho_solve((factor, True), jnp.eye(factor.shape[0], dtype=factor.dtype))
-    elif aggregates is not None:
-        coarse = coarse_mod.coarse_space(aggregates, A, elements, free, diagonal)
-    rows = None if pattern is None else elastic.assemble_blocks(A, elements, pattern, k)
+    elif D.aggregates is not None:
+        coarse = coarse_mod.coarse_space(D.aggregates, A, elements, free, diagonal)
+    rows = None if D.pattern is None else elastic.assemble_blocks(A, elements, D.pattern, k)
     blocks = jax.lax.stop_gradient(blocks)
     return System(A, diagonal, jnp.linalg.inv(blocks), coarse, K, M, C if keep_parts else None, inverse, rows,
-                  None if pattern is None else pattern.neighbors, factor, blocks)
+                  None if D.pattern is None else D.pattern.neighbors, factor, blocks)
 
 
 def _dense_factor(D, free):
@@ -233,12 +247,14 @@ def _dense_solve(S: System, r):
     return jax.scipy.linalg.cho_solve((S.factor, True), flat).reshape(r.shape)
 
 
-def operator(S: System, elements, free):
+def operator(S: System, D: Discretisation):
     """``(matvec, precondition)`` of the system on the free DOFs, for :func:`cg.solve`:
     w -> free A (free w) + (1 - free) w (identity on the constrained DOFs, so SPD and
     consistent for any right-hand side, the cotangents of reverse mode included), and the
     preconditioner: the dense system's exact solve where it has one, else two-level
     (patch blocks plus the coarse correction)."""
+    elements, free = D.elements, D.free
+
     def matvec(w):
         v = free * w
         if S.blocks is not None:
@@ -260,10 +276,11 @@ def operator(S: System, elements, free):
     return matvec, precondition
 
 
-def forces(model, material, Q, elements, lumped=None, S: System | None = None):
+def forces(D: Discretisation, material, lumped=None, S: System | None = None):
     """The triple (u -> f_int(u), v -> M v, v -> C v or None undamped) [N/m]:
     element-matrix products for a linear :class:`System` with its parts, otherwise
     quadrature sums (autodiff of the energies)."""
+    model, Q, elements = D.model, D.quadrature, D.elements
     parts = S is not None and S.K is not None
     if parts:
         def f_int(u):
@@ -279,7 +296,7 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
             return elastic.mass_times(model, material, Q, v, lumped)
     c_times = None
     if model.damping:
-        lumped_c = _lumped_damping(model, material, Q, lumped)
+        lumped_c = _lumped_damping(D, material, lumped)
 
         def c_times(v):
             if parts and S.C is not None:
@@ -288,37 +305,35 @@ def forces(model, material, Q, elements, lumped=None, S: System | None = None):
     return f_int, m_times, c_times
 
 
-def _newton(model, material, Q, elements, free, u, residual, mass_coef, lumped, options: SolverOptions,
-            force_scale, prebuilt: System | None = None, aggregates=None, basis: recycle.Basis | None = None,
-            added=None, pattern=None, damping_coef=0.0, dense_max_dofs=0, extra: ExtraForce | None = None,
-            impedance=None, first_residual=None):
-    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) + mass_coef M (+
-    damping_coef C),
-    applied element by element. Each correction is solved to rtol times the larger of its
-    right-hand side and ``force_scale`` [N/m] (the forces in play), so a good predictor is
-    not polished to a relative 1e-10 of its own tiny residual. With ``basis`` (a constant
-    ``prebuilt`` system only) the first correction starts from its projection onto the
-    past corrections (:mod:`.recycle`) and joins them. A system built here with at most
-    ``dense_max_dofs`` DOFs is factorised (:func:`system`). Returns ``(u, info, residual
-    norm, basis)``. ``extra``: a nonsmooth force already in ``residual``, its tangent added
-    to the matrix's at each iterate (and as many iterations as it needs); ``impedance``: an
-    added damping Z's element matrices in the matrix built here; ``first_residual``: the
-    residual at ``u`` where the caller has it (None: evaluated here)."""
+def _newton(D: Discretisation, material, u, residual, inertia: Inertia, options: SolverOptions, force_scale,
+            *,
+            prebuilt: System | None = None, basis: recycle.Basis | None = None, dense_max_dofs=0,
+            extra: ExtraForce | None = None, first_residual=None):
+    """Newton on the free DOFs for residual(u) = 0 with Jacobian K_T(u) plus the
+    ``inertia`` terms, applied element by element. Each correction is solved to rtol
+    times the larger of its right-hand side and ``force_scale`` [N/m] (the forces in
+    play), so a good predictor is not polished to a relative 1e-10 of its own tiny
+    residual. With ``basis`` (a constant ``prebuilt`` system only) the first correction
+    starts from its projection onto the past corrections (:mod:`.recycle`) and joins
+    them. A system built here with at most ``dense_max_dofs`` DOFs is factorised
+    (:func:`system`). Returns ``(u, info, residual norm, basis)``. ``extra``: a nonsmooth
+    force already in ``residual``, its tangent added to the matrix's at each iterate (and
+    as many iterations as it needs); ``first_residual``: the residual at ``u`` where the
+    caller has it (None: evaluated here)."""
+    free = D.free
     iterations = options.newton_iterations if extra is None else max(options.newton_iterations,
                                                                        extra.iterations)
 
     def iterate(u, basis, first):
-        S = prebuilt if prebuilt is not None else system(model, material, Q, elements, free, u,
-                                                         mass_coef, lumped, aggregates, added=added,
-                                                         pattern=pattern, damping_coef=damping_coef,
-                                                         dense_max_dofs=dense_max_dofs, impedance=impedance)
+        S = prebuilt if prebuilt is not None else system(D, material, u, inertia,
+                                                         dense_max_dofs=dense_max_dofs)
         if extra is not None:
             tangent, extra_blocks = extra.tangent(u)
         if extra is not None and S.factor is None:  # the block preconditioner with its blocks
             pair = free[:, :, None] * free[:, None, :]
             more = jax.lax.stop_gradient(pair * extra_blocks)
             S = S._replace(inverse_blocks=jnp.linalg.inv(S.patch_blocks + more))
-        matvec, precondition = operator(S, elements, free)
+        matvec, precondition = operator(S, D)
         if extra is not None:
             matvec = _with_tangent(matvec, tangent, free)
         b = -free * (residual(u) if first_residual is None or not first else first_residual)
@@ -368,22 +383,20 @@ def _norm(x):
     return jnp.sqrt(jnp.sum(x * x))
 
 
-def static_solve(model, material, Q, elements, free, f_ext, u0, options: SolverOptions, aggregates=None,
-                 pattern=None):
+def static_solve(D: Discretisation, material, f_ext, u0, options: SolverOptions):
     """u with f_int(u) = f_ext on the free DOFs. Returns ``(u, StepInfo)``."""
     def residual(u):
-        return elastic.internal_force(model, material, Q, u) - f_ext
+        return elastic.internal_force(D.model, material, D.quadrature, u) - f_ext
 
-    u, info, res, _ = _newton(model, material, Q, elements, free, u0, residual, 0.0, None, options,
-                              _norm(free * f_ext), aggregates=aggregates, pattern=pattern)
+    u, info, res, _ = _newton(D, material, u0, residual, Inertia(), options, _norm(D.free * f_ext))
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, state: Motion, dt,
-                 options: SolverOptions, lumped=None, prebuilt: System | None = None, aggregates=None,
-                 added=None, pattern=None, extra: ExtraForce | None = None, impedance=None):
+def newmark_step(D: Discretisation, scheme: Newmark, material, f_ext, state: Motion, dt,
+                 options: SolverOptions, lumped=None, prebuilt: System | None = None, added=None,
+                 extra: ExtraForce | None = None, impedance=None):
     """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
-    where the model is damped). Returns
+    where the model is damped; M the ``lumped`` mass where given). Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
     (linear elasticity, fixed dt), built with the same ``added``. ``added``: element
     matrices of an added mass M_a for a load f_ext that lags a step behind the solid's
@@ -395,6 +408,7 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     takes it implicitly (``prebuilt`` built with the same Z). ``extra``: a
     nonsmooth force (:class:`ExtraForce`, crack-face contact) on the left, M a1 + f_int(u1)
     + f_extra(u1) = f_ext (no recycled guess: the matrix changes with its active set)."""
+    free, elements = D.free, D.elements
     beta, gamma = scheme.beta, scheme.gamma
     v0 = scheme.velocity_factor * state.v
     a0 = scheme.velocity_factor * state.a
@@ -407,7 +421,7 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     def velocity(a1):
         return v0 + dt * ((1 - gamma) * a0 + gamma * a1)
 
-    f_int, m_times, c_times = forces(model, material, Q, elements, lumped, prebuilt)
+    f_int, m_times, c_times = forces(D, material, lumped, prebuilt)
 
     def forces_in_play(u1):
         """The residual's terms at u1 but f_ext: inertia, internal force (and damping)."""
@@ -430,10 +444,9 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     terms = forces_in_play(start)  # once: the scale of the forces in play and the first residual
     scale = _norm(free * f_ext) + sum(_norm(free * t) for t in terms)
     basis = state.basis if prebuilt is not None and extra is None else None
-    u1, info, res, basis = _newton(model, material, Q, elements, free, start,
-                                   residual, c, lumped, options, scale, prebuilt, aggregates, basis, added,
-                                   pattern, damping_coef=gamma * dt * c,
-                                   dense_max_dofs=options.dense_max_dofs, extra=extra, impedance=impedance,
+    inertia = Inertia(c, gamma * dt * c, lumped, added, impedance)
+    u1, info, res, basis = _newton(D, material, start, residual, inertia, options, scale, prebuilt=prebuilt,
+                                   basis=basis, dense_max_dofs=options.dense_max_dofs, extra=extra,
                                    first_residual=residual(start, terms))
     a1 = free * accel(u1)
     v1 = free * velocity(a1)
@@ -441,11 +454,11 @@ def newmark_step(model, scheme: Newmark, material, Q, elements, free, f_ext, sta
     return Motion(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def energy(model, material, Q, state: Motion, f_ext, lumped=None, elements=None, S: System | None = None):
+def energy(D: Discretisation, material, state: Motion, f_ext, lumped=None, S: System | None = None):
     """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads); with
-    a linear :class:`System` with its parts (and ``elements``), from its element matrices."""
+    a linear :class:`System` with its parts, from its element matrices."""
     if S is None or S.K is None:
-        return (elastic.kinetic_energy(model, material, Q, state.v, lumped)
-                + elastic.strain_energy(model, material, Q, state.u) - jnp.sum(f_ext * state.u))
-    f_int, m_times, _ = forces(model, material, Q, elements, lumped, S)
+        return (elastic.kinetic_energy(D.model, material, D.quadrature, state.v, lumped)
+                + elastic.strain_energy(D.model, material, D.quadrature, state.u) - jnp.sum(f_ext * state.u))
+    f_int, m_times, _ = forces(D, material, lumped, S)
     return jnp.sum(0.5 * state.v * m_times(state.v) + (0.5 * f_int(state.u) - f_ext) * state.u)

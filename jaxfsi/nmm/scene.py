@@ -16,6 +16,7 @@ import numpy as np
 
 from . import coarse, dynamics, elastic, fracturing, geometry, topology
 from .cover import Cover
+from .discretisation import Discretisation
 from .model import SolidModel
 
 
@@ -70,6 +71,12 @@ class Solid(eqx.Module):
     @property
     def n_patches(self) -> int:
         return self.structure.n_patches
+
+    @property
+    def discretisation(self) -> Discretisation:
+        """The body as the solvers see it (:class:`~.discretisation.Discretisation`)."""
+        return Discretisation(self.structure.model, self.quadrature, self.elements, self.free,
+                              self.aggregates, self.pattern)
 
 
 

@@ -5,6 +5,7 @@ linear Newmark system, the scene's own loads); :func:`initial_state` the state a
 :func:`step` advances it, optionally under a coupled fluid's loads.
 """
 
+import dataclasses
 import functools
 from typing import NamedTuple
 
@@ -97,10 +98,8 @@ def carried_energy(solid: Solid, material, motion: dynamics.Motion, system=None,
     """T + Pi_int - f_ext . u [J/m] under the scene's own loads (``loads``: its
     :func:`scene_loads`, None: built here), plus 1/2 v M_a v of the fluid mass a coupled
     step carries with the solid (``added`` its element matrices, or None)."""
-    S = solid.structure
     f_ext = external_force(solid, material, loads=loads)
-    e = dynamics.energy(S.model, material, solid.quadrature, motion, f_ext, lumped_mass(solid, material),
-                        solid.elements, system)
+    e = dynamics.energy(solid.discretisation, material, motion, f_ext, lumped_mass(solid, material), system)
     if added is not None:
         e = e + 0.5 * jnp.sum(motion.v * elastic.apply_elements(added, solid.elements, motion.v))
     return e
@@ -114,11 +113,9 @@ def newmark_system(solid: Solid, material, dt, added=None, impedance=None):
     if not S.model.kinematics.linear:
         return None
     c = 1.0 / (S.scheme.beta * dt * dt)
-    return dynamics.system(S.model, material, solid.quadrature, solid.elements, solid.free, solid.u0, c,
-                           lumped_mass(solid, material), solid.aggregates, keep_parts=True, added=added,
-                           dense_max_dofs=S.options.dense_max_dofs, pattern=solid.pattern,
-                           damping_coef=S.scheme.gamma * dt * c, invert=solid.fracture is None,
-                           impedance=impedance)
+    inertia = dynamics.Inertia(c, S.scheme.gamma * dt * c, lumped_mass(solid, material), added, impedance)
+    return dynamics.system(solid.discretisation, material, solid.u0, inertia, keep_parts=True,
+                           dense_max_dofs=S.options.dense_max_dofs, invert=solid.fracture is None)
 
 
 def init(solid: Solid, material, dt, added=None, impedance=None) -> Constants:
@@ -142,16 +139,17 @@ def initial_state(solid: Solid, material, dt, extra_force=None, added=None) -> S
     if extra_force is not None:
         f_ext = f_ext + extra_force
     rhs = solid.free * (f_ext - elastic.internal_force(S.model, material, solid.quadrature, solid.u0))
-    _, _, c_times = dynamics.forces(S.model, material, solid.quadrature, solid.elements, lumped)
+    D = solid.discretisation
+    _, _, c_times = dynamics.forces(D, material, lumped)
     if c_times is not None:
         rhs = rhs - solid.free * c_times(solid.v0)
     a0 = zero
     if lumped is not None and added is None:
         a0 = solid.free * rhs / lumped
     else:
-        mass = dynamics.system(S.model, material, solid.quadrature, solid.elements, solid.free, solid.u0,
-                               1.0, lumped, stiffness_coef=0.0, added=added, pattern=solid.pattern)
-        matvec, precondition = dynamics.operator(mass, solid.elements, solid.free)
+        mass = dynamics.system(dataclasses.replace(D, aggregates=None), material, solid.u0,
+                               dynamics.Inertia(1.0, lumped=lumped, added=added), stiffness_coef=0.0)
+        matvec, precondition = dynamics.operator(mass, D)
         a0, _ = cg.solve(matvec, rhs, precondition, rtol=S.options.rtol, atol=S.options.atol,
                          max_iter=S.options.max_iter)
     basis = None
@@ -165,18 +163,16 @@ def initial_state(solid: Solid, material, dt, extra_force=None, added=None) -> S
 
 
 def _record(solid: Solid, material, motion, f_ext, lumped, info, system=None, crack_record=None):
-    S = solid.structure
-    return Record(elastic.displacement(S.model, solid.probes, motion.u),
-                  dynamics.energy(S.model, material, solid.quadrature, motion, f_ext, lumped, solid.elements,
-                                  system), info, crack_record)
+    return Record(elastic.displacement(solid.structure.model, solid.probes, motion.u),
+                  dynamics.energy(solid.discretisation, material, motion, f_ext, lumped, system), info,
+                  crack_record)
 
 
 def static(solid: Solid, material):
     """The static solution ``(state, record)``: f_int(u) = f_ext on the free DOFs."""
     S = solid.structure
     f_ext = external_force(solid, material)
-    u, info = dynamics.static_solve(S.model, material, solid.quadrature, solid.elements, solid.free,
-                                    f_ext, solid.u0, S.options, solid.aggregates, solid.pattern)
+    u, info = dynamics.static_solve(solid.discretisation, material, f_ext, solid.u0, S.options)
     zero = jnp.zeros_like(u)
     motion = dynamics.Motion(u, zero, zero)
     return SolidState(motion), _record(solid, material, motion, f_ext, None, info)
@@ -208,9 +204,8 @@ def step(solid: Solid, material, constants: Constants, state: SolidState, t, dt,
     if extra_force is not None:
         f_ext = f_ext + extra_force
     lumped = lumped_mass(current, material)
-    motion, info = dynamics.newmark_step(S.model, S.scheme, material, current.quadrature, current.elements,
-                                         current.free, f_ext, state.motion, dt, S.options, lumped, system,
-                                         current.aggregates, added, current.pattern, extra, impedance)
+    motion, info = dynamics.newmark_step(current.discretisation, S.scheme, material, f_ext, state.motion, dt,
+                                         S.options, lumped, system, added, extra, impedance)
     crack_record = penetration = None
     if faces is not None:
         fs = fs._replace(faces=contact_mod.history(S.model, faces, motion.u))

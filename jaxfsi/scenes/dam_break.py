@@ -13,9 +13,10 @@ import numpy as np
 from .. import reference
 from ..nmm import elastic
 from ..observers import PressureProbe, RunUp, SurgeFront
+from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
-from .shared import CONCRETE, kernel_choice, tank_walls, wall_model_choice
+from .shared import CONCRETE, sph_options, tank_walls
 
 P1_HEIGHT = 0.16
 
@@ -62,7 +63,7 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
     c0 = 10.0 * math.sqrt(g * H) if c0 is None else c0
     t_ref = math.sqrt(H / g)
     t_end = 7.5 * t_ref if t_end is None else t_end
-    kernel, h_factor = kernel_choice(kernel)
+    sph = sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph)
     margin = max(0.1 * tank_height, 1.5 * wall)
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
     inner = np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0], [tank_length, tank_height]])
@@ -73,21 +74,19 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
         solid = tank_walls(tank_length, tank_height, wall, mesh_size, order, material, 1e-4, t_end,
                            newmark_gamma, probes=[("wall_top", (tank_length + 0.5 * wall, tank_height)),
                                                   ("wall_root", root)])
-        coupled = {"walls": [], "solid": solid, "wetted": [inner], "load_model": load_model}
+        coupled = {"walls": [], "solid": solid, "wetted": [inner], "interface": InterfaceOptions(load_model)}
     return make_scene(
         "dam-break" if walls == "rigid" else "dam-break-elastic", dx=dx,
         fluid=[rectangle(0.0, 0.0, L, H)], **coupled,
         lower=(-margin, -margin), upper=(tank_length + margin, tank_height + margin),
         params=params, initial_pressure=lambda x: column_pressure(x, H, L, rho0, g),
-        v_ref=2.0 * math.sqrt(g * H), t_end=t_end, dt=dt, force_dt=force_dt,
-        kernel=kernel, h_factor=h_factor,
-        wall_model=wall_model_choice(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
+        v_ref=2.0 * math.sqrt(g * H), t_end=t_end, dt=dt, force_dt=force_dt, sph=sph,
+        search=SearchOptions(skin, cell_capacity, max_neighbors),
         observers=(("p1", PressureProbe(((tank_length, P1_HEIGHT), (tank_length, 0.2 * H)))),
                    ("front", SurgeFront(y0=0.0, band=3 * dx)),
                    ("run_up", RunUp(x0=tank_length, band=3 * dx))),
         metrics=_metrics, info={"H": H, "L": L, "g": g, "rho0": rho0,
                                 "tank_length": tank_length, "tank_height": tank_height},
-        max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
     )
 
 

@@ -10,9 +10,10 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
+from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .shared import kernel_choice, wall_model_choice
+from .shared import sph_options
 
 #: The rubber: E = 7.8 MPa, nu = 0.47 as in SPHinXsys's 2D elastic-gate test (Han, Zhang &
 #: Hu; tests/2d_examples/test_2d_elastic_gate), also a St. Venant-Kirchhoff plane model at
@@ -54,7 +55,6 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
     v_max = math.sqrt(2 * g * water)  # the fastest water: a free fall through the column's height
     c0 = 10.0 * v_max if c0 is None else c0  # Monaghan's rule, density within ~1 %
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
-    kernel, h_factor = kernel_choice(kernel)
     top = water + 0.02
     x1 = width + thickness
     material = elastic.Material(E=E, nu=nu, rho=rho_s, damping=damping or 0.0, gravity=(0.0, -g))
@@ -67,14 +67,14 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
         "elastic-gate", dx=dx, fluid=[rectangle(0.0, 0.0, width, water)], walls=walls,
         lower=(-margin, -margin), upper=(x1 + floor + margin, top + margin), params=params,
         initial_pressure=lambda x: rho0 * g * (water - x[:, 1]), v_ref=v_max,
-        t_end=t_end, dt=dt, force_dt=force_dt, kernel=kernel, h_factor=h_factor,
-        wall_model=wall_model_choice(wall_model), shepard_every=shepard_every, delta_sph=delta_sph,
-        metrics=_metrics, info={"width": width, "water": water}, max_neighbors=max_neighbors,
-        cell_capacity=cell_capacity, skin=skin, solid=solid,
+        t_end=t_end, dt=dt, force_dt=force_dt,
+        sph=sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
+        search=SearchOptions(skin, cell_capacity, max_neighbors),
+        metrics=_metrics, info={"width": width, "water": water}, solid=solid,
         # each face its own layers; the free end's first, so that it keeps the corners
         wetted=[np.array(face) for face in (((x1, 0.0), (width, 0.0)), ((x1, gate), (x1, 0.0)),
                                             ((width, 0.0), (width, gate)))],
-        load_model=load_model, load_relaxation=load_relaxation,
+        interface=InterfaceOptions(load_model, load_relaxation),
     )
 
 

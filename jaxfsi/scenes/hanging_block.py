@@ -16,6 +16,7 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
+from ..options import InterfaceOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.kernels import WendlandC2
@@ -64,6 +65,9 @@ def hanging_block(dx=0.02, *, t_end=0.25, rho_s=7800.0, E=1e9, nu=0.3, rho_w=100
         lower=(-0.1, -0.1), upper=(width + 0.1, top + 0.1),
         params=Params(rho0=rho_w, c0=c0, alpha=alpha, gravity=(0.0, -g)),
         initial_pressure=lambda x: rho_w * g * (depth - x[:, 1]), v_ref=math.sqrt(2.0 * g * depth),
-        t_end=t_end, kernel=WendlandC2(), h_factor=2.0, wall_model=VirtualParticles(hydrostatic=False),
-        delta_sph=True, solid=solid, wetted=[np.array([[x0, y0], [x0, y1], [x1, y1], [x1, y0], [x0, y0]])],
-        crack_faces=crack_faces, info={"dx": dx, "rho_s": rho_s, "crack_faces": crack_faces})
+        t_end=t_end,
+        sph=SPHOptions(WendlandC2(), h_factor=2.0, wall_model=VirtualParticles(hydrostatic=False),
+                       delta_sph=True),
+        solid=solid, wetted=[np.array([[x0, y0], [x0, y1], [x1, y1], [x1, y0], [x0, y0]])],
+        interface=InterfaceOptions(crack_faces=crack_faces),
+        info={"dx": dx, "rho_s": rho_s, "crack_faces": crack_faces})

@@ -10,9 +10,10 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
+from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .shared import kernel_choice, wall_model_choice
+from .shared import sph_options
 
 
 def midspan_deflection(width, water, thickness, E, nu, rho_f, rho_s, g):
@@ -48,7 +49,6 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
             raise ValueError(f"{name} must be positive, got {value}")
     c0 = 10.0 * math.sqrt(g * water) if c0 is None else c0
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
-    kernel, h_factor = kernel_choice(kernel)
     top = water + 0.1 * width
     scheme = dynamics.dissipative(newmark_gamma)
     solid = _plate(width, thickness, mesh_size or thickness / 2, order, scheme,
@@ -61,13 +61,12 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
         walls=[np.array([[0.0, top], [0.0, 0.0]]), np.array([[width, 0.0], [width, top]])],
         lower=(-margin, -thickness - margin), upper=(width + margin, top + margin),
         params=params, initial_pressure=lambda x: rho0 * g * (water - x[:, 1]),
-        v_ref=math.sqrt(g * water), t_end=t_end, dt=dt, force_dt=force_dt, kernel=kernel,
-        h_factor=h_factor, wall_model=wall_model_choice(wall_model), shepard_every=shepard_every,
-        delta_sph=delta_sph, metrics=_metrics,
+        v_ref=math.sqrt(g * water), t_end=t_end, dt=dt, force_dt=force_dt,
+        sph=sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
+        search=SearchOptions(skin, cell_capacity, max_neighbors), metrics=_metrics,
         info={"ref": ref, "width": width, "water": water, "thickness": thickness, "g": g},
-        max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
-        solid=solid, wetted=[np.array([[0.0, 0.0], [width, 0.0]])], load_model=load_model,
-        interface_impedance=interface_impedance,
+        solid=solid, wetted=[np.array([[0.0, 0.0], [width, 0.0]])],
+        interface=InterfaceOptions(load_model, impedance=interface_impedance),
     )
 
 

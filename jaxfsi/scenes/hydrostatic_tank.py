@@ -8,9 +8,10 @@ import numpy as np
 from .. import reference
 from ..nmm import elastic
 from ..observers import KineticEnergy, PressureProbe
+from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
-from .shared import CONCRETE, kernel_choice, tank_walls, wall_model_choice
+from .shared import CONCRETE, sph_options, tank_walls
 
 
 def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls="nmm", *,
@@ -46,7 +47,6 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
         raise ValueError(f"depth={depth} exceeds the tank height={height}")
     c0 = 10.0 * math.sqrt(g * depth) if c0 is None else c0
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
-    kernel, h_factor = kernel_choice(kernel)
     probes = tuple((float(x), 0.0) for x in np.linspace(0.2 * width, 0.8 * width, 7))
     inner = np.array([[0.0, height], [0.0, 0.0], [width, 0.0], [width, height]])
     common = dict(
@@ -54,21 +54,21 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
         lower=(-wall, -wall), upper=(width + wall, height + wall),
         params=params, initial_pressure=lambda x: rho0 * g * (depth - x[:, 1]),
         v_ref=math.sqrt(g * depth), t_end=t_end, force_dt=force_dt,
-        kernel=kernel, h_factor=h_factor, shepard_every=shepard_every, delta_sph=delta_sph,
+        sph=sph_options(kernel, wall_model=wall_model or "dummy", shepard_every=shepard_every,
+                        delta_sph=delta_sph),
+        search=SearchOptions(skin, cell_capacity, max_neighbors),
         observers=(("bottom", PressureProbe(probes)), ("energy", KineticEnergy(dx * dx))),
         metrics=_metrics,
         info={"width": width, "depth": depth, "g": g, "rho0": rho0, "dx": dx, "walls": walls},
-        max_neighbors=max_neighbors, cell_capacity=cell_capacity, skin=skin,
     )
-    model = wall_model_choice(wall_model or "dummy")
     if walls == "rigid":
-        return make_scene("hydrostatic-tank", walls=[inner], dt=dt, wall_model=model, **common)
+        return make_scene("hydrostatic-tank", walls=[inner], dt=dt, **common)
     dt = 1e-4 if dt is None else dt
     material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g))
     solid = tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma,
                        probes=[("bottom_centre", (0.5 * width, 0.0)), ("wall_top", (0.0, height))])
-    return make_scene("hydrostatic-tank", dt=dt, wall_model=model, solid=solid,
-                      wetted=[inner], load_model=load_model, **common)
+    return make_scene("hydrostatic-tank", dt=dt, solid=solid, wetted=[inner],
+                      interface=InterfaceOptions(load_model), **common)
 
 
 def _metrics(scene, records, final, frames):

@@ -11,6 +11,7 @@ the dam through virtual particles on its upstream face, or (``reservoir="hydrost
 the hydrostatic pressure on that face.
 """
 
+import dataclasses
 import math
 
 import equinox as eqx
@@ -23,10 +24,11 @@ from ..nmm import dynamics, elastic, fracturing
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
 from ..nmm.model import SolidModel
+from ..options import InterfaceOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.walls import VirtualParticles
-from .shared import kernel_choice
+from .shared import sph_options
 
 #: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
 #: the downstream slope changing at 66.5 m (Chopra & Chakrabarti 1973; some sources give a
@@ -178,7 +180,6 @@ def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ra
                       (jax.tree.map(lambda a: a[:0], dam.solid.load_points), dam.solid.load_forces[:0]))
     g_max = g * (1.0 + load_ramp * t_end) + abs(ground_amplitude)
     c0 = 10.0 * math.sqrt(g_max * water) if c0 is None else c0
-    kernel, h_factor = kernel_choice(kernel)
     top = VERTICES[:, 1].max()
     margin = 4.0 * dx
     return make_scene(
@@ -187,8 +188,9 @@ def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ra
         lower=(-length - margin, -margin), upper=(margin, top + 0.5 * water),
         params=Params(rho0=rho_w, c0=c0, alpha=alpha, gravity=(0.0, -g)),
         initial_pressure=lambda x: rho_w * g * (water - x[:, 1]), v_ref=math.sqrt(2.0 * g_max * water),
-        t_end=t_end, dt=dt, kernel=kernel, h_factor=h_factor, wall_model=VirtualParticles(hydrostatic=False),
-        delta_sph=True, solid=dam, wetted=[np.array([[0.0, 0.0], [0.0, top]])], load_model="pressure",
+        t_end=t_end, dt=dt,
+        sph=sph_options(kernel, wall_model=VirtualParticles(hydrostatic=False), delta_sph=True),
+        solid=dam, wetted=[np.array([[0.0, 0.0], [0.0, top]])], interface=InterfaceOptions("pressure"),
         metrics=_metrics, info=dict(dam.info) | {"reservoir": "sph", "dx": dx, "reservoir_length": length,
                                                  "c0": c0},
     )
@@ -207,8 +209,8 @@ def _equilibrium(scene):
     solid, material = scene.solid, scene.params
     S = solid.structure
     f = nmm_step.external_force(solid, material)
-    return dynamics.static_solve(S.model, material, solid.quadrature, solid.elements, solid.free, f, solid.u0,
-                                 S.options)
+    matrix_free = dataclasses.replace(solid.discretisation, aggregates=None, pattern=None)
+    return dynamics.static_solve(matrix_free, material, f, solid.u0, S.options)
 
 
 def _metrics(scene, records, state, frames):

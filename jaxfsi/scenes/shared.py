@@ -1,4 +1,4 @@
-"""What several built-in scenes share: materials, the kernel and wall-model names the
+"""What several built-in scenes share: materials, the SPH options of the kernel names the
 scene keywords take, the NMM tank walls, a rectangular body clamped at x = 0 on a cover
 that may or may not follow its edges, and the period of a recorded oscillation."""
 
@@ -9,9 +9,9 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
+from ..options import SPHOptions
 from ..scene import make_solid_scene, rectangle
 from ..sph.kernels import KERNELS
-from ..sph.walls import WALL_MODELS
 
 #: Concrete (normal-weight, C30/37 class of EN 1992-1-1: E_cm = 33 GPa, nu = 0.2,
 #: 2400 kg/m^3): the tank walls' default material.
@@ -23,18 +23,13 @@ CONCRETE = {"E": 3.3e10, "nu": 0.2, "rho": 2400.0}
 H_FACTORS = {"gaussian": 1.0, "wendland": 1.3, "cubic": 1.3}
 
 
-def kernel_choice(name):
-    """(kernel, h_factor) for a kernel name of :data:`~jaxfsi.sph.kernels.KERNELS`."""
-    if name not in KERNELS:
-        raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {name!r}")
-    return KERNELS[name], H_FACTORS[name]
-
-
-def wall_model_choice(name):
-    """The wall model of a name of :data:`~jaxfsi.sph.walls.WALL_MODELS`."""
-    if name not in WALL_MODELS:
-        raise ValueError(f"wall_model must be one of {sorted(WALL_MODELS)}, got {name!r}")
-    return WALL_MODELS[name]
+def sph_options(kernel: str, **options) -> SPHOptions:
+    """The scene's :class:`~jaxfsi.options.SPHOptions`: the kernel of a name of
+    :data:`~jaxfsi.sph.kernels.KERNELS` at its h/dx (:data:`H_FACTORS`), and the other
+    ``options``."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {kernel!r}")
+    return SPHOptions(kernel=KERNELS[kernel], h_factor=H_FACTORS[kernel], **options)
 
 
 def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma, probes):
