@@ -9,9 +9,6 @@ from .errors import CapacityError as CapacityError
 from .errors import SimulationError as SimulationError
 from .nmm.elastic import Material as Material
 from .nmm.model import SolidModel as SolidModel
-from .observers import KineticEnergy as KineticEnergy
-from .observers import PressureProbe as PressureProbe
-from .observers import SurgeFront as SurgeFront
 from .options import InterfaceOptions as InterfaceOptions
 from .options import SearchOptions as SearchOptions
 from .options import SPHOptions as SPHOptions
@@ -25,6 +22,9 @@ from .sph.integrators import Symplectic as Symplectic
 from .sph.kernels import CubicSpline as CubicSpline
 from .sph.kernels import ModifiedGaussian as ModifiedGaussian
 from .sph.kernels import WendlandC2 as WendlandC2
+from .sph.observers import KineticEnergy as KineticEnergy
+from .sph.observers import PressureProbe as PressureProbe
+from .sph.observers import SurgeFront as SurgeFront
 from .sph.walls import DummyParticles as DummyParticles
 from .sph.walls import VirtualParticles as VirtualParticles
 from .step import State as State

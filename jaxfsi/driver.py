@@ -20,7 +20,7 @@ from . import summary as summary_mod
 from .scan import checkpointed_scan
 from .scene import Parts, Scene
 from .sph import neighbors
-from .summary import EXCLUSION_CAUSES, Frames, Result
+from .summary import Frames, Result
 
 
 def rollout(scene: Scene, params, n_steps: int, state: step_mod.State | None = None, *,
@@ -102,7 +102,7 @@ def check(scene: Scene, state: step_mod.State) -> None:
         lost = ""
         if scene.fluid is not None:
             S = scene.fluid.structure
-            excluded = dict(zip(EXCLUSION_CAUSES, np.asarray(status.excluded).tolist()))
+            excluded = status.excluded_by_cause()
             lost = (f"more than {S.max_excluded_fraction:.0%} of the fluid excluded "
                     f"({sum(excluded.values())} of {S.n_fluid} by step {int(state.step)}: {excluded})")
         step = int(status.nonfinite_step)

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Int
 
 
@@ -66,15 +67,24 @@ def describe(word: int, fluid_lost: str = "") -> str:
     return " and ".join(what)
 
 
+#: why a fluid particle is excluded, in the order of ``Status.excluded``
+EXCLUSION_CAUSES = ("left_domain", "density", "speed")
+
+
 class Status(NamedTuple):
-    """A run's guards: fluid particles excluded per cause (3,: left the domain, density
-    out of bounds, too fast), the status word (:class:`Failure` bits), the first step that
-    set a bit and the first where a neighbour capacity overflowed (-1: none)."""
+    """A run's guards: fluid particles excluded per cause (3,: :data:`EXCLUSION_CAUSES`:
+    left the domain, density out of bounds, too fast), the status word (:class:`Failure`
+    bits), the first step that set a bit and the first where a neighbour capacity
+    overflowed (-1: none)."""
 
     excluded: Int[Array, "3"]
     nonfinite: Int[Array, ""]
     nonfinite_step: Int[Array, ""]
     overflow_step: Int[Array, ""]
+
+    def excluded_by_cause(self) -> dict[str, int]:
+        """The fluid particles excluded so far, by cause (host ints)."""
+        return dict(zip(EXCLUSION_CAUSES, np.asarray(self.excluded).tolist()))
 
 
 def first(recorded, happened, step):

@@ -23,10 +23,10 @@ from .nmm.cover import Cover
 from .nmm.elastic import Material
 from .nmm.model import SolidModel
 from .nmm.scene import Solid
-from .observers import AbstractObserver
 from .options import InterfaceOptions, SearchOptions, SPHOptions
 from .params import Params
 from .sph import neighbors
+from .sph.observers import AbstractObserver
 from .sph.step import Fluid, FluidStructure
 from .sph.timestep import stable_dt
 
@@ -135,7 +135,7 @@ def make_scene(
         stepped with the fluid's dt; ``wetted``: the polylines of its boundary that the
         fluid touches (fluid on their left), where virtual particles go every dx;
         ``interface``: how the two exchange loads (:class:`~jaxfsi.options.InterfaceOptions`).
-      observers: pairs (name, :class:`~jaxfsi.observers.AbstractObserver`) recorded every step.
+      observers: pairs (name, :class:`~jaxfsi.sph.observers.AbstractObserver`) recorded every step.
       metrics: ``f(scene, records, final, frames) -> (metrics, series)`` for the summary;
         ``info``: the scene's geometry for metrics and plots.
     """

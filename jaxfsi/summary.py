@@ -10,13 +10,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .coupling import exchange
 from .nmm import crack as crack_mod
 from .nmm import topology
 from .nmm.fracturing import CrackRecord
 from .scene import Scene
 from .sph import eos
-
-EXCLUSION_CAUSES = ("left_domain", "density", "speed")
 
 
 class Result(NamedTuple):
@@ -51,7 +50,7 @@ class Frames:
         if scene.solid is not None:
             boundary = None
             if scene.interface is not None:
-                rows = jax.tree.map(lambda a: a[-scene.interface.n_virtual:], state.wall)
+                rows = exchange.virtual_rows(scene.interface, state.wall)
                 boundary = tuple(np.asarray(a) for a in (rows.x, rows.normal, rows.depth, rows.size))
             self.solid.append((t, np.asarray(state.solid.motion.u), boundary))
         if scene.solid is not None and state.solid.fracture is not None:
@@ -66,18 +65,17 @@ def records_by_name(scene: Scene, record) -> dict:
     ``newton_residual``) and, alone, its ``energy``; coupled, the interface's
     ``solid_probe_stress``, ``solid_energy_change``, ``interface_work``, ``virtual_load``,
     ``interface_load`` and ``interface_reaction``; a crack's (:func:`crack_summary`)."""
-    out = {"t": np.asarray(record.t)}
-    out.update({name: np.asarray(value) for name, value in record.observers.items()})
+    out = {"t": record.t, **record.observers}
     solid = record.solid
     if solid is not None:
         for j, name in enumerate(scene.solid.structure.probe_names):
-            out[name] = np.asarray(solid.probes[:, j])
+            out[name] = solid.probes[:, j]
         info = solid.info
-        out.update({"solid_probes": np.asarray(solid.probes), "cg_iterations": np.asarray(info.cg_iterations),
-                    "cg_residual": np.asarray(info.cg_residual), "cg_converged": np.asarray(info.converged),
-                    "newton_residual": np.asarray(info.newton_residual)})
+        out.update({"solid_probes": solid.probes, "cg_iterations": info.cg_iterations,
+                    "cg_residual": info.cg_residual, "cg_converged": info.converged,
+                    "newton_residual": info.newton_residual})
         if solid.energy is not None:
-            out["energy"] = np.asarray(solid.energy)
+            out["energy"] = solid.energy
     if record.interface is not None:
         r = record.interface
         out.update({"solid_probe_stress": r.probe_stress, "solid_energy_change": r.energy_change,
@@ -177,14 +175,14 @@ def crack_summary(scene: Scene, rec: CrackRecord, fracture, summary, records, re
 
 def _fluid_entries(scene: Scene, state, n_steps, run_s):
     S = scene.fluid.structure
-    excluded = np.asarray(state.status.excluded)
-    if excluded.sum() > 0.01 * S.n_fluid:
-        warnings.warn(f"{int(excluded.sum())} of {S.n_fluid} fluid particles were excluded "
-                      f"({dict(zip(EXCLUSION_CAUSES, excluded.tolist()))})", stacklevel=4)
+    excluded = state.status.excluded_by_cause()
+    if sum(excluded.values()) > 0.01 * S.n_fluid:
+        warnings.warn(f"{sum(excluded.values())} of {S.n_fluid} fluid particles were excluded ({excluded})",
+                      stacklevel=4)
     nbr = state.fluid.neighbors
     return {"n_virtual": S.n_wall, "dt_bound_s": scene.dt_bound,
             "particle_steps_per_s": S.n_fluid * n_steps / run_s,
-            "excluded": dict(zip(EXCLUSION_CAUSES, excluded.tolist())), "neighbor_builds": int(nbr.n_builds),
+            "excluded": excluded, "neighbor_builds": int(nbr.n_builds),
             "capacities": {"cell_capacity": S.spec.cell_capacity, "max_neighbors": S.spec.max_neighbors,
                            "max_cell_seen": int(nbr.max_cell), "max_neighbors_seen": int(nbr.max_count)}}
 

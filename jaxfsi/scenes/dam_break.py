@@ -12,10 +12,10 @@ import numpy as np
 
 from .. import reference
 from ..nmm import elastic
-from ..observers import PressureProbe, RunUp, SurgeFront
 from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
+from ..sph.observers import PressureProbe, RunUp, SurgeFront
 from .shared import CONCRETE, sph_options, tank_walls
 
 P1_HEIGHT = 0.16

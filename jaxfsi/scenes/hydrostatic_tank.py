@@ -7,10 +7,10 @@ import numpy as np
 
 from .. import reference
 from ..nmm import elastic
-from ..observers import KineticEnergy, PressureProbe
 from ..options import InterfaceOptions, SearchOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
+from ..sph.observers import KineticEnergy, PressureProbe
 from .shared import CONCRETE, sph_options, tank_walls
 
 

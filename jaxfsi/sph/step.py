@@ -16,10 +16,10 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ..errors import FLUID_FIELDS, Failure, Status, first
-from ..observers import AbstractObserver
 from . import eos, fluid, neighbors, walls
 from .integrators import AbstractIntegrator
 from .kernels import AbstractKernel
+from .observers import AbstractObserver
 from .walls import AbstractWallModel, WallState
 
 

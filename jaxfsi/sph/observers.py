@@ -9,7 +9,7 @@ import abc
 import equinox as eqx
 import jax.numpy as jnp
 
-from .sph.fluid import interpolate_pressure
+from .fluid import interpolate_pressure
 
 
 class AbstractObserver(eqx.Module):
