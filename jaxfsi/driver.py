@@ -17,14 +17,17 @@ from . import compiles, errors
 from . import params as params_mod
 from . import step as step_mod
 from . import summary as summary_mod
+from .nmm.elastic import Material
+from .params import Params
 from .scan import checkpointed_scan
 from .scene import Parts, Scene
 from .sph import neighbors
 from .summary import Frames, Result
 
 
-def rollout(scene: Scene, params, n_steps: int, state: step_mod.State | None = None, *,
-            chunk: int | None = None, record_every: int = 1, checkpoint: bool = True):
+def rollout(scene: Scene, params: Params | Material | None, n_steps: int, state: step_mod.State | None = None,
+            *, chunk: int | None = None, record_every: int = 1,
+            checkpoint: bool = True) -> tuple[step_mod.State, step_mod.Record]:
     """Pure, differentiable run of ``n_steps`` steps: ``(final_state, records)``.
 
     ``params``: the scene's tree (None: its defaults), checked against it (structure on
@@ -142,8 +145,8 @@ def _progress(done, total, t, rate):
     sys.stderr.flush()
 
 
-def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = None, params=None,
-             progress: bool | None = None) -> Result:
+def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = None,
+             params: Params | Material | None = None, progress: bool | None = None) -> Result:
     """Run ``scene`` to ``t_end`` [s] (default the scene's) or for ``n_steps`` steps.
 
     Compiles one chunk of ``scene.save_every`` steps once and calls it until done

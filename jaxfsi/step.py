@@ -16,6 +16,8 @@ from .coupling import exchange
 from .coupling.virtual import Interface
 from .errors import Failure, Status, flag
 from .nmm import step as nmm_step
+from .nmm.elastic import Material
+from .params import Params
 from .scene import Parts, Scene
 from .sph import step as sph_step
 from .sph.walls import WallState
@@ -53,12 +55,12 @@ class Constants(NamedTuple):
     interface: Interface | None
 
 
-def solid_params(parts: Parts, params):
+def solid_params(parts: Parts, params: Params | Material) -> Material:
     """The solid's material: a coupled scene's ``params.solid``, a solid alone's ``params``."""
     return params if parts.fluid is None else params.solid
 
 
-def init(scene: Scene, params) -> Constants:
+def init(scene: Scene, params: Params | Material) -> Constants:
     """The run's :class:`Constants`."""
     dt = scene.parts.time_step()
     iface, solid = scene.interface, None
@@ -70,7 +72,7 @@ def init(scene: Scene, params) -> Constants:
     return Constants(solid, iface)
 
 
-def initial_state(scene: Scene, params, constants: Constants | None = None) -> State:
+def initial_state(scene: Scene, params: Params | Material, constants: Constants | None = None) -> State:
     """The state at t = 0: the fluid's density from its initial pressure (eq. 7) and its
     rates once; a solid's initial state, under the fluid's initial loads where coupled
     (``constants``: the run's :func:`init`, built here when None)."""
@@ -104,7 +106,7 @@ def _coupled_solid(parts: Parts, params, constants: Constants, state: State, t):
     return new, wall, felt, record._replace(energy=None), interface
 
 
-def step(parts: Parts, params, constants: Constants, state: State):
+def step(parts: Parts, params: Params | Material, constants: Constants, state: State) -> tuple[State, Record]:
     """One step to t + dt: the fluid's last loads drive the solid's implicit step, the
     virtual particles follow the solid, the fluid advances against them, then the guards
     and the observers. Returns ``(state, record)``."""

@@ -7,6 +7,11 @@ from jaxtyping import Array, Float, Int
 from . import coarse, elastic
 from .model import SolidModel
 
+#: a field of patch DOFs (n_patches, k): displacements [m], forces [N/m], lumped masses [kg/m]
+PatchField = Float[Array, "n_patches k"]
+#: element matrices (n_elements, m, m), m = 3k: a stiffness, a mass, an added mass or damping
+ElementMatrices = Float[Array, "n_elements m m"]
+
 
 class Discretisation(eqx.Module):
     """An NMM body's discretisation on its current cover (the scene's, or a crack's cut
@@ -19,6 +24,6 @@ class Discretisation(eqx.Module):
     model: SolidModel = eqx.field(static=True)
     quadrature: elastic.Points
     elements: Int[Array, "n_elements 3"]
-    free: Float[Array, "n_patches k"]
+    free: PatchField
     aggregates: coarse.Aggregates | None = None
     pattern: elastic.Pattern | None = None

@@ -15,11 +15,11 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Float
+from jaxtyping import Scalar, ScalarLike
 
 from . import cg, elastic, recycle
 from . import coarse as coarse_mod
-from .discretisation import Discretisation
+from .discretisation import Discretisation, ElementMatrices, PatchField
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,9 +94,9 @@ class Motion(NamedTuple):
     [m/s^2]; ``basis``: past step corrections for the next solve's guess (:mod:`.recycle`;
     None: every solve starts from the predictor)."""
 
-    u: Float[Array, "n_patches k"]
-    v: Float[Array, "n_patches k"]
-    a: Float[Array, "n_patches k"]
+    u: PatchField
+    v: PatchField
+    a: PatchField
     basis: recycle.Basis | None = None
 
 
@@ -164,11 +164,11 @@ class Inertia(NamedTuple):
     matrices of an added mass M_a and ``impedance`` those of an added damping Z (a
     fluid's, :mod:`jaxfsi.coupling`)."""
 
-    mass_coef: float | jax.Array = 0.0
-    damping_coef: float | jax.Array = 0.0
-    lumped: jax.Array | None = None
-    added: jax.Array | None = None
-    impedance: jax.Array | None = None
+    mass_coef: ScalarLike = 0.0
+    damping_coef: ScalarLike = 0.0
+    lumped: PatchField | None = None
+    added: ElementMatrices | None = None
+    impedance: ElementMatrices | None = None
 
 
 def _lumped_damping(D: Discretisation, material, lumped):
@@ -179,8 +179,9 @@ def _lumped_damping(D: Discretisation, material, lumped):
     return elastic.lumped_mass(D.model, material.damping_material(), D.quadrature, lumped.shape[0])
 
 
-def system(D: Discretisation, material, u, inertia: Inertia, *, stiffness_coef=1.0, keep_parts=False,
-           dense_max_dofs=0, invert=True) -> System:
+def system(D: Discretisation, material: elastic.Material, u: PatchField, inertia: Inertia, *,
+           stiffness_coef: ScalarLike = 1.0, keep_parts: bool = False, dense_max_dofs: int = 0,
+           invert: bool = True) -> System:
     """Build the :class:`System` of stiffness_coef K_T(u) plus the ``inertia`` terms at u
     (for linear elasticity it does not depend on u, so a run builds it once,
     ``keep_parts``; M_a and Z are kept out of the parts); with the discretisation's
@@ -276,7 +277,8 @@ def operator(S: System, D: Discretisation):
     return matvec, precondition
 
 
-def forces(D: Discretisation, material, lumped=None, S: System | None = None):
+def forces(D: Discretisation, material: elastic.Material, lumped: PatchField | None = None,
+           S: System | None = None) -> tuple[Callable, Callable, Callable | None]:
     """The triple (u -> f_int(u), v -> M v, v -> C v or None undamped) [N/m]:
     element-matrix products for a linear :class:`System` with its parts, otherwise
     quadrature sums (autodiff of the energies)."""
@@ -383,7 +385,8 @@ def _norm(x):
     return jnp.sqrt(jnp.sum(x * x))
 
 
-def static_solve(D: Discretisation, material, f_ext, u0, options: SolverOptions):
+def static_solve(D: Discretisation, material: elastic.Material, f_ext: PatchField, u0: PatchField,
+                 options: SolverOptions) -> tuple[PatchField, StepInfo]:
     """u with f_int(u) = f_ext on the free DOFs. Returns ``(u, StepInfo)``."""
     def residual(u):
         return elastic.internal_force(D.model, material, D.quadrature, u) - f_ext
@@ -392,9 +395,11 @@ def static_solve(D: Discretisation, material, f_ext, u0, options: SolverOptions)
     return u, StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def newmark_step(D: Discretisation, scheme: Newmark, material, f_ext, state: Motion, dt,
-                 options: SolverOptions, lumped=None, prebuilt: System | None = None, added=None,
-                 extra: ExtraForce | None = None, impedance=None):
+def newmark_step(D: Discretisation, scheme: Newmark, material: elastic.Material, f_ext: PatchField,
+                 state: Motion, dt: ScalarLike, options: SolverOptions, lumped: PatchField | None = None,
+                 prebuilt: System | None = None, added: ElementMatrices | None = None,
+                 extra: ExtraForce | None = None, impedance: ElementMatrices | None = None,
+                 ) -> tuple[Motion, StepInfo]:
     """One implicit step: M a1 + C v1 + f_int(u1) = f_ext with Newmark's relations (C v1
     where the model is damped; M the ``lumped`` mass where given). Returns
     ``(state, StepInfo)``. ``prebuilt``: the step's :class:`System` when it is constant
@@ -454,7 +459,8 @@ def newmark_step(D: Discretisation, scheme: Newmark, material, f_ext, state: Mot
     return Motion(u1, v1, a1, basis), StepInfo(info.iterations, info.residual, info.converged, res)
 
 
-def energy(D: Discretisation, material, state: Motion, f_ext, lumped=None, S: System | None = None):
+def energy(D: Discretisation, material: elastic.Material, state: Motion, f_ext: PatchField,
+           lumped: PatchField | None = None, S: System | None = None) -> Scalar:
     """Total mechanical energy T + Pi_int - f_ext . u [J/m] (constant external loads); with
     a linear :class:`System` with its parts, from its element matrices."""
     if S is None or S.K is None:

@@ -11,10 +11,12 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Float
+from jaxtyping import Array, Float, Scalar, ScalarLike
 
 from . import cg, dynamics, elastic, fracturing, recycle
 from . import contact as contact_mod
+from .discretisation import ElementMatrices, PatchField
+from .elastic import Material
 from .scene import Solid
 
 
@@ -43,9 +45,9 @@ class Loads(NamedTuple):
     (:func:`scene_loads`): gravity's, a unit horizontal acceleration of the supports'
     (None without a ground motion) and the point loads' at factor 1 (None without)."""
 
-    gravity: Float[Array, "n_patches k"]
-    ground: Float[Array, "n_patches k"] | None = None
-    points: Float[Array, "n_patches k"] | None = None
+    gravity: PatchField
+    ground: PatchField | None = None
+    points: PatchField | None = None
 
 
 class Constants(NamedTuple):
@@ -57,7 +59,7 @@ class Constants(NamedTuple):
     loads: Loads | None
 
 
-def lumped_mass(solid: Solid, material):
+def lumped_mass(solid: Solid, material: Material) -> PatchField | None:
     """The lumped mass (n_patches, k) [kg/m] where the model lumps it, else None."""
     S = solid.structure
     if S.model.mass.lumped:
@@ -65,7 +67,7 @@ def lumped_mass(solid: Solid, material):
     return None
 
 
-def scene_loads(solid: Solid, material) -> Loads:
+def scene_loads(solid: Solid, material: Material) -> Loads:
     """The scene's :class:`Loads` on its cover (quadrature sums: a run builds them once)."""
     S = solid.structure
     gravity = elastic.gravity_force(S.model, material, solid.quadrature, S.n_patches)
@@ -79,7 +81,8 @@ def scene_loads(solid: Solid, material) -> Loads:
     return Loads(gravity, ground, points)
 
 
-def external_force(solid: Solid, material, t=0.0, loads: Loads | None = None):
+def external_force(solid: Solid, material: Material, t: ScalarLike = 0.0,
+                   loads: Loads | None = None) -> PatchField:
     """Gravity (less the supports' ground acceleration a_g(t)) plus the scene's point loads
     at time t [s] (ramped, ``load_ramp``), as generalised forces (n_patches, k);
     ``loads``: the scene's :func:`scene_loads` (None: built here)."""
@@ -93,8 +96,9 @@ def external_force(solid: Solid, material, t=0.0, loads: Loads | None = None):
     return f
 
 
-def carried_energy(solid: Solid, material, motion: dynamics.Motion, system=None, added=None,
-                   loads: Loads | None = None):
+def carried_energy(solid: Solid, material: Material, motion: dynamics.Motion,
+                   system: dynamics.System | None = None, added: ElementMatrices | None = None,
+                   loads: Loads | None = None) -> Scalar:
     """T + Pi_int - f_ext . u [J/m] under the scene's own loads (``loads``: its
     :func:`scene_loads`, None: built here), plus 1/2 v M_a v of the fluid mass a coupled
     step carries with the solid (``added`` its element matrices, or None)."""
@@ -105,7 +109,9 @@ def carried_energy(solid: Solid, material, motion: dynamics.Motion, system=None,
     return e
 
 
-def newmark_system(solid: Solid, material, dt, added=None, impedance=None):
+def newmark_system(solid: Solid, material: Material, dt: ScalarLike,
+                   added: ElementMatrices | None = None,
+                   impedance: ElementMatrices | None = None) -> dynamics.System | None:
     """The Newmark system matrix when it is the same every step (linear elasticity), so a
     run builds it once; None for St. Venant-Kirchhoff (rebuilt every Newton iteration).
     ``added``, ``impedance``: the element matrices of an added mass and damping (:func:`step`)."""
@@ -118,7 +124,8 @@ def newmark_system(solid: Solid, material, dt, added=None, impedance=None):
                            dense_max_dofs=S.options.dense_max_dofs, invert=solid.fracture is None)
 
 
-def init(solid: Solid, material, dt, added=None, impedance=None) -> Constants:
+def init(solid: Solid, material: Material, dt: ScalarLike, added: ElementMatrices | None = None,
+         impedance: ElementMatrices | None = None) -> Constants:
     """What a run builds once: its :class:`Constants` (a static scene: none; where cracks
     grow the state carries its own system)."""
     if solid.fracture is not None or solid.structure.scheme is None:
@@ -126,7 +133,9 @@ def init(solid: Solid, material, dt, added=None, impedance=None) -> Constants:
     return Constants(newmark_system(solid, material, dt, added, impedance), scene_loads(solid, material))
 
 
-def initial_state(solid: Solid, material, dt, extra_force=None, added=None) -> SolidState:
+def initial_state(solid: Solid, material: Material, dt: ScalarLike,
+                  extra_force: PatchField | None = None,
+                  added: ElementMatrices | None = None) -> SolidState:
     """Initial displacement and velocity; the acceleration from (M + M_a) a0 = f_ext -
     f_int(u0) - C v0, f_ext including ``extra_force`` (n_patches, k) (a coupled fluid's loads),
     M_a the element matrices ``added`` (the fluid's added mass, or None)."""
@@ -168,7 +177,7 @@ def _record(solid: Solid, material, motion, f_ext, lumped, info, system=None, cr
                   crack_record)
 
 
-def static(solid: Solid, material):
+def static(solid: Solid, material: Material) -> tuple[SolidState, Record]:
     """The static solution ``(state, record)``: f_int(u) = f_ext on the free DOFs."""
     S = solid.structure
     f_ext = external_force(solid, material)
@@ -179,8 +188,10 @@ def static(solid: Solid, material):
 
 
 @jax.named_scope("nmm")
-def step(solid: Solid, material, constants: Constants, state: SolidState, t, dt, extra_force=None, added=None,
-         impedance=None):
+def step(solid: Solid, material: Material, constants: Constants, state: SolidState, t: ScalarLike,
+         dt: ScalarLike, extra_force: PatchField | None = None,
+         added: ElementMatrices | None = None,
+         impedance: ElementMatrices | None = None) -> tuple[SolidState, Record]:
     """The solid at time t [s], a step dt [s] on (a static scene: its solve); returns
     ``(state, record)``. ``extra_force`` (n_patches, k): loads of this step on top of the
     scene's (a coupled fluid's, lagging a step: ``added`` and ``impedance`` the element

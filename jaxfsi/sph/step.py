@@ -13,7 +13,7 @@ from typing import NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Bool, Float, Int
+from jaxtyping import Array, ArrayLike, Bool, Float, Int, ScalarLike
 
 from ..errors import FLUID_FIELDS, Failure, Status, first
 from . import eos, fluid, neighbors, walls
@@ -144,7 +144,7 @@ def _rates(S: FluidStructure, params, volume_f, wall, active_f, nbr, x_f, v_f, r
     return nbr, out, Boundary(P.p[S.n_fluid:], out.reaction)
 
 
-def initial_state(part: Fluid, params, wall) -> tuple[FluidState, Boundary | None]:
+def initial_state(part: Fluid, params, wall: WallState | None) -> tuple[FluidState, Boundary | None]:
     """The fluid at t = 0 (density from the initial pressure, eq. 7), its neighbour list
     and its rates against ``wall``: ``(state, boundary)``."""
     S = part.structure
@@ -202,7 +202,8 @@ def _keep_out(S: FluidStructure, x, v, wall, nbr, crossing):
     return x, v, dv, row
 
 
-def step(part: Fluid, params, state: FluidState, status: Status, wall: WallState | None, dt, n):
+def step(part: Fluid, params, state: FluidState, status: Status, wall: WallState | None, dt: ScalarLike,
+         n: Int[ArrayLike, ""]) -> tuple[FluidState, Status, Boundary | None]:
     """One step of the fluid to step number ``n`` against the boundary rows ``wall``;
     returns ``(state, status, boundary)`` (boundary: :class:`Boundary`, None without walls)."""
     S, volume = part.structure, part.volume
@@ -232,7 +233,7 @@ def step(part: Fluid, params, state: FluidState, status: Status, wall: WallState
     return new, status, boundary
 
 
-def observe(part: Fluid, params, state: FluidState) -> dict:
+def observe(part: Fluid, params, state: FluidState) -> dict[str, Array]:
     """Each of the structure's observers at ``state``, by name."""
     S = part.structure
     p = eos.pressure(state.rho, params.rho0, params.c0)
