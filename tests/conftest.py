@@ -30,8 +30,9 @@ def _compiled_code_freed():
 def pytest_collection_modifyitems(items):
     """The longest modules first (measured: --durations=0); the suite's workers take
     modules in this order, so the longest runs start at once."""
-    first = ("test_nmm_solid", "test_coupled_scenes", "test_gradients", "test_crack_growth", "test_coupling",
-             "test_koyna", "test_validation", "test_stability")
+    first = ("test_gradients", "test_notebooks", "test_elastic_gate", "test_fracturing",
+             "test_contact_cohesion", "test_dam_break", "test_calibrate", "test_hydrostatic_tank",
+             "test_validation", "test_koyna_dam", "test_hanging_block", "test_stability")
 
     def key(item):
         module = item.module.__name__.rsplit(".", 1)[-1]

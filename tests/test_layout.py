@@ -95,7 +95,7 @@ def test_modules_and_functions_stay_short():
 
 def test_nothing_outside_the_package_imports_a_private_name():
     private = []
-    for path in [*ROOT.glob("tests/*.py"), *ROOT.glob("benchmarks/**/*.py")]:
+    for path in [*ROOT.glob("tests/**/*.py"), *ROOT.glob("benchmarks/**/*.py")]:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("jaxfsi"):
                 private += [f"{path.name}: {a.name}" for a in node.names if a.name.startswith("_")]

@@ -1,12 +1,14 @@
-"""Cohesive crack faces and the calibration of the tensile strength t0 through
-them: a plate with a bonded joint right across it (a cohesive crack with the material's
-t0 and a fracture energy G_f, linear softening), its base fixed, its top pulled by a
-traction that ramps up until the joint softens and the top piece flies off. The joint's
-mouth opening depends smoothly on t0 (d(opening)/d t0 by reverse mode through this run
-matched central differences to 2e-4 at a 1e-6 step, 5e-5 at 1e-7, measured once: the
-faces' branch switches, elastic to softening, are kinks; the t0 gradient checked in CI is
-the cracking run's, ``test_crack_growth.py``), and the calibration helper fits t0 to the
-opening record of a run at t0 = 1 MPa from a start at 0.8 MPa."""
+"""Cohesive crack faces (:mod:`jaxfsi.nmm.contact`) and the calibration of the tensile
+strength t0 through them: a plate with a bonded joint right across it (a cohesive crack
+with the material's t0 and a fracture energy G_f, linear softening), its base fixed, its
+top pulled by a traction that ramps up until the joint softens and the top piece flies
+off. The joint's mouth opening depends smoothly on t0 (d(opening)/d t0 by reverse mode
+through this run matched central differences to 2e-4 at a 1e-6 step, 5e-5 at 1e-7,
+measured once: the faces' branch switches, elastic to softening, are kinks; the t0
+gradient checked in CI is the cracking run's, ``test_fracturing.py``), and the calibration
+helper fits t0 to the opening record of a run at t0 = 1 MPa from a start at 0.8 MPa. (A
+module of its own beside ``test_contact.py``: its constants and fixture are not that
+module's.)"""
 
 import jax
 import numpy as np

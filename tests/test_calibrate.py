@@ -1,12 +1,12 @@
-"""Calibration by gradient descent: the cantilever's E recovered from its tip
-record from 0.5x and 2x the true value, through the command line's contract; the coupled
-plate's is in notebooks/calibrate_plate.ipynb (executed by test_notebooks.py)."""
-
-import json
+"""Calibration by gradient descent (:mod:`jaxfsi.calibrate`): the cantilever's E recovered
+from half the true value; an optax optimizer on the same compiled loss; forward mode's
+gradient the reverse one's; a run that blows up an infinite loss, not a huge finite one.
+The command line's contract is ``test_cli.py``'s; the coupled plate's calibration is in
+notebooks/calibrate_plate.ipynb (executed by test_notebooks.py)."""
 
 import pytest
 
-from jaxfsi import cases, cli
+from jaxfsi import cases
 
 
 def test_cantilever_modulus_recovered_from_half_the_true_value():
@@ -15,30 +15,6 @@ def test_cantilever_modulus_recovered_from_half_the_true_value():
     assert result["rel_error"] < 0.01
     assert 0 < result["iterations"] <= 30 and result["stopped_by"] in ("loss_tol", "step_tol")
     assert result["history"][-1]["loss"] < 1e-3 * result["history"][0]["loss"]
-
-
-def test_cli_calibrate_writes_the_contract_from_twice_the_true_value(tmp_path):
-    assert cli.main(["calibrate", "cantilever", "--out", str(tmp_path), "--start-factor", "2"]) == 0
-    result = json.loads((tmp_path / "calibration.json").read_text())
-    for key in ("case", "parameter", "true", "initial", "final", "rel_error", "iterations", "history"):
-        assert key in result
-    assert result["case"] == "cantilever" and result["parameter"] == "E"
-    assert result["initial"] == pytest.approx(2 * result["true"])
-    assert result["rel_error"] < 0.01
-    assert (tmp_path / "calibration.png").stat().st_size > 0
-
-
-def test_unknown_case_and_parameter_are_refused():
-    with pytest.raises(SystemExit, match="unknown case"):
-        cli.main(["calibrate", "nope", "--out", "/tmp/unused"])
-    with pytest.raises(SystemExit, match="start-factor"):
-        cli.main(["calibrate", "cantilever", "--start-factor", "-1"])
-    from jaxfsi import scenes
-    from jaxfsi.calibrate import calibrate
-
-    beam = scenes.cantilever(mesh_size=0.05)
-    with pytest.raises(ValueError, match="no 'c0'"):
-        calibrate(lambda p: 0.0, beam.params, "c0")
 
 
 def test_an_optax_optimizer_drives_the_same_compiled_loss():
@@ -94,21 +70,3 @@ def test_forward_mode_gradient_is_the_reverse_one():
     np.testing.assert_allclose(np.asarray(g_f), np.asarray(g_r), rtol=1e-9)
     with pytest.raises(ValueError, match="mode"):
         calibrate(loss, scene.params, "E", mode="sideways")
-
-
-def test_a_measured_record_is_matched_at_its_own_times():
-    """antoci-gate's loss compares the simulated record, interpolated in time, with the
-    measured points inside the fitted window only (no interpolated 'measurement')."""
-    from types import SimpleNamespace
-
-    import jax.numpy as jnp
-    import numpy as np
-
-    times, values = cases.antoci_record(0.045)
-    np.testing.assert_allclose(times, [0.043])
-    np.testing.assert_allclose(values, [[0.01318, 0.00092]])
-    record_times = np.linspace(0.01, 0.05, 5)
-    probes = jnp.stack([jnp.stack([record_times, 2 * record_times], 1)], axis=1)
-    records = SimpleNamespace(solid=SimpleNamespace(probes=probes))
-    at = cases.at_times(cases.solid_probe, record_times, times)
-    np.testing.assert_allclose(np.asarray(at(None, records)), [[0.043, 0.086]], rtol=1e-12)

@@ -1,7 +1,18 @@
-"""The Mohr-Coulomb criterion with a tension cut-off: principal stresses against
-an eigen-solver, the failure loads of uniaxial tension, uniaxial compression and pure
-shear against their closed forms, the crack directions, finite gradients at a hydrostatic
-state, and bad strengths refused."""
+"""A crack in the NMM solid (:mod:`jaxfsi.nmm.crack`). The Mohr-Coulomb criterion with a
+tension cut-off: principal stresses against an eigen-solver, the failure loads of
+uniaxial tension, uniaxial compression and pure shear against their closed forms, the
+crack directions, finite gradients at a hydrostatic state, and bad strengths refused; a
+growth step across one triangle, a crack's fixed capacity.
+
+Cracks growing quasi-statically: static solves on the topology in arrays under a fixed
+load, a growth call between them, until the crack stops or runs through; the critical load
+is the one at which the stress ahead of the notch reaches t0 (by linearity from one
+solve). A notched plate in uniaxial tension: nothing grows at 0.9 of it; at 1.1 the crack
+runs straight across, within one element of the notch's line, in tension, the solve and
+the growth step compiling once whatever the crack does. A notched beam in three-point
+bending: the crack runs from the notch toward the load point. A notch in compression grows
+in shear along the Mohr-Coulomb plane. (The same plate cracking in a dynamic run:
+``test_fracturing.py``.)"""
 
 import math
 
@@ -9,8 +20,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import MATERIAL, MODEL, RADIUS, H, critical_load, notch, notched_plate, solver, specimen
 
 from jaxfsi.nmm import crack, elastic
+from jaxfsi.nmm import scene as nmm_scene
 from jaxfsi.nmm.model import SolidModel
 
 
@@ -207,3 +220,113 @@ def test_a_tension_crack_inclined_to_a_uniaxial_load_turns_back_toward_normal_to
     for along in (-5e6, 0.0, 8e6):  # the T-stress
         assert float(crack.kink_angle(_stress(along, 2e6, 0.0), east)) == 0.0
     assert float(crack.kink_angle(_stress(1e6, -2e6, 0.5e6), east)) == 0.0  # closed
+
+
+def _load_until_it_stops(solve, grow, topo, free, cracks, scale, done, rising=False, events=60):
+    """Solve and grow under the load ``scale`` until ``done(tip)`` or the tip stops; with
+    ``rising`` (load control), a tip that stops gets the load at which it grows again (the
+    stress ahead reaching t0, by linearity) and runs on. Returns the topology, the cracks
+    and the largest load."""
+    top = scale
+    for _ in range(events):
+        u, ok = solve(topo, free, scale)
+        assert bool(ok)
+        grown, more, _, source, grew = grow(topo, cracks, u)
+        if not bool(grew[0]):
+            if not rising:
+                break
+            stress = crack.tip_stress(MODEL, MATERIAL, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+            s1 = float(crack.principal(stress)[0])
+            assert s1 > 0
+            scale = scale * 1.001 * float(MATERIAL.t0[0]) / s1
+            top = max(top, scale)
+            continue
+        topo, cracks, free = grown, more, free[source]
+        if done(np.asarray(cracks.tip[0])):
+            break
+    return topo, cracks, top
+
+
+def test_a_notched_plate_cracks_straight_across_above_its_critical_load_only():
+    spec, topo, cracks, free, solve, grow, critical = notched_plate()
+    # across but the last element (a one-element ligament is a hinge of the constant cover:
+    # no static answer after it; the dynamic run below cuts it and releases the pieces)
+    across = lambda tip: tip[0] >= 2.0 - H - 1e-9  # noqa: E731
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 0.9 * critical, across)
+    assert int(c.count) == int(cracks.count)
+    t, c, top = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * critical, across, rising=True)
+    assert top == 1.1 * critical  # it ran on under the load it started at
+    assert float(c.tip[0, 0]) >= 2.0 - H - 1e-9
+    grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
+    assert np.all(np.abs(grown[:, :, 1] - 0.5) <= H)  # within one element of the notch's line
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == crack.TENSION)
+    assert not bool(t.overflow) and not bool(t.unsupported)
+    assert solve._cache_size() == 1 and grow._cache_size() == 1
+
+
+def test_a_notched_beam_in_three_point_bending_cracks_toward_the_load_point():
+    """37 H long (the notch and the load at 18.5 H, between mesh lines), 1 m deep, on a pin
+    and a roller; the notch 2 H up from the bottom's middle."""
+    length, middle = 37 * H, 18.5 * H
+    spec = specimen(length, 1.0, [((0.0, 0.0), (0, 1)), ((length, 0.0), (1,))],
+                     lambda body: [(np.array([[middle, 1.0]]), np.array([[0.0, -1.0]]))])
+    topo, cracks, free = notch(spec, (middle, -0.05), (middle, 2 * H))
+    solve, grow = solver(spec)
+    critical = critical_load(solve, topo, free, cracks)
+    # load control: the crack stops where it enters the beam's compressed side, and runs on
+    # as the load rises (to 2.08 of the critical, measured)
+    t, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * critical,
+                                   lambda tip: tip[1] >= 1.0 - H - 1e-9, rising=True)
+    grown = np.asarray(c.segments)[int(cracks.count):int(c.count)]
+    assert float(c.tip[0, 1]) >= 0.5  # up past mid-depth, toward the load
+    assert np.all(np.abs(grown[:, :, 0] - middle) <= H)  # on the line to the load point
+    assert np.all(np.asarray(c.mode)[int(cracks.count):int(c.count)] == crack.TENSION)
+    assert not bool(t.overflow) and not bool(t.unsupported)
+
+
+def test_a_notch_in_compression_grows_in_shear_along_the_mohr_coulomb_plane():
+    """A 1 m x 2 m plate squeezed between its ends (t0 far off: Mohr-Coulomb governs, C = 1
+    MPa, phi = 50 deg), a notch into its left edge along the plane expected to fail, at
+    45 deg + phi / 2 = 70 deg from the least compressive direction (x). The critical load is
+    where the criterion's utilisation of the stress ahead reaches 1 (the stress scales with
+    the load; the capacity does not, so found by bisection): at 0.9 of it nothing grows; at
+    1.1 the crack grows in shear mode, each segment within 5 deg of the plane (measured
+    within 1.9 deg: the cover's resolution is the stress field's, a segment's direction is
+    the criterion's exactly). (The faces, closed by the compression, are not yet kept
+    apart by contact: only the first events are asked for.)"""
+    import math
+
+    phi = math.radians(50.0)
+    material = elastic.Material(E=1e9, nu=0.2, rho=1.0, t0=1e9, cohesion=1e6, phi=phi)
+
+    def squeeze(body):
+        def along(sign):
+            return lambda s: np.stack([0 * s, sign + 0 * s], axis=1)
+
+        ends = ((2.0, -1.0), (0.0, 1.0))
+        return [nmm_scene.edge_load(body, (0.0, y), (1.0, y), along(sign)) for y, sign in ends]
+
+    spec = specimen(1.0, 2.0, [((1.0, 0.0), (0, 1)), ((1.0, 2.0), (0,))], squeeze)
+    plane = 0.25 * math.pi + 0.5 * phi
+    d = np.array([math.cos(plane), math.sin(plane)])
+    topo, cracks, free = notch(spec, np.array([0.0, 0.6]) - 0.05 * d, np.array([0.0, 0.6]) + 2 * H * d)
+    solve, grow = solver(spec, material)
+    u, ok = solve(topo, free, 1.0)
+    stress = crack.tip_stress(MODEL, material, topo, u, cracks.tip[0], cracks.heading[0], RADIUS)
+
+    def utilisation(scale):
+        failure = crack.criterion(scale * stress, crack.strength(material), cracks.heading[0])
+        return float(failure.utilisation)
+
+    low, high = 1.0, 1e9
+    for _ in range(100):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if utilisation(middle) < 1 else (low, middle)
+    given = int(cracks.count)
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 0.9 * high, lambda tip: False, events=6)
+    assert int(c.count) == given
+    _, c, _ = _load_until_it_stops(solve, grow, topo, free, cracks, 1.1 * high, lambda tip: False, events=6)
+    grown = np.asarray(c.segments)[given:int(c.count)]
+    assert len(grown) == 6 and np.all(np.asarray(c.mode)[given:int(c.count)] == crack.SHEAR)
+    angles = np.degrees(np.arctan2(grown[:, 1, 1] - grown[:, 0, 1], grown[:, 1, 0] - grown[:, 0, 0]))
+    assert np.all(np.abs(angles - math.degrees(plane)) <= 5.0)

@@ -1,6 +1,8 @@
-"""A triangle cut in two inside the compiled step: each piece's quadrature
-integrates 1, x, y, x^2, xy, y^2 exactly (against the host's Green's-theorem moments of
-the clipped polygons), through vertices and edges as well as across."""
+"""The cover's topology as arrays (:mod:`jaxfsi.nmm.topology`): a triangle cut in two inside
+the compiled step, each piece's quadrature integrating 1, x, y, x^2, xy, y^2 exactly
+(against the host's Green's-theorem moments of the clipped polygons), through vertices and
+edges as well as across; the stars and the cuts made in the step give the host's cracked
+cover."""
 
 import jax
 import numpy as np
@@ -43,24 +45,6 @@ def test_a_line_missing_the_triangle_leaves_it_whole_on_one_side():
     pieces = topology.split_triangle(TRI, np.array([0.0, 3.0]), np.array([1.0, 3.0]))
     np.testing.assert_allclose(_moments_by_quadrature(pieces[0]), 0.0, atol=1e-14)
     np.testing.assert_allclose(_moments_by_quadrature(pieces[1]), geometry.moments(TRI), rtol=1e-12)
-
-
-def test_points_made_in_the_step_equal_the_hosts():
-    """The traced points of a piece (weight functions, gradients, offsets) equal the host's
-    :func:`elastic.points` at the same positions."""
-    from jaxfsi.nmm import cover, elastic
-
-    body = cover.build_cover(cover.structured_mesh((0.0, 0.0), (2.0, 1.0), 0.5),
-                             np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]))
-    e = 5
-    t = body.element_triangle[e]
-    corners = body.mesh.nodes[body.mesh.triangles[t]]
-    x = corners.mean(axis=0) + np.array([[0.01, -0.02], [-0.03, 0.01]])
-    host = elastic.points(body, x, np.full(2, e), np.array([0.1, 0.2]))
-    traced = jax.jit(elastic.points_in_triangle)(body.weights[t], corners, body.element_patches[e],
-                                                 body.element_material[e], e, x, np.array([0.1, 0.2]))
-    for a, b in zip(jax.tree.leaves(host), jax.tree.leaves(traced)):
-        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-14)
 
 
 def test_star_components_split_the_patches_a_crack_crosses_like_the_host_cover():

@@ -1,47 +1,16 @@
-"""Bad input is refused before any compute, naming the argument; the CLI contract."""
+"""The command line (``jaxfsi list``, ``jaxfsi run``, ``jaxfsi calibrate``): the summary's
+and the calibration's contracts and the figures it writes, a capacity too small reported
+with the value to use, and the unknown scene, option, case or value it refuses."""
 
 import json
 
-import numpy as np
 import pytest
-from helpers import small_tank
 
-import jaxfsi
 from jaxfsi import cli
 
 SUMMARY_KEYS = {"scene", "precision", "n_fluid", "n_virtual", "n_patches", "n_elements",
                 "n_steps", "dt_s", "t_end_s", "compile_s", "run_s", "particle_steps_per_s",
                 "finite", "metrics", "series"}
-
-
-@pytest.mark.parametrize("dx", [0.0, -0.01, float("nan")])
-def test_non_positive_spacing_is_refused(dx):
-    with pytest.raises(ValueError, match="dx must be a positive number"):
-        jaxfsi.scenes.hydrostatic_tank(dx=dx, walls="rigid")
-
-
-def test_fluid_outside_the_tank_is_refused():
-    with pytest.raises(ValueError, match="does not fit the tank"):
-        jaxfsi.scenes.dam_break(L=4.0)
-    with pytest.raises(ValueError, match="depth=0.6 exceeds the tank height"):
-        jaxfsi.scenes.hydrostatic_tank(depth=0.6, walls="rigid")
-    with pytest.raises(ValueError, match="outside the domain"):
-        jaxfsi.make_scene("x", dx=0.1, fluid=[jaxfsi.rectangle(0, 0, 2, 1)], lower=(0, 0),
-                          upper=(1, 1), v_ref=1.0, t_end=1.0)
-
-
-def test_fluid_overlapping_a_wall_is_refused():
-    wall = np.array([[0.5, 1.0], [0.5, 0.0]])  # a wall through the middle of the block
-    with pytest.raises(ValueError, match="fluid overlaps a wall"):
-        jaxfsi.make_scene("x", dx=0.05, fluid=[jaxfsi.rectangle(0, 0, 1, 1)], walls=[wall],
-                          lower=(-0.5, -0.5), upper=(1.5, 1.5), v_ref=1.0, t_end=1.0)
-
-
-def test_time_step_above_the_bound_is_refused_unless_forced():
-    bound = jaxfsi.scenes.hydrostatic_tank(walls="rigid").dt_bound
-    with pytest.raises(ValueError, match=r"dt=.* exceeds the stability bound .*force_dt=True"):
-        jaxfsi.scenes.hydrostatic_tank(walls="rigid", dt=1.5 * bound)
-    assert jaxfsi.scenes.hydrostatic_tank(walls="rigid", dt=1.5 * bound, force_dt=True).dt == 1.5 * bound
 
 
 def test_unknown_scene_and_option_are_refused(capsys):
@@ -85,16 +54,6 @@ def test_cli_lists_the_scenes(capsys):
     assert {"hydrostatic-plate", "dam-break-elastic", "elastic-gate"} <= set(listed.split())
 
 
-def test_a_blow_up_is_reported_with_the_step_and_the_quantity():
-    import equinox as eqx
-
-    scene = small_tank()
-    v = scene.fluid.v.at[3, 0].set(float("nan"))
-    scene = eqx.tree_at(lambda s: s.fluid.v, scene, v)
-    with pytest.raises(jaxfsi.SimulationError, match=r"non-finite position and velocity .* step 1 "):
-        jaxfsi.simulate(scene, n_steps=10, progress=False)
-
-
 def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, capsys):
     code = cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.01", "--out",
                      str(tmp_path), "--no-progress", "--set", "max_neighbors=4", "--set", "walls=rigid"])
@@ -105,14 +64,44 @@ def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, ca
     assert "rerun with max_neighbors >=" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("fraction", [0.0, -0.1, 1.5])
-def test_a_lost_fluid_fraction_outside_0_1_is_refused(fraction):
-    with pytest.raises(ValueError, match="max_excluded_fraction"):
-        jaxfsi.make_scene("x", dx=0.1, fluid=[jaxfsi.rectangle(0, 0, 1, 1)], lower=(-1, -1), upper=(2, 2),
-                          v_ref=1.0, t_end=0.1, sph=jaxfsi.SPHOptions(max_excluded_fraction=fraction))
+def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):
+    import json
+
+    from jaxfsi import cli
+
+    args = ["run", "cantilever", "--x64", "--dx", "0.05", "--out", str(tmp_path), "--no-progress"]
+    assert cli.main(args) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("scene", "precision", "n_fluid", "n_virtual", "n_patches", "n_elements", "n_steps", "dt_s",
+                "t_end_s", "compile_s", "run_s", "particle_steps_per_s", "finite", "metrics", "series"):
+        assert key in summary
+    for key in ("tip_deflection_m", "tip_deflection_ref_m", "tip_deflection_rel_error", "cg_iterations_max",
+                "cg_residual_max"):
+        assert key in summary["metrics"]
+    assert set(summary["series"]["tip"]) == {"t", "ux", "uy"}
+    assert summary["n_patches"] > 0 and summary["metrics"]["tip_deflection_rel_error"] < 0.01
+    assert (tmp_path / "deformed.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("w", [0.0, -0.5, 1.5])
-def test_a_load_relaxation_outside_0_1_is_refused(w):
-    with pytest.raises(ValueError, match="load_relaxation"):
-        jaxfsi.scenes.elastic_gate(dx=0.01, load_relaxation=w)
+def test_cli_calibrate_writes_the_contract_from_twice_the_true_value(tmp_path):
+    assert cli.main(["calibrate", "cantilever", "--out", str(tmp_path), "--start-factor", "2"]) == 0
+    result = json.loads((tmp_path / "calibration.json").read_text())
+    for key in ("case", "parameter", "true", "initial", "final", "rel_error", "iterations", "history"):
+        assert key in result
+    assert result["case"] == "cantilever" and result["parameter"] == "E"
+    assert result["initial"] == pytest.approx(2 * result["true"])
+    assert result["rel_error"] < 0.01
+    assert (tmp_path / "calibration.png").stat().st_size > 0
+
+
+def test_unknown_case_and_parameter_are_refused():
+    with pytest.raises(SystemExit, match="unknown case"):
+        cli.main(["calibrate", "nope", "--out", "/tmp/unused"])
+    with pytest.raises(SystemExit, match="start-factor"):
+        cli.main(["calibrate", "cantilever", "--start-factor", "-1"])
+    from jaxfsi import scenes
+    from jaxfsi.calibrate import calibrate
+
+    beam = scenes.cantilever(mesh_size=0.05)
+    with pytest.raises(ValueError, match="no 'c0'"):
+        calibrate(lambda p: 0.0, beam.params, "c0")
