@@ -28,11 +28,12 @@ def _compiled_code_freed():
 
 
 def pytest_collection_modifyitems(items):
-    """The longest modules first (measured: --durations=0); the suite's workers take
+    """The longest modules first (measured on a cold cache: --durations); the suite's workers take
     modules in this order, so the longest runs start at once."""
-    first = ("test_gradients", "test_notebooks", "test_elastic_gate", "test_fracturing",
-             "test_contact_cohesion", "test_dam_break", "test_calibrate", "test_hydrostatic_tank",
-             "test_validation", "test_koyna_dam", "test_hanging_block", "test_stability")
+    first = ("test_gradients", "test_koyna_dam", "test_fracturing", "test_notebooks", "test_stability",
+             "test_dam_break", "test_exchange", "test_golden", "test_contact_cohesion", "test_validation",
+             "test_csm3_beam", "test_benchmarks", "test_hydrostatic_tank", "test_calibrate",
+             "test_elastic_gate", "test_contact", "test_docs", "test_hanging_block")
 
     def key(item):
         module = item.module.__name__.rsplit(".", 1)[-1]

@@ -51,8 +51,7 @@ def test_tolerances_are_few_and_tight():
     assert len(golden.TOLERANCES) <= 3 and max(golden.TOLERANCES.values(), default=0.0) <= 1e-9
 
 
-@pytest.mark.parametrize("case", sorted(golden.CASES))
-def test_golden_run(case):
+def _reproduced(case: str):
     got = json.loads(json.dumps(golden.strict(golden.run(case))))
     want = RECORDED[case]
     assert got["n_steps"] == want["n_steps"]
@@ -60,3 +59,49 @@ def test_golden_run(case):
     wrong = {part: _mismatches(case, part, got[part], want[part]) for part in parts}
     wrong = {part: w for part, w in wrong.items() if w}
     assert not wrong, f"{case}: {wrong}"
+
+
+#: the cases by what the scene couples, a class each (the suite's workers take a class at a
+#: time: pytest-xdist's loadscope), so that the four groups run side by side
+UNCOUPLED = ("tank-rigid-dummy", "tank-rigid-virtual", "dam-break", "dam-break-virtual-wendland",
+             "cantilever-static", "cantilever-dynamic", "cantilever-order0", "oscillating-plate", "csm3-beam")
+WALLS_AND_PLATES = ("tank-nmm", "dam-break-elastic", "hydrostatic-plate", "hydrostatic-plate-impedance")
+GATES_AND_CRACKS = ("elastic-gate", "elastic-gate-relaxed", "hanging-block")
+KOYNA = ("koyna-hydrostatic", "koyna-sph")
+
+
+def test_every_case_is_in_one_group():
+    groups = UNCOUPLED + WALLS_AND_PLATES + GATES_AND_CRACKS + KOYNA
+    assert sorted(groups) == sorted(golden.CASES)
+
+
+class TestUncoupled:
+    """A fluid alone, a solid alone."""
+
+    @pytest.mark.parametrize("case", UNCOUPLED)
+    def test_golden_run(self, case):
+        _reproduced(case)
+
+
+class TestWallsAndPlates:
+    """A fluid in elastic walls or on an elastic plate."""
+
+    @pytest.mark.parametrize("case", WALLS_AND_PLATES)
+    def test_golden_run(self, case):
+        _reproduced(case)
+
+
+class TestGatesAndCracks:
+    """A fluid through an elastic gate; a block cut free by a crack in water."""
+
+    @pytest.mark.parametrize("case", GATES_AND_CRACKS)
+    def test_golden_run(self, case):
+        _reproduced(case)
+
+
+class TestKoyna:
+    """The Koyna dam cracking, under a hydrostatic load and beside an SPH reservoir."""
+
+    @pytest.mark.parametrize("case", KOYNA)
+    def test_golden_run(self, case):
+        _reproduced(case)
