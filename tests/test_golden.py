@@ -75,33 +75,16 @@ def test_every_case_is_in_one_group():
     assert sorted(groups) == sorted(golden.CASES)
 
 
-class TestUncoupled:
-    """A fluid alone, a solid alone."""
-
-    @pytest.mark.parametrize("case", UNCOUPLED)
+def _group(cases: tuple[str, ...], what: str):
+    """A class of the golden runs of ``cases``."""
+    @pytest.mark.parametrize("case", cases)
     def test_golden_run(self, case):
         _reproduced(case)
 
-
-class TestWallsAndPlates:
-    """A fluid in elastic walls or on an elastic plate."""
-
-    @pytest.mark.parametrize("case", WALLS_AND_PLATES)
-    def test_golden_run(self, case):
-        _reproduced(case)
+    return type("Group", (), {"__doc__": what, "test_golden_run": test_golden_run})
 
 
-class TestGatesAndCracks:
-    """A fluid through an elastic gate; a block cut free by a crack in water."""
-
-    @pytest.mark.parametrize("case", GATES_AND_CRACKS)
-    def test_golden_run(self, case):
-        _reproduced(case)
-
-
-class TestKoyna:
-    """The Koyna dam cracking, under a hydrostatic load and beside an SPH reservoir."""
-
-    @pytest.mark.parametrize("case", KOYNA)
-    def test_golden_run(self, case):
-        _reproduced(case)
+TestUncoupled = _group(UNCOUPLED, "A fluid alone, a solid alone.")
+TestWallsAndPlates = _group(WALLS_AND_PLATES, "A fluid in elastic walls or on an elastic plate.")
+TestGatesAndCracks = _group(GATES_AND_CRACKS, "A fluid through an elastic gate; a block cut free by a crack.")
+TestKoyna = _group(KOYNA, "The Koyna dam cracking, under a hydrostatic load and beside an SPH reservoir.")
