@@ -10,7 +10,8 @@ The quantities, each through the public API both revisions share (``jaxfsi.simul
   float32;
 - the solid step: the dynamic cantilever, linear covers, H/8, float64;
 - the gradient's cost over the forward run's (jax.grad of a mean-square record through
-  ``rollout``, float64): a fluid column, the cantilever, the hydrostatic plate.
+  ``rollout``, float64), and both times, so that a faster forward run is not read as a
+  dearer gradient: a fluid column, the cantilever, the hydrostatic plate.
 
     python benchmarks/trunk_cost.py --base c8fefe6          # 3 repeats (--repeats N)
     python benchmarks/trunk_cost.py --base c8fefe6 --quick  # 1 repeat, fewer steps
@@ -47,7 +48,8 @@ def _run_s(scene, n_steps):
     return jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary["run_s"] / n_steps
 
 
-def _gradient_ratio(scene, name, n_steps, repeats=3):
+def _gradient_cost(scene, name, n_steps, repeats=3):
+    """``(gradient s, forward s)``: the best of ``repeats`` calls of each, compiled."""
     import jax
     import jax.numpy as jnp
 
@@ -69,7 +71,7 @@ def _gradient_ratio(scene, name, n_steps, repeats=3):
             times.append(time.perf_counter() - t0)
         return min(times)
 
-    return best(grad) / best(forward)
+    return best(grad), best(forward)
 
 
 def worker(precision, quick):
@@ -94,10 +96,13 @@ def worker(precision, quick):
         small = jaxfsi.scenes.cantilever(mesh_size=0.05, dynamic=True, from_rest=True, periods=20,
                                          steps_per_period=50)
         m = 50 if quick else 200
-        rows = {"solid step, dynamic cantilever H/8 linear covers float64 [ms]": 1e3 * _run_s(beam, n // 2),
-                "gradient / forward, dam break H/10 float64": _gradient_ratio(column, "p1", m),
-                "gradient / forward, cantilever float64": _gradient_ratio(small, "solid_probes", m),
-                "gradient / forward, hydrostatic plate float64": _gradient_ratio(plate, "solid_probes", m)}
+        rows = {"solid step, dynamic cantilever H/8 linear covers float64 [ms]": 1e3 * _run_s(beam, n // 2)}
+        for label, scene, record in (("dam break H/10", column, "p1"), ("cantilever", small, "solid_probes"),
+                                     ("hydrostatic plate", plate, "solid_probes")):
+            gradient, forward = _gradient_cost(scene, record, m)
+            rows[f"gradient / forward, {label} float64"] = gradient / forward
+            rows[f"forward run, {label} float64 [ms]"] = 1e3 * forward
+            rows[f"gradient, {label} float64 [ms]"] = 1e3 * gradient
     for quantity, value in rows.items():
         print(json.dumps({"quantity": quantity, "value": value}), flush=True)
 
