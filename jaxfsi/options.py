@@ -8,15 +8,10 @@ import dataclasses
 import math
 
 from .coupling.virtual import LOAD_MODELS, AbstractLoadModel, PressureLoads
-from .named import chosen
+from .named import chosen, positive
 from .sph.integrators import INTEGRATORS, AbstractIntegrator, Leapfrog
 from .sph.kernels import KERNELS, AbstractKernel, WendlandC2
 from .sph.walls import WALL_MODELS, AbstractWallModel, VirtualParticles
-
-
-def _positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,7 +41,7 @@ class SPHOptions:
                                    ("integrator", AbstractIntegrator, INTEGRATORS),
                                    ("wall_model", AbstractWallModel, WALL_MODELS)):
             object.__setattr__(self, label, chosen(label, getattr(self, label), base, names))
-        _positive("h_factor", self.h_factor)
+        positive("h_factor", self.h_factor)
         if not isinstance(self.shepard_every, int) or self.shepard_every < 0:
             raise ValueError(f"shepard_every must be a non-negative integer, got {self.shepard_every!r}")
         if not 0 < self.max_excluded_fraction <= 1:

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling, geometry
+from .named import positive
 from .nmm import scene as nmm_scene
 from .nmm.cover import Cover
 from .nmm.elastic import Material
@@ -177,14 +178,10 @@ def make_scene(
     )
 
 
-def _positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-
 
 def _check_numbers(*, dx, t_end, v_ref):
-    _positive("dx", dx)
-    _positive("t_end", t_end)
+    positive("dx", dx)
+    positive("t_end", t_end)
     if v_ref < 0:
         raise ValueError(f"v_ref must be non-negative, got {v_ref}")
 
@@ -313,7 +310,7 @@ def _time_step(params, h, v_ref, artificial_viscosity, dt, force_dt):
                              alpha=float(params.alpha) if artificial_viscosity else 0.0)
     if dt is None:
         return bound, bound
-    _positive("dt", dt)
+    positive("dt", dt)
     if dt > bound * (1 + 1e-9) and not force_dt:
         raise ValueError(f"dt={dt:.4g} s exceeds the stability bound {bound:.4g} s (the {which} "
                          "limit); lower it or pass force_dt=True")
