@@ -41,11 +41,13 @@ def _record(records, name):
     return records.observers[name]
 
 
-def _run_s(scene, n_steps):
+def _run_s(scene, n_steps, repeats=3):
+    """Seconds a step: the best of ``repeats`` compiled runs of ``n_steps``."""
     import jaxfsi
 
     jaxfsi.simulate(scene, n_steps=n_steps, progress=False)  # compiled and warm
-    return jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary["run_s"] / n_steps
+    return min(jaxfsi.simulate(scene, n_steps=n_steps, progress=False).summary["run_s"]
+               for _ in range(repeats)) / n_steps
 
 
 def _gradient_cost(scene, name, n_steps, repeats=3):

@@ -89,8 +89,7 @@ def compiled(scene: Scene, params, n: int) -> Chunk:
     constants built once (:func:`jaxfsi.step.init`)."""
     params = params_mod.checked(scene.params, params)
     parts = scene.parts
-    constants = jax.jit(step_mod.init)(scene, params)  # compiled once, not op by op
-    state = jax.jit(step_mod.initial_state)(scene, params, constants)
+    constants, state = jax.jit(step_mod.start)(scene, params)  # compiled once, not op by op
     executable, compile_s = compiled_chunk(parts, n, params, constants, state)
     return Chunk(lambda s: executable(parts, params, constants, s), compile_s, state)
 

@@ -3,7 +3,7 @@ advances every part a scene has (paper section 4's staggered coupling where it h
 
 :func:`init` builds what depends on the parameters and stays fixed through a run (the
 solid's Newmark system, the interface's added mass and impedance), :func:`initial_state`
-the state at t = 0, :func:`step` one step. A part the scene lacks is not traced (Python
+the state at t = 0 (:func:`start` both), :func:`step` one step. A part the scene lacks is not traced (Python
 branching on the static structure).
 """
 
@@ -90,6 +90,12 @@ def initial_state(scene: Scene, params: Params | Material, constants: Constants 
             solid = nmm_step.initial_state(scene.solid, params, dt)
     t = jnp.zeros((), dt.dtype)
     return State(fluid, wall, solid, coupled, sph_step.initial_status(fluid), jnp.int32(0), t)
+
+
+def start(scene: Scene, params: Params | Material) -> tuple[Constants, State]:
+    """The run's :func:`init` and :func:`initial_state` together (one program to compile)."""
+    constants = init(scene, params)
+    return constants, initial_state(scene, params, constants)
 
 
 def _coupled_solid(parts: Parts, params, constants: Constants, state: State, t):
