@@ -4,14 +4,14 @@ that may or may not follow its edges, and the period of a recorded oscillation."
 
 import numpy as np
 
-from .. import reference
+from .. import named, reference
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
 from ..options import SPHOptions
 from ..scene import make_solid_scene, rectangle
-from ..sph.kernels import KERNELS
+from ..sph.kernels import KERNELS, AbstractKernel
 
 #: Concrete (normal-weight, C30/37 class of EN 1992-1-1: E_cm = 33 GPa, nu = 0.2,
 #: 2400 kg/m^3): the tank walls' default material.
@@ -23,13 +23,13 @@ CONCRETE = {"E": 3.3e10, "nu": 0.2, "rho": 2400.0}
 H_FACTORS = {"gaussian": 1.0, "wendland": 1.3, "cubic": 1.3}
 
 
-def sph_options(kernel: str, **options) -> SPHOptions:
+def sph_options(kernel: "str | AbstractKernel", **options) -> SPHOptions:
     """The scene's :class:`~jaxfsi.options.SPHOptions`: the kernel of a name of
-    :data:`~jaxfsi.sph.kernels.KERNELS` at its h/dx (:data:`H_FACTORS`), and the other
+    :data:`~jaxfsi.sph.kernels.KERNELS` (or the kernel itself) at its h/dx (:data:`H_FACTORS`), and the other
     ``options``."""
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {kernel!r}")
-    return SPHOptions(kernel=KERNELS[kernel], h_factor=H_FACTORS[kernel], **options)
+    choice = named.chosen("kernel", kernel, AbstractKernel, KERNELS)
+    name = next(key for key, value in KERNELS.items() if type(value) is type(choice))
+    return SPHOptions(kernel=choice, h_factor=H_FACTORS[name], **options)
 
 
 def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma, probes):
