@@ -86,7 +86,7 @@ class Chunk(NamedTuple):
 
 def compiled(scene: Scene, params, n: int) -> Chunk:
     """The scene's :class:`Chunk` of ``n`` steps under ``params`` (checked), its run's
-    constants built once (:func:`jaxfsi.step.init`)."""
+    constants and initial state built once (:func:`jaxfsi.step.start`)."""
     params = params_mod.checked(scene.params, params)
     parts = scene.parts
     constants, state = jax.jit(step_mod.start)(scene, params)  # compiled once, not op by op

@@ -178,7 +178,6 @@ def make_scene(
     )
 
 
-
 def _check_numbers(*, dx, t_end, v_ref):
     positive("dx", dx)
     positive("t_end", t_end)

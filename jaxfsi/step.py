@@ -3,8 +3,8 @@ advances every part a scene has (paper section 4's staggered coupling where it h
 
 :func:`init` builds what depends on the parameters and stays fixed through a run (the
 solid's Newmark system, the interface's added mass and impedance), :func:`initial_state`
-the state at t = 0 (:func:`start` both), :func:`step` one step. A part the scene lacks is not traced (Python
-branching on the static structure).
+the state at t = 0 (:func:`start` both), :func:`step` one step. A part the scene lacks
+is not traced (Python branching on the static structure).
 """
 
 from typing import NamedTuple
