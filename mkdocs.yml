@@ -62,9 +62,11 @@ nav:
   - Fracture: fracture.md
   - Performance: performance.md
   - Command line: cli.md
+  - What a run leaves behind: outputs.md
   - API reference:
       - api/index.md
       - Running: api/driver.md
+      - Outputs: api/outputs.md
       - Building scenes: api/scene.md
       - Fluid (SPH): api/sph.md
       - Solid (NMM): api/nmm.md

@@ -22,7 +22,7 @@ def _runner(scene, n_steps):
 
     from jaxfsi import driver
 
-    run, compile_s, state0 = driver.compiled(scene, scene.params, n_steps)
+    run, compile_s, state0, _ = driver.compiled(scene, scene.params, n_steps)
 
     def timed():
         jax.block_until_ready(state0)

@@ -62,7 +62,7 @@ LADDERS = {
         (("P1 rise t*", "p1_rise_tstar", "p1_rise_tstar_rel_error", "p1_rise_tstar_ref"),
          ("P1 plateau t* 3-5", "p1_mean_3_5_pstar", "p1_mean_3_5_pstar_rel_error", "p1_mean_3_5_pstar_ref"),
          ("front vs Martin & Moyce", None, "front_martin_moyce_rel_error", None)),
-        "Buchner (2002) P1 at 0.16 m; Martin & Moyce (1952) front (their column is 2x as high "
+        "Buchner (2002) P1 at 0.2 H; Martin & Moyce (1952) front (their column is 2x as high "
         "as wide, the paper's half as high: an aspect-ratio caveat)"),
     "cantilever": Ladder(
         "mesh_size", (0.05, 0.025, 0.0125, 0.00625), (0.05, 0.025, 0.0125),
@@ -292,8 +292,6 @@ def summarise(rows):
 
 #: Why an error does not fall with resolution, where it does not (read by the table).
 WHY_NOT = {
-    ("dam-break", "P1 plateau t* 3-5"): "limited by the sensor height: SPH peers read the same 0.34-0.39 "
-    "at 0.16 m at every resolution; at 0.2 H the error is 5 % (docs/validation.md, dam break)",
     ("dam-break", "front vs Martin & Moyce"): "their column is twice as high as wide, the paper's half "
     "as high: the front's early acceleration differs by the shape, not the resolution",
     ("hydrostatic-plate", "deflection vs thin plate"): "converges to the 2D elastic plate's answer, "

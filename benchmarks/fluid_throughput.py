@@ -34,7 +34,7 @@ def measure(precision, cases, n_steps, repeats):
     for per_h, skin in cases:
         scene = jaxfsi.scenes.dam_break(dx=0.6 / per_h, skin=skin)
         chunk = n_steps // 5
-        run, compile_s, state0 = driver.compiled(scene, scene.params, chunk)
+        run, compile_s, state0, _ = driver.compiled(scene, scene.params, chunk)
         best = None
         for _ in range(repeats):
             state = state0

@@ -7,6 +7,8 @@ from .driver import rollout as rollout
 from .driver import simulate as simulate
 from .errors import CapacityError as CapacityError
 from .errors import SimulationError as SimulationError
+from .errors import Stopped as Stopped
+from .io import load as load
 from .nmm.elastic import Material as Material
 from .nmm.model import SolidModel as SolidModel
 from .options import InterfaceOptions as InterfaceOptions

@@ -4,8 +4,9 @@ frames, summary). It knows no physics: the parts' steppers are composed in
 :mod:`jaxfsi.step`.
 """
 
+import dataclasses
+import functools
 import math
-import sys
 import time
 from collections.abc import Callable
 from typing import NamedTuple
@@ -13,12 +14,14 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from . import compiles, errors
+from . import compiles, errors, stops
 from . import params as params_mod
 from . import step as step_mod
 from . import summary as summary_mod
+from .io import folder
 from .nmm.elastic import Material
 from .params import Params
+from .progress import Progress
 from .scan import checkpointed_scan
 from .scene import Parts, Scene
 from .sph import neighbors
@@ -77,11 +80,13 @@ def compiled_chunk(parts: Parts, n: int, params, constants, state):
 
 class Chunk(NamedTuple):
     """A scene's compiled chunk of steps: ``run(state) -> (state, records)``, the seconds
-    its compilation took (0: it was compiled before) and the state at t = 0."""
+    its compilation took (0: it was compiled before), the state at t = 0 and the run's
+    constants (:func:`jaxfsi.step.init`)."""
 
     run: Callable
     compile_s: float
     state: step_mod.State
+    constants: step_mod.Constants
 
 
 def compiled(scene: Scene, params, n: int) -> Chunk:
@@ -91,7 +96,7 @@ def compiled(scene: Scene, params, n: int) -> Chunk:
     parts = scene.parts
     constants, state = jax.jit(step_mod.start)(scene, params)  # compiled once, not op by op
     executable, compile_s = compiled_chunk(parts, n, params, constants, state)
-    return Chunk(lambda s: executable(parts, params, constants, s), compile_s, state)
+    return Chunk(lambda s: executable(parts, params, constants, s), compile_s, state, constants)
 
 
 def check(scene: Scene, state: step_mod.State) -> None:
@@ -119,60 +124,143 @@ def check(scene: Scene, state: step_mod.State) -> None:
         raise errors.CapacityError(f"scene {scene.name!r} at step {step}: {err}") from None
 
 
-def steps(scene: Scene, t_end: float | None = None, n_steps: int | None = None) -> tuple[int, int]:
-    """``(n_steps, chunk)``: the steps to ``t_end`` [s] (default the scene's) or ``n_steps``,
-    rounded up to whole chunks of ``save_every`` steps; a static solid: its one solve."""
+def steps(scene: Scene, t_end: float | None = None, n_steps: int | None = None) -> tuple[Scene, int, int]:
+    """``(scene, n_steps, chunk)``: the steps to ``t_end`` [s] (default the scene's) or
+    ``n_steps``, in chunks of ``save_every`` steps (the last one shorter where they do not
+    divide). Run to a ``t_end`` that is not a whole number of steps, the scene comes back
+    with its dt lowered (by less than dt / n_steps, so still inside its stability bound)
+    to reach ``t_end`` exactly. A static solid: its one solve."""
     if scene.fluid is None and scene.solid.structure.scheme is None:
-        return 1, 1
+        return scene, 1, 1
     if n_steps is None:
         t_end = scene.t_end if t_end is None else t_end
         if not t_end > 0:
             raise ValueError(f"t_end must be positive, got {t_end}")
         n_steps = int(math.ceil(t_end / scene.dt - 1e-9))
+        if abs(n_steps * scene.dt - t_end) > 1e-12 * t_end:
+            scene = dataclasses.replace(scene, dt=t_end / n_steps)
     elif n_steps < 1:
         raise ValueError(f"n_steps must be positive, got {n_steps}")
-    chunk = min(scene.save_every, n_steps)
-    return int(math.ceil(n_steps / chunk)) * chunk, chunk
+    return scene, n_steps, min(scene.save_every, n_steps)
 
 
-def _progress(done, total, t, rate):
-    bar = "#" * int(30 * done / total)
-    sys.stderr.write(f"\r[{bar:<30}] {100 * done / total:5.1f}%  step {done}/{total}  "
-                     f"t = {t:.4f} s  {rate:.3g} particle-steps/s")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+def chunks(n_steps: int, chunk: int) -> list[int]:
+    """The step counts of a run's chunks: whole chunks, then the remainder."""
+    return [chunk] * (n_steps // chunk) + ([n_steps % chunk] if n_steps % chunk else [])
 
 
 def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = None,
-             params: Params | Material | None = None, progress: bool | None = None) -> Result:
-    """Run ``scene`` to ``t_end`` [s] (default the scene's) or for ``n_steps`` steps.
+             params: Params | Material | None = None, progress: bool | None = None,
+             out=None, command: list[str] | None = None) -> Result:
+    """Run ``scene`` to ``t_end`` [s] (default the scene's; reached exactly, see
+    :func:`steps`) or for ``n_steps`` steps.
 
-    Compiles one chunk of ``scene.save_every`` steps once and calls it until done
-    (rounding the step count up to whole chunks), checking after every chunk for blow-up
-    (:class:`~jaxfsi.errors.SimulationError`) and capacity overflow
-    (:class:`~jaxfsi.errors.CapacityError`). Exclusions above 1 % of the fluid and a CG
-    solve that missed its tolerance give warnings.
+    Compiles one chunk of ``scene.save_every`` steps once (and a shorter last one where
+    they do not divide the run) and calls it until done, checking after every chunk for
+    blow-up (:class:`~jaxfsi.errors.SimulationError`) and capacity overflow
+    (:class:`~jaxfsi.errors.CapacityError`); SIGINT and SIGTERM stop it at the end of
+    the chunk in flight (:class:`~jaxfsi.errors.Stopped`). Each of these carries
+    ``result``, the run to its last good chunk, its summary's ``"stopped"`` naming the
+    cause, step and time. ``out``: a folder the run is written to as it goes
+    (:mod:`jaxfsi.io.folder`); ``command``: the command line the summary records (None:
+    ``sys.argv``); ``progress``: shown on stderr (:class:`~jaxfsi.progress.Progress`:
+    None a bar on a terminal only, True log lines too, False nothing). Exclusions above 1 %
+    of the fluid and a CG solve that missed its tolerance give warnings.
     """
     params = params_mod.checked(scene.params, params)
-    n_steps, chunk = steps(scene, t_end, n_steps)
-    progress = sys.stderr.isatty() if progress is None else progress
-    run, compile_s, state = compiled(scene, params, chunk)
+    asked = None if n_steps is not None else scene.t_end if t_end is None else t_end
+    scene, n_steps, chunk = steps(scene, t_end, n_steps)
+    run, compile_s, state, constants = compiled(scene, params, chunk)
+    runs = {chunk: run}
+    if n_steps % chunk:  # the shorter last chunk
+        executable, tail_s = compiled_chunk(scene.parts, n_steps % chunk, params, constants, state)
+        runs[n_steps % chunk] = functools.partial(executable, scene.parts, params, constants)
+        compile_s += tail_s
+    writer = None if out is None else folder.Writer(out, scene, params)
     frames = Frames(scene)
-    frames.take(params, state)
-    records = []
+    records, failure, failed = [], None, None
+
+    def keep(state, rec=None):
+        frames.take(params, state)
+        if writer is not None:
+            writer.frame(state)
+        if rec is not None:
+            records.append(rec)
+            if writer is not None:
+                writer.records(summary_mod.records_by_name(scene, rec))
+
+    keep(state)
+    shown = Progress(n_steps, scene.n_fluid, progress)
     t0 = time.perf_counter()
-    with compiles.counting() as recompiles:
-        for k in range(n_steps // chunk):
-            state, rec = run(state)
-            check(scene, state)
-            records.append(jax.device_get(rec))
-            frames.take(params, state)
-            if progress:
-                el = time.perf_counter() - t0
-                _progress((k + 1) * chunk, n_steps, float(state.t), scene.n_fluid * (k + 1) * chunk / el)
+    done = 0
+    with compiles.counting() as recompiles, stops.trapped() as caught:
+        for n in chunks(n_steps, chunk):
+            new, rec = runs[n](state)
+            try:
+                check(scene, new)
+            except (errors.SimulationError, errors.CapacityError) as err:
+                failure, failed = err, new
+                break
+            state = new
+            keep(state, jax.device_get(rec))
+            done += n
+            shown.update(done, float(state.t))
+            if caught.signal is not None:
+                message = f"stopped by {caught.signal} at step {done} (t = {float(state.t):.6g} s)"
+                failure = errors.Stopped(message, caught.signal)
+                break
     run_s = time.perf_counter() - t0
-    record = jax.tree.map(lambda *r: np.concatenate(r), *records)
-    summary, by_name = summary_mod.summary(scene, state, record, frames, n_steps=n_steps, compile_s=compile_s,
-                                           run_s=run_s, recompiles=recompiles[0])
-    return Result(summary, state, frames.fluid, by_name, frames.solid, frames.crack)
+    shown.close()
+    summary, by_name, failure = _summary(scene, state, records, frames, failure, failed, n_steps=done,
+                                         compile_s=compile_s, run_s=run_s, recompiles=recompiles[0],
+                                         t_end=asked, command=command)
+    if writer is not None:
+        writer.summary(summary)
+    result = Result(summary, state, frames.fluid, by_name, frames.solid, frames.crack)
+    if failure is not None:
+        failure.result = result
+        raise failure
+    return result
+
+
+def _stopped(scene: Scene, failure, state, failed) -> dict:
+    """``summary.json``'s ``"stopped"``: the cause ("guard", "capacity", "SIGINT",
+    "SIGTERM"), the step and time it stopped at (a guard's: the first step it saw fail;
+    ``failed``: the state it failed in) and the message."""
+    if isinstance(failure, errors.Stopped):
+        cause = failure.signal
+    else:
+        cause = "capacity" if isinstance(failure, errors.CapacityError) else "guard"
+    step, t = int(state.step), float(state.t)
+    if cause == "guard":
+        step = int(failed.status.nonfinite_step)
+    elif failed is not None and int(failed.status.overflow_step) >= 0:
+        step = int(failed.status.overflow_step)
+    if step != int(state.step):
+        t = step * scene.dt
+    return {"cause": cause, "step": step, "t_s": t, "message": str(failure)}
+
+
+def _summary(scene, state, records, frames, failure, failed, **run):
+    """``(summary, records by name, failure)`` of a run that ended or stopped (a
+    ``"stopped"`` entry then): with no chunk done, the summary of its sizes; a crack
+    capacity found too small here is the run's failure; a stopped run's metrics that
+    cannot be computed are left out, said why under ``"unavailable"``."""
+    summary, by_name = None, {}
+    if records:
+        record = jax.tree.map(lambda *r: np.concatenate(r), *records)
+        try:
+            summary, by_name = summary_mod.summary(scene, state, record, frames, **run)
+        except errors.CapacityError as err:
+            failure = failure or err
+        except Exception as err:  # a stopped run's metrics: the summary must still be written
+            if failure is None:
+                raise
+            summary = summary_mod.sizes(scene, state, **run)
+            summary["unavailable"] = {"metrics": f"not computed for the stopped run ({err!r})"}
+    if summary is None:
+        summary = summary_mod.sizes(scene, state, **run)
+    if failure is not None:
+        summary["stopped"] = _stopped(scene, failure, state, failed)
+        summary["finite"] = failed is None or not errors.nonfinite(int(failed.status.nonfinite))
+    return summary, by_name, failure

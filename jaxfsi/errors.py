@@ -6,7 +6,8 @@ member a cause, each carrying its message) and records the first step that set o
 driver reads the word once per compiled chunk and raises :class:`SimulationError` with
 the messages of the bits set (:func:`describe`). A fixed capacity found too small (the
 neighbour search's, a crack's, the spare patches') raises :class:`CapacityError`,
-naming the capacity and the value to use.
+naming the capacity and the value to use; a signal, :class:`Stopped`. Raised by
+:func:`jaxfsi.simulate`, each carries ``result``: the run up to its last good chunk.
 """
 
 import enum
@@ -25,6 +26,18 @@ class SimulationError(RuntimeError):
 
 class CapacityError(RuntimeError):
     """A fixed capacity was exceeded during a run (the neighbour search's, a crack's)."""
+
+
+class NeedsFloat64(ValueError):
+    """A scene that cannot be built or run in float32 (``jaxfsi run`` then turns float64 on)."""
+
+
+class Stopped(RuntimeError):
+    """A run stopped by a signal (Ctrl-C's SIGINT, SIGTERM) at the end of a chunk."""
+
+    def __init__(self, message: str, signal: str):
+        super().__init__(message)
+        self.signal = signal
 
 
 class Failure(enum.Enum):
@@ -48,6 +61,11 @@ class Failure(enum.Enum):
 
 #: the fluid's non-finite fields, in the order of their bits
 FLUID_FIELDS = (Failure.FLUID_POSITION, Failure.FLUID_VELOCITY, Failure.FLUID_DENSITY)
+
+
+def nonfinite(word: int) -> bool:
+    """Whether the status ``word`` says a NaN or Inf appeared (in the fluid or the solid)."""
+    return any(word & m.bit for m in (*FLUID_FIELDS, Failure.SOLID_NONFINITE))
 
 
 def raised(word: int) -> list[Failure]:

@@ -80,54 +80,39 @@ def time_series(t, ys, labels, ylabel, path, reference_value=None, xlabel="t [s]
     plt.close(fig)
 
 
-class _Body:
-    """The solid's manifold elements as polygons, for drawing it displaced and coloured by
-    the element mean of sigma_xx."""
+def _draw(ax, mesh, material, u, magnify=1.0, norm=None):
+    """Add the solid's manifold elements (:class:`jaxfsi.fields.Mesh`) at patch DOFs u,
+    displacements times ``magnify``, coloured by the element mean of sigma_xx; the
+    collection."""
+    from matplotlib.collections import PolyCollection
 
-    def __init__(self, scene):
-        from .nmm import elastic
-        from .step import solid_params
+    sxx = mesh.stress(material, u)[:, 0]
+    moved = mesh.vertices + magnify * mesh.displacement(u)
+    polys = np.split(moved, np.cumsum(mesh.counts)[:-1])
+    pc = PolyCollection(polys, array=sxx, cmap="coolwarm", norm=norm, edgecolors="0.3", linewidths=0.1)
+    ax.add_collection(pc)
+    return pc
 
-        self.solid, cover = scene.solid, scene.solid.cover
-        self.material = solid_params(scene.parts, scene.params)
-        rings = [r[0] for r in cover.element_rings]
-        self.counts = [len(r) for r in rings]
-        self.vertices = np.concatenate(rings)
-        owner = np.repeat(np.arange(cover.n_elements), self.counts)
-        self.at_vertices = elastic.points(cover, self.vertices, owner)
-        q = self.solid.quadrature
-        self.weight, self.element = np.asarray(q.weight), np.asarray(q.element)
-        self.area = np.bincount(self.element, self.weight, cover.n_elements)
-        self.size = float(np.max(np.ptp(self.vertices, axis=0)))
 
-    def draw(self, ax, u, magnify=1.0, norm=None):
-        """Add the body at patch DOFs u, displacements times ``magnify``; the collection."""
-        from matplotlib.collections import PolyCollection
+def _mesh(scene):
+    from .fields import Mesh
+    from .step import solid_params
 
-        from .nmm import elastic
-
-        S, n = self.solid.structure, self.solid.cover.n_elements
-        sxx = np.asarray(elastic.stress(S.model, self.material, self.solid.quadrature, u)[:, 0, 0])
-        sxx = np.bincount(self.element, self.weight * sxx, n) / self.area
-        moved = self.vertices + magnify * np.asarray(elastic.displacement(S.model, self.at_vertices, u))
-        polys = np.split(moved, np.cumsum(self.counts)[:-1])
-        pc = PolyCollection(polys, array=sxx, cmap="coolwarm", norm=norm, edgecolors="0.3", linewidths=0.1)
-        ax.add_collection(pc)
-        return pc
+    return Mesh(scene), solid_params(scene.parts, scene.params)
 
 
 def deformed_body(scene, frames, path, n=1):
     """The solid's manifold elements, displaced (magnified to 10 % of the body's size)
     and coloured by sigma_xx, at the last of the solid's ``frames`` (``(t, u, boundary)``;
     ``n`` panels ending there)."""
-    body = _Body(scene)
+    mesh, material = _mesh(scene)
     picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:] if n > 1 else [len(frames) - 1]
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n + 0.6), constrained_layout=True, squeeze=False)
     peak = max(float(np.max(np.abs(u))) for _, u, _ in frames) or 1.0
-    magnify = 0.1 * body.size / peak
+    magnify = 0.1 * mesh.size / peak
     for ax, k in zip(axes[:, 0], picks):
         t, u, _ = frames[k]
-        pc = body.draw(ax, u, magnify)
+        pc = _draw(ax, mesh, material, u, magnify)
         ax.autoscale_view()
         ax.set_aspect("equal")
         ax.set_title(f"t = {t:.4g} s, displacement x {magnify:.3g}")
@@ -143,7 +128,7 @@ def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
     sigma_xx, in one picture at ``n`` times; ``solid_frames`` (t, u, boundary) beside ``frames``."""
     from matplotlib.colors import Normalize
 
-    body = _Body(scene)
+    mesh, material = _mesh(scene)
     picks = np.linspace(0, len(frames) - 1, n + 1).round().astype(int)[1:]
     fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.6), constrained_layout=True, squeeze=False)
     p_all = np.concatenate([frames[k][2][frames[k][3]] for k in picks])
@@ -155,7 +140,7 @@ def coupled_snapshots(scene, frames, solid_frames, path, n=3, time_scale=None):
         if len(rigid):
             ax.scatter(rigid[:, 0], rigid[:, 1], s=0.5, c="0.6", marker="s")
         sc = ax.scatter(x[active, 0], x[active, 1], c=p[active], s=1.0, cmap="viridis", vmin=0.0, vmax=vmax)
-        pc = body.draw(ax, solid_frames[k][1], 1.0, norm=stress)
+        pc = _draw(ax, mesh, material, solid_frames[k][1], 1.0, norm=stress)
         stress = stress or Normalize(*pc.get_clim())
         pc.set_norm(stress)
         ax.autoscale_view()

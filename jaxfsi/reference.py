@@ -1,9 +1,19 @@
 """Measured reference data shipped with the package (copies of the project's
 ``shared/reference`` files, each header naming its source) and how to compare with it."""
 
+import dataclasses
 from importlib import resources
 
 import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Unavailable:
+    """A metric the run cannot give — its window, or the reference event it is compared
+    at, lies past the run's end — and why; ``summary.json`` writes it as null, the reason
+    under ``"unavailable"``."""
+
+    reason: str
 
 
 def load(name):
@@ -55,14 +65,24 @@ def oscillation(t, y, window):
     return mean, 0.5 * (hi - lo), freq
 
 
+def rel_error(value, ref):
+    """|value - ref| / |ref|; an :class:`Unavailable` value stays so."""
+    return value if isinstance(value, Unavailable) else abs(value - ref) / abs(ref)
+
+
 def first_above(t, y, level):
     """First t (in time order) where y exceeds ``level``, or None."""
     above = np.nonzero(np.asarray(y) > level)[0]
     return float(np.asarray(t)[above[0]]) if above.size else None
 
 
-def window_mean(t, y, t0, t1, n=2001):
-    """Time average of the piecewise-linear y(t) over [t0, t1] (irregular samples welcome)."""
+def window_mean(t, y, t0, t1, n=2001, time="t"):
+    """Time average of the piecewise-linear y(t) over [t0, t1] (irregular samples welcome);
+    :class:`Unavailable` if the samples end before t1 (``time``: the time's name, for the
+    reason)."""
+    if np.asarray(t)[-1] < t1 * (1 - 1e-9):
+        return Unavailable(f"the run ended at {time} = {float(np.asarray(t)[-1]):.4g}, before its window "
+                           f"{time} in [{t0:g}, {t1:g}] ended")
     grid = np.linspace(t0, t1, n)
     return float(np.mean(np.interp(grid, np.asarray(t), np.asarray(y))))
 

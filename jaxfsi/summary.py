@@ -3,6 +3,7 @@ figures (sizes, timings, the guards' counts, the solid's CG report, the interfac
 momentum and energy balance, a cracking solid's crack, the scene's own metrics).
 """
 
+import math
 import warnings
 from typing import NamedTuple
 
@@ -10,10 +11,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import provenance
 from .coupling import exchange
 from .nmm import crack as crack_mod
 from .nmm import topology
 from .nmm.fracturing import CrackRecord
+from .reference import Unavailable
 from .scene import Scene
 from .sph import eos
 
@@ -64,7 +67,7 @@ def records_by_name(scene: Scene, record) -> dict:
     the solid's CG report (``cg_iterations``, ``cg_residual``, ``cg_converged``,
     ``newton_residual``) and, alone, its ``energy``; coupled, the interface's
     ``solid_probe_stress``, ``solid_energy_change``, ``interface_work``, ``virtual_load``,
-    ``interface_load`` and ``interface_reaction``; a crack's (:func:`crack_summary`)."""
+    ``interface_load`` and ``interface_reaction``; a crack's (:func:`crack_records`)."""
     out = {"t": record.t, **record.observers}
     solid = record.solid
     if solid is not None:
@@ -81,6 +84,18 @@ def records_by_name(scene: Scene, record) -> dict:
         out.update({"solid_probe_stress": r.probe_stress, "solid_energy_change": r.energy_change,
                     "interface_work": r.work, "virtual_load": r.virtual_load, "interface_load": r.load,
                     "interface_reaction": r.reaction})
+    if solid is not None and solid.crack is not None:
+        out.update(crack_records(solid.crack))
+    return {name: np.asarray(value) for name, value in out.items()}
+
+
+def crack_records(rec: CrackRecord) -> dict:
+    """A cracking solid's records by name: ``crack_length`` [m], ``crack_opening`` [m],
+    ``tension_fraction``, ``growth_events`` and, beside SPH, ``crack_penetration`` [m]."""
+    out = {"crack_length": rec.length, "crack_opening": rec.opening, "tension_fraction": rec.tension_fraction,
+           "growth_events": rec.events}
+    if rec.penetration is not None:
+        out["crack_penetration"] = rec.penetration
     return {name: np.asarray(value) for name, value in out.items()}
 
 
@@ -141,19 +156,15 @@ def solid_intrusions(scene: Scene, frames, solid_frames):
 
 
 def crack_summary(scene: Scene, rec: CrackRecord, fracture, summary, records, recompiles):
-    """A cracking run's records, metrics and series (``summary.json``'s crack keys), after
-    the capacities are checked (a :class:`~jaxfsi.errors.CapacityError` naming the one
+    """A cracking run's metrics and series (``summary.json``'s crack keys), after the
+    capacities are checked (a :class:`~jaxfsi.errors.CapacityError` naming the one
     that overflowed); ``fracture``: the final state's."""
     solid = scene.solid
     fs = jax.device_get(fracture)
     crack_mod.check(fs.cracks)
     topology.check(fs.topology, solid.elements.shape[0] - solid.cover.n_elements,
                    solid.structure.n_patches - solid.cover.n_patches)
-    records.update({"crack_length": np.asarray(rec.length), "crack_opening": np.asarray(rec.opening),
-                    "tension_fraction": np.asarray(rec.tension_fraction),
-                    "growth_events": np.asarray(rec.events)})
     if rec.penetration is not None:
-        records["crack_penetration"] = np.asarray(rec.penetration)
         summary["metrics"]["crack_penetration_max_m"] = float(np.max(rec.penetration))
     first = float(fs.first_growth)
     S = solid.structure
@@ -211,17 +222,57 @@ def _interface_metrics(scene: Scene, records, frames: Frames):
     return metrics
 
 
-def summary(scene: Scene, state, record, frames: Frames, *, n_steps, compile_s, run_s, recompiles):
-    """``(summary, records)`` of a finished run: ``summary.json``'s figures and the records
-    by name (:func:`records_by_name`)."""
-    records = records_by_name(scene, record)
+def strict(value):
+    """``value`` as strict JSON data: numpy scalars and arrays as numbers and lists, tuples
+    as lists, a non-finite float as null (never NaN or Infinity)."""
+    if isinstance(value, dict):
+        return {str(k): strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict(v) for v in value]
+    if isinstance(value, np.ndarray | jax.Array):
+        return strict(np.asarray(value).tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def available(metrics: dict) -> tuple[dict, dict]:
+    """``(metrics, unavailable)``: an :class:`~jaxfsi.reference.Unavailable` or non-finite
+    metric becomes None, its reason in ``unavailable``."""
+    out, why = {}, {}
+    for key, value in metrics.items():
+        if isinstance(value, Unavailable):
+            out[key], why[key] = None, value.reason
+        elif isinstance(value, float | np.floating) and not math.isfinite(value):
+            out[key], why[key] = None, f"not finite ({value})"
+        else:
+            out[key] = value
+    return out, why
+
+
+def sizes(scene: Scene, state, *, n_steps, compile_s, run_s, recompiles=0, t_end=None, command=None):
+    """``summary.json``'s entries that need no record: the sizes, step, end, timings, the
+    fluid's guards and capacities, and ``"run"`` (:func:`jaxfsi.provenance.record`;
+    ``t_end``: the end asked for [s], None: ``n_steps`` steps; ``command``: the command
+    line, None: ``sys.argv``)."""
     dtype = state.t.dtype
     out = {"scene": scene.name, "precision": "float64" if dtype == jnp.float64 else "float32",
            "n_fluid": scene.n_fluid, "n_virtual": 0, "n_patches": 0, "n_elements": 0, "n_steps": n_steps,
            "dt_s": scene.dt, "t_end_s": float(state.t), "compile_s": compile_s, "run_s": run_s,
-           "particle_steps_per_s": 0.0, "finite": True, "metrics": {}, "series": {}}
+           "particle_steps_per_s": 0.0, "finite": True, "metrics": {}, "series": {}, "unavailable": {},
+           "run": provenance.record(scene, t_end=t_end, n_steps=n_steps, dt=scene.dt, command=command)}
     if scene.fluid is not None:
-        out.update(_fluid_entries(scene, state, n_steps, run_s))
+        out.update(_fluid_entries(scene, state, n_steps, max(run_s, 1e-300)))
+    return strict(out)
+
+
+def summary(scene: Scene, state, record, frames: Frames, *, recompiles, **run):
+    """``(summary, records)`` of a finished run: ``summary.json``'s figures (:func:`sizes`
+    and what the records give) and the records by name (:func:`records_by_name`)."""
+    records = records_by_name(scene, record)
+    out = sizes(scene, state, recompiles=recompiles, **run)
     if scene.solid is not None:
         entries, cg_metrics = _solid_entries(scene, records)
         out.update(entries)
@@ -235,5 +286,5 @@ def summary(scene: Scene, state, record, frames: Frames, *, n_steps, compile_s, 
         metrics, series = scene.metrics(scene, records, state, frames.fluid or frames.solid)
         out["metrics"].update(metrics)
         out["series"].update(series)
-    return out, records
-
+    out["metrics"], out["unavailable"] = available(out["metrics"])
+    return strict(out), records

@@ -109,7 +109,7 @@ def flatten(tree, prefix="") -> dict:
         for key, value in tree.items():
             out.update(flatten(value, f"{prefix}{key}."))
     elif isinstance(tree, (list, tuple, np.ndarray, jax.Array)) and not isinstance(tree, str):
-        arr = np.asarray(tree)
+        arr = np.asarray(_nan_for_null(tree))
         if arr.dtype.kind in "fiub" and arr.ndim > 0:
             out[prefix[:-1]] = digest(arr)
         elif arr.ndim == 0 and arr.dtype.kind in "fiub":
@@ -119,6 +119,13 @@ def flatten(tree, prefix="") -> dict:
     else:
         out[prefix[:-1]] = tree
     return out
+
+
+def _nan_for_null(tree):
+    """summary.json writes a non-finite number as null: NaN again, for the digest."""
+    if isinstance(tree, (list, tuple)) and any(v is None for v in tree):
+        return [math.nan if v is None else v for v in tree]
+    return tree
 
 
 def records_of(result) -> dict:
@@ -143,7 +150,7 @@ def run(case: str) -> dict:
     """The numbers of one golden case."""
     scene, n_steps = build(case)
     result = jaxfsi.simulate(scene, n_steps=n_steps, progress=False)
-    summary = {k: v for k, v in result.summary.items() if k not in TIMINGS and k != "series"}
+    summary = {k: v for k, v in result.summary.items() if k not in (*TIMINGS, "series", "run")}
     return {
         "n_steps": n_steps,
         "summary": flatten(summary),

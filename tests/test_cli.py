@@ -60,7 +60,8 @@ def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, ca
     assert code == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["finite"] is True  # stopped on the capacity, not on a blow-up
-    assert "max_neighbors=4 is too small" in summary["error"]
+    assert summary["stopped"]["cause"] == "capacity"
+    assert "max_neighbors=4 is too small" in summary["stopped"]["message"]
     assert "rerun with max_neighbors >=" in capsys.readouterr().err
 
 
@@ -105,3 +106,39 @@ def test_unknown_case_and_parameter_are_refused():
     beam = scenes.cantilever(mesh_size=0.05)
     with pytest.raises(ValueError, match="no 'c0'"):
         calibrate(lambda p: 0.0, beam.params, "c0")
+
+
+@pytest.mark.parametrize("scene", sorted(__import__("jaxfsi").scenes.REGISTRY))
+def test_every_scene_runs_by_its_bare_command_to_a_strict_summary(scene, tmp_path):
+    # the scene's own defaults, only the end shortened (the suite's time)
+    assert cli.main(["run", scene, "--t-end", "0.002", "--out", str(tmp_path), "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text(),
+                         parse_constant=lambda token: pytest.fail(f"not strict JSON: {token}"))
+    assert summary["run"]["scene"] == scene and summary["finite"] is True
+
+
+def test_a_scene_that_needs_float64_turns_it_on_and_a_bad_option_is_named(tmp_path):
+    import subprocess
+    import sys
+
+    run = [sys.executable, "-m", "jaxfsi", "run", "cantilever", "--out", str(tmp_path), "--no-progress"]
+    done = subprocess.run(run, capture_output=True, text=True, timeout=600)  # a float32 process
+    assert done.returncode == 0, done.stderr
+    assert "cantilever needs float64" in done.stderr
+    assert json.loads((tmp_path / "summary.json").read_text())["precision"] == "float64"
+    with pytest.raises(SystemExit, match="nu"):
+        cli.main(["run", "cantilever", "--set", "nu=0.5", "--out", str(tmp_path)])
+
+
+def test_show_lists_a_scenes_options_with_defaults_and_units_and_list_whole_sentences(capsys):
+    assert cli.main(["show", "dam-break"]) == 0
+    shown = capsys.readouterr().out
+    assert "``" not in shown and ":func:" not in shown
+    lines = {line.split()[0]: line for line in shown.splitlines() if line.startswith("  ")}
+    assert "0.6" in lines["H"] and "[m]" in lines["H"] and "[Pa]" in lines["E"]
+    assert cli.main(["list"]) == 0
+    for line in capsys.readouterr().out.splitlines():
+        assert line.rstrip().endswith((".", ")")), line  # a whole sentence, not one cut at a line end
+    with pytest.raises(SystemExit) as version:
+        cli.main(["--version"])
+    assert version.value.code == 0 and "jaxfsi " in capsys.readouterr().out

@@ -97,8 +97,9 @@ def check_command(command: str) -> None:
             args = cli.parser().parse_args(words[1:])
         except SystemExit as exc:
             raise AssertionError(f"{command!r} does not parse (exit {exc.code})") from None
-        if args.command == "run":
+        if args.command == "show" or (args.command == "run" and args.from_summary is None):
             assert args.scene in scenes.REGISTRY, f"{command!r}: no scene {args.scene!r}"
+        if args.command == "run" and args.from_summary is None:
             cli.scene_kwargs(scenes.REGISTRY[args.scene], args.set)  # unknown option: SystemExit
         elif args.command == "calibrate":
             assert args.case in cases.CASES, f"{command!r}: no case {args.case!r}"

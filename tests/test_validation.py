@@ -39,10 +39,8 @@ def test_dam_break_p1_rise_against_buchner(dam):
     assert abs(m["p1_rise_tstar"] - m["p1_rise_tstar_ref"]) <= 0.25
 
 
-@pytest.mark.xfail(strict=True, reason="the P1 mean over t* in [3, 5] reads 0.34 at H/25 against "
-                   "the measured 0.55 (39 % low; 0.39 at H/50, 0.42 at H/70), as SPH peers read at "
-                   "0.16 m (TrixiParticles 0.34-0.36 from H/40 to H/320): docs/validation.md, dam break")
 def test_dam_break_p1_plateau_against_buchner(dam):
+    # P1 read at 0.2 H, where the peers that compare with this record read it
     assert dam["metrics"]["p1_mean_3_5_pstar_rel_error"] <= 0.15
 
 

@@ -11,6 +11,7 @@ import dataclasses
 
 import jax.numpy as jnp
 
+from ..errors import NeedsFloat64
 from ..named import chosen
 
 
@@ -149,7 +150,7 @@ class SolidModel:
             # Linear covers on a linear partition of unity are linearly dependent (M and K
             # share a 6-dimensional null space besides K's rigid modes, and near-null modes
             # that grow with refinement): CG stagnates and Newmark diverges in float32.
-            raise ValueError("first-order cover functions (order=1) need float64: enable "
+            raise NeedsFloat64("first-order cover functions (order=1) need float64: enable "
                              "jax_enable_x64 (jaxfsi run --x64) or use order=0")
 
     @property

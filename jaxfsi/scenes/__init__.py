@@ -1,16 +1,56 @@
 """Built-in scenes: each is a function returning a :class:`jaxfsi.Scene` (a fluid, a solid,
 or both and their interface); its keywords are its options."""
 
-from .cantilever import cantilever as cantilever
-from .csm3_beam import csm3_beam as csm3_beam
-from .dam_break import dam_break as dam_break
-from .dam_break import dam_break_elastic as dam_break_elastic
-from .elastic_gate import elastic_gate as elastic_gate
-from .hanging_block import hanging_block as hanging_block
-from .hydrostatic_plate import hydrostatic_plate as hydrostatic_plate
-from .hydrostatic_tank import hydrostatic_tank as hydrostatic_tank
-from .koyna_dam import koyna_dam as koyna_dam
-from .oscillating_plate import oscillating_plate as oscillating_plate
+import dataclasses
+import functools
+import inspect
+
+from . import cantilever as _cantilever
+from . import csm3_beam as _csm3_beam
+from . import dam_break as _dam_break
+from . import elastic_gate as _elastic_gate
+from . import hanging_block as _hanging_block
+from . import hydrostatic_plate as _hydrostatic_plate
+from . import hydrostatic_tank as _hydrostatic_tank
+from . import koyna_dam as _koyna_dam
+from . import oscillating_plate as _oscillating_plate
+
+
+def recorded(name, function):
+    """``function`` that also records, in the scene's ``info``, its CLI ``name``
+    ("registered") and every keyword it was built with, defaults included ("options"):
+    what ``summary.json`` needs to build it again."""
+    signature = inspect.signature(function)
+
+    @functools.wraps(function)
+    def build(*args, **kwargs):
+        bound = signature.bind(*args, **kwargs)
+        bound.apply_defaults()
+        scene = function(*args, **kwargs)
+        options = tuple((key, _hashable(value)) for key, value in bound.arguments.items())
+        return dataclasses.replace(scene, info=scene.info + (("registered", name), ("options", options)))
+
+    return build
+
+
+def _hashable(value):
+    if isinstance(value, (list, tuple)):
+        return tuple(_hashable(v) for v in value)
+    if hasattr(value, "shape") and hasattr(value, "tolist"):  # an array keyword
+        return _hashable(value.tolist())
+    return value
+
+
+hydrostatic_tank = recorded("hydrostatic-tank", _hydrostatic_tank.hydrostatic_tank)
+hydrostatic_plate = recorded("hydrostatic-plate", _hydrostatic_plate.hydrostatic_plate)
+elastic_gate = recorded("elastic-gate", _elastic_gate.elastic_gate)
+dam_break = recorded("dam-break", _dam_break.dam_break)
+dam_break_elastic = recorded("dam-break-elastic", _dam_break.dam_break_elastic)
+cantilever = recorded("cantilever", _cantilever.cantilever)
+oscillating_plate = recorded("oscillating-plate", _oscillating_plate.oscillating_plate)
+csm3_beam = recorded("csm3-beam", _csm3_beam.csm3_beam)
+koyna_dam = recorded("koyna-dam", _koyna_dam.koyna_dam)
+hanging_block = recorded("hanging-block", _hanging_block.hanging_block)
 
 #: CLI name -> scene function.
 REGISTRY = {

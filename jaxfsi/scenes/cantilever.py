@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import reference
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
@@ -102,7 +103,7 @@ def _dynamic_metrics(period_ref):
     def metrics(scene, records, final, frames):
         T = shared.period(records["t"], records["tip"][:, 1])
         return ({"period_s": T, "period_ref_s": period_ref,
-                 "period_rel_error": abs(T - period_ref) / period_ref,
+                 "period_rel_error": reference.rel_error(T, period_ref),
                  "energy_drift_rel": shared.energy_drift(records["energy"])},
                 {"tip": shared.tip_series(records)})
 

@@ -4,6 +4,8 @@ benchmark's finite-element reference."""
 
 import math
 
+import numpy as np
+
 from .. import reference
 from ..nmm import dynamics, elastic
 from ..nmm.model import SolidModel
@@ -48,7 +50,14 @@ def metrics(horizon):
         end = min(horizon, float(t[-1]))
         window = (0.5 * end, end)
         ref = reference.turek_hron_csm3()
-        out = {"window_s": list(window)}
+        out = {"window_s": list(window), "newton_residual_max_n": float(records["newton_residual"].max())}
+        if np.sum((t >= window[0]) & (t <= window[1])) < 3:
+            reason = reference.Unavailable(f"the run ended at {float(t[-1]):.4g} s: too few steps for an "
+                                           "oscillation")
+            out.update({f"tip_{axis}_{name}": reason for axis in ("ux", "uy") for name in
+                        ("mean_m", "mean_rel_error", "amplitude_m", "amplitude_rel_error")})
+            out.update({"frequency_hz": reason, "frequency_rel_error": reason})
+            return out, {"tip": shared.tip_series(records)}
         for k, axis in enumerate(("ux", "uy")):
             mean, amp, freq = reference.oscillation(t, tip[:, k], window)
             r_mean, r_amp, r_freq = reference.oscillation(ref["t_s"], ref[f"{axis}_m"], window)
@@ -59,7 +68,6 @@ def metrics(horizon):
             if axis == "uy":
                 out.update({"frequency_hz": freq, "frequency_ref_hz": r_freq,
                             "frequency_rel_error": abs(freq - r_freq) / r_freq})
-        out["newton_residual_max_n"] = float(records["newton_residual"].max())
         return out, {"tip": shared.tip_series(records)}
 
     return summarise

@@ -20,6 +20,8 @@ from .shared import sph_options
 #: this dx, inside the ranges of the reference file's header (E 7.8-12 MPa, nu 0.4-0.49);
 #: rho as measured. The tops of the ranges: ``E=12e6, nu=0.4``.
 RUBBER = {"E": 7.8e6, "nu": 0.47, "rho": 1100.0}
+#: the span of Antoci's record the r.m.s. error is taken over [s]
+RMS_WINDOW_S = 0.36
 
 
 def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.005, floor=0.6,
@@ -106,15 +108,23 @@ def _metrics(scene, records, final, frames):
         u = tip[:, k]
         peak = int(np.argmax(u))
         r = ref[f"{axis}_m"]
+        t_ref = float(ref["t_s"][np.argmax(r)])
+        error = (abs(float(u[peak]) - float(np.max(r))) / float(np.max(r)) if t[-1] >= t_ref * (1 - 1e-9)
+                 else reference.Unavailable(f"the run ended at {t[-1]:.4g} s, before the measured peak "
+                                            f"at {t_ref:.4g} s"))
         metrics.update({
             f"gate_tip_{axis}_max_m": float(u[peak]), f"gate_tip_{axis}_max_t_s": float(t[peak]),
-            f"gate_tip_{axis}_max_ref_m": float(np.max(r)),
-            f"gate_tip_{axis}_max_t_ref_s": float(ref["t_s"][np.argmax(r)]),
-            f"gate_tip_{axis}_max_rel_error": abs(float(u[peak]) - float(np.max(r))) / float(np.max(r)),
+            f"gate_tip_{axis}_max_ref_m": float(np.max(r)), f"gate_tip_{axis}_max_t_ref_s": t_ref,
+            f"gate_tip_{axis}_max_rel_error": error,
         })
-        inside = ref["t_s"] <= min(0.36, t[-1])
-        model = np.interp(ref["t_s"][inside], np.concatenate([[0.0], t]), np.concatenate([[0.0], u]))
-        metrics[f"gate_tip_{axis}_rms_error_m"] = float(np.sqrt(np.mean((model - r[inside]) ** 2)))
+        if t[-1] >= RMS_WINDOW_S * (1 - 1e-9):
+            inside = ref["t_s"] <= RMS_WINDOW_S
+            model = np.interp(ref["t_s"][inside], np.concatenate([[0.0], t]), np.concatenate([[0.0], u]))
+            rms = float(np.sqrt(np.mean((model - r[inside]) ** 2)))
+        else:
+            rms = reference.Unavailable(f"the run ended at {t[-1]:.4g} s, before its window "
+                                        f"[0, {RMS_WINDOW_S}] s ended")
+        metrics[f"gate_tip_{axis}_rms_error_m"] = rms
     every = max(len(t) // 2000, 1)
     series = {"gate_tip": {"t": t[::every].tolist(), "ux": tip[::every, 0].tolist(),
                            "uy": tip[::every, 1].tolist()}}

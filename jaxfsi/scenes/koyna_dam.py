@@ -16,8 +16,10 @@ import math
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
+from ..errors import NeedsFloat64
 from ..nmm import contact as nmm_contact
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic, fracturing
@@ -158,8 +160,11 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
               "fracture_energy": fracture_energy, "reservoir": reservoir})
     u0, info = _equilibrium(scene)
     if not bool(info.converged):
-        raise ValueError(f"the dam's static equilibrium at t = 0 did not converge (relative residual "
-                         f"{float(info.cg_residual):.2g}): run it in float64 (--x64)")
+        message = (f"the dam's static equilibrium at t = 0 did not converge (relative residual "
+                   f"{float(info.cg_residual):.2g})")
+        if u0.dtype != jnp.float64:
+            raise NeedsFloat64(message + ": run it in float64 (--x64)")
+        raise ValueError(message)
     scene = eqx.tree_at(lambda s: s.solid.u0, scene, u0)
     if reservoir == "hydrostatic":
         return scene

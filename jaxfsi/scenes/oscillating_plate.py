@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from .. import reference
 from ..nmm import dynamics, elastic
 from ..nmm.model import SolidModel
 from ..scene import make_solid_scene
@@ -62,7 +63,7 @@ def _metrics(period_ref):
     def metrics(scene, records, final, frames):
         T = shared.period(records["t"], records["tip"][:, 1])
         return ({"period_s": T, "period_ref_s": period_ref,
-                 "period_rel_error": abs(T - period_ref) / period_ref,
+                 "period_rel_error": reference.rel_error(T, period_ref),
                  "energy_drift_rel": shared.energy_drift(records["energy"]),
                  "tip_amplitude_m": float(np.max(np.abs(records["tip"][:, 1])))},
                 {"tip": shared.tip_series(records)})

@@ -2,6 +2,8 @@
 scene keywords take, the NMM tank walls, a rectangular body clamped at x = 0 on a cover
 that may or may not follow its edges, and the period of a recorded oscillation."""
 
+import math
+
 import numpy as np
 
 from .. import named, reference
@@ -74,8 +76,12 @@ def clamped_beam(length, height, mesh_size, conforming, model: SolidModel, corne
 
 def period(t, signal):
     """Mean period [s] of ``signal`` over the whole record (:func:`reference.oscillation`);
-    NaN with fewer than three crossings of its mean."""
-    return 1.0 / reference.oscillation(t, signal, (t[0], t[-1]))[2]
+    :class:`~jaxfsi.reference.Unavailable` with fewer than three crossings of its mean."""
+    freq = reference.oscillation(t, signal, (t[0], t[-1]))[2]
+    if math.isnan(freq):
+        return reference.Unavailable(f"fewer than three crossings of the mean by {float(t[-1]):.4g} s: "
+                                     "not a period yet")
+    return 1.0 / freq
 
 
 def energy_drift(energy):
