@@ -63,6 +63,9 @@ nav:
   - Performance: performance.md
   - Command line: cli.md
   - What a run leaves behind: outputs.md
+  - ParaView: paraview.md
+  - Restart: restart.md
+  - Probes: probes.md
   - API reference:
       - api/index.md
       - Running: api/driver.md

@@ -3,6 +3,7 @@
 from importlib.metadata import PackageNotFoundError, version
 
 from . import scenes as scenes
+from .driver import resume as resume
 from .driver import rollout as rollout
 from .driver import simulate as simulate
 from .errors import CapacityError as CapacityError

@@ -91,8 +91,26 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="out", help="output folder (default: out)")
     run.add_argument("--x64", action="store_true", help="float64 (default float32)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
+    run.add_argument("--probe", action="append", default=[], metavar="KIND:NAME=x,y",
+                     help="a gauge at (x, y) [m], recorded every step into probes.csv: KIND p (pressure), "
+                          "v (velocity), rho (density) of the fluid, u (displacement) of the solid "
+                          "(repeatable)")
+    run.add_argument("--vtk", action="store_true",
+                     help="also write each frame as VTK files and run.pvd, the series ParaView opens")
+    run.add_argument("--checkpoint-every", type=float, metavar="T",
+                     help="write a checkpoint every T [s] of simulated time (jaxfsi resume continues it)")
     run.add_argument("--no-cache", action="store_true",
                      help="do not use the persistent compilation cache (~/.cache/jaxfsi/jax)")
+    run.add_argument("--animate", action="store_true", help="also write animation.gif (or .mp4) of the run")
+    animate = sub.add_parser("animate", help="write an animation of a run's frames (MP4 with ffmpeg, "
+                                               "else GIF)")
+    animate.add_argument("out", help="the run's output folder")
+    animate.add_argument("--output", help="the file (default: OUT/animation.mp4, or .gif without ffmpeg)")
+    animate.add_argument("--fps", type=int, default=10, help="frames per second (default 10)")
+    resume = sub.add_parser("resume", help="continue a run from its last checkpoint (--checkpoint-every)")
+    resume.add_argument("out", help="the run's output folder")
+    resume.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
+    resume.add_argument("--no-cache", action="store_true", help="do not use the persistent compilation cache")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="any keyword of the scene function (repeatable; jaxfsi show SCENE lists them)")
     cal = sub.add_parser("calibrate", help="fit a parameter to a record by gradient descent (float64), "
@@ -112,7 +130,7 @@ def main(argv=None):
 
     import jax
 
-    if args.command == "run":
+    if args.command in ("run", "resume"):
         _recorded_run(args)
         if not args.no_cache:
             _persistent_cache()
@@ -128,7 +146,27 @@ def main(argv=None):
         return 0
     if args.command == "show":
         return _show(args.scene)
+    if args.command == "resume":
+        return _resume(args)
+    if args.command == "animate":
+        return _animate(args.out, args.output, args.fps)
     return _run(args)
+
+
+def _animate(out, output=None, fps=10):
+    """``jaxfsi animate OUT``: the animation of the run's frames."""
+    from . import plot
+    from .io import load
+
+    try:
+        run = load(out)
+    except FileNotFoundError as err:
+        raise SystemExit(f"jaxfsi animate: {err}") from None
+    if not fps > 0:
+        raise SystemExit(f"--fps must be positive, got {fps}")
+    path = plot.animate(run, output or Path(out) / "animation.mp4", fps=fps)
+    print(f"wrote {path} ({len(run.frames['t'])} frames)", file=sys.stderr)
+    return 0
 
 
 def _persistent_cache():
@@ -162,10 +200,32 @@ def _show(name):
     return 0
 
 
+def _recorded(run: dict, source: str) -> tuple[str, dict]:
+    """The built-in scene and options a run's record (``summary.json``'s or a
+    checkpoint's ``"run"``) gives, refused where they cannot be rebuilt."""
+    if run.get("scene") is None or run.get("options") is None:
+        raise SystemExit(f"{source}: the run was not of a built-in scene; it cannot be rebuilt")
+    objects = [k for k, v in run["options"].items() if isinstance(v, dict)]
+    if objects:
+        raise SystemExit(f"{source}: options {objects} were objects, not values; build that scene in Python")
+    return run["scene"], dict(run["options"])
+
+
 def _recorded_run(args):
-    """``run --from SUMMARY``: the scene, options, end and precision it records, into
-    ``args`` (``args.options``: the scene's keywords)."""
-    args.options = {}
+    """``run --from SUMMARY`` and ``resume DIR``: the scene, options, end and precision
+    they record, into ``args`` (``args.options``: the scene's keywords)."""
+    args.options, args.n_steps = {}, None
+    if args.command == "resume":
+        from .io import checkpoint
+
+        try:
+            meta = checkpoint.meta(args.out)
+        except FileNotFoundError as err:
+            raise SystemExit(f"jaxfsi resume: {err}") from None
+        args.scene, args.options = _recorded(meta["run"], f"resume {args.out}")
+        args.probe = list(meta["run"].get("probes", []))
+        args.x64 = meta["run"]["precision"] == "float64"
+        return
     if args.from_summary is None:
         if args.scene is None:
             raise SystemExit("jaxfsi run: name a scene (jaxfsi list) or give --from SUMMARY")
@@ -176,56 +236,116 @@ def _recorded_run(args):
         run = json.loads(Path(args.from_summary).read_text())["run"]
     except (OSError, ValueError, KeyError) as err:
         raise SystemExit(f"--from {args.from_summary}: not a jaxfsi summary.json ({err})") from None
-    if run.get("scene") is None or run.get("options") is None:
-        raise SystemExit(f"--from {args.from_summary}: the run was not of a built-in scene; "
-                         "it cannot be rebuilt")
-    objects = [k for k, v in run["options"].items() if isinstance(v, dict)]
-    if objects:
-        raise SystemExit(f"--from {args.from_summary}: options {objects} were objects, not values; "
-                         "build that scene in Python")
-    args.scene, args.options = run["scene"], dict(run["options"])
+    args.scene, args.options = _recorded(run, f"--from {args.from_summary}")
+    args.probe = list(run.get("probes", [])) + args.probe
     if args.t_end is None:
         args.t_end = run["t_end_s"]
         args.n_steps = run["n_steps"] if run["t_end_s"] is None else None
     args.x64 = args.x64 or run["precision"] == "float64"
 
 
-def _run(args):
-    """``jaxfsi run``: the scene's run, its ``summary.json`` and figures."""
-    from . import plot
-    from .driver import simulate
-    from .errors import CapacityError, SimulationError, Stopped
-
+def _scene(args):
+    """The scene ``jaxfsi run`` or ``resume`` builds, from its name, options and flags."""
     function = _scene_function(args.scene)
-    kwargs = {**args.options, **scene_kwargs(function, args.set)}
-    if args.dx is not None:
+    kwargs = {**args.options, **scene_kwargs(function, getattr(args, "set", []))}
+    if getattr(args, "dx", None) is not None:
         if not args.dx > 0:
             raise SystemExit(f"--dx must be positive, got {args.dx}")
         # A solid scene's spacing is its cover's mesh size.
         key = "dx" if "dx" in inspect.signature(function).parameters else "mesh_size"
         kwargs[key] = args.dx
-    if args.t_end is not None and not args.t_end > 0:
-        raise SystemExit(f"--t-end must be positive, got {args.t_end}")
     scene = _built(args.scene, function, kwargs)
+    if getattr(args, "probe", None):
+        from . import probes
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+        try:
+            scene = probes.added(scene, args.probe)
+        except ValueError as err:
+            raise SystemExit(f"--probe: {err}") from None
     if scene.fluid is not None:
         print(f"{args.scene}: {scene.n_fluid} fluid and {scene.fluid.structure.n_wall} wall particles, "
               f"dt = {scene.dt:.3g} s", file=sys.stderr)
+        print(_size(scene, getattr(args, "t_end", None), getattr(args, "n_steps", None)), file=sys.stderr)
     else:
         step = f"dt = {scene.dt:.3g} s" if scene.dt else "static"
         print(f"{args.scene}: {scene.solid.n_patches} physical patches, {scene.solid.cover.n_elements} "
               f"manifold elements, {step}", file=sys.stderr)
+    return scene
+
+
+#: particle-steps/s a 2-core CPU makes of a dam break in float32 (the order of
+#: benchmarks/results/fluid_throughput.md's 0.6-0.8e6): for the estimate before a run only
+RATE_2_CORES = 7e5
+
+
+def _size(scene, t_end, n_steps) -> str:
+    """The run's size and a time estimate, said before it compiles: the steps, the memory
+    of the particles and neighbour lists, and the time at :data:`RATE_2_CORES`."""
+    from .driver import steps
+
+    _, n, _ = steps(scene, t_end, n_steps)
+    S = scene.fluid.structure
+    rows = S.n_fluid + S.n_wall
+    memory = rows * (S.spec.max_neighbors * 4 + 64) + S.spec.cell_capacity * 4 * rows
+    work = scene.n_fluid * n
+    return (f"  {n} steps, {work:.3g} particle-steps, about {memory / 2**20:.0f} MiB of particle and "
+            f"neighbour arrays; at {RATE_2_CORES:.0e} particle-steps/s (2 CPU cores, float32) about "
+            f"{work / RATE_2_CORES / 60:.1f} min")
+
+
+def _run(args):
+    """``jaxfsi run``: the scene's run, its ``summary.json`` and figures."""
+    from .driver import simulate
+
+    if args.t_end is not None and not args.t_end > 0:
+        raise SystemExit(f"--t-end must be positive, got {args.t_end}")
+    if args.checkpoint_every is not None and not args.checkpoint_every > 0:
+        raise SystemExit(f"--checkpoint-every must be positive, got {args.checkpoint_every}")
+    out = _writable(args.out)
+    scene = _scene(args)
+    return _report(scene, out, lambda: simulate(
+        scene, t_end=args.t_end, n_steps=args.n_steps, progress=not args.no_progress, out=out, vtk=args.vtk,
+        checkpoint_every=args.checkpoint_every, command=args.argv), animate=args.animate)
+
+
+def _resume(args):
+    """``jaxfsi resume DIR``: the run continued from its last checkpoint."""
+    from .driver import resume
+
+    scene = _scene(args)
+    return _report(scene, Path(args.out), lambda: resume(args.out, scene, progress=not args.no_progress,
+                                                         command=args.argv))
+
+
+def _writable(path) -> Path:
+    """The output folder, created; refused with a message where it cannot be written."""
+    out = Path(path)
     try:
-        result = simulate(scene, t_end=args.t_end, n_steps=getattr(args, "n_steps", None),
-                          progress=not args.no_progress, out=out, command=args.argv)
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".jaxfsi-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise SystemExit(f"--out {path}: cannot write there ({err.strerror or err})") from None
+    return out
+
+
+def _report(scene, out: Path, run, animate=False) -> int:
+    """Do ``run()``; write the figures and print the metrics, or report the stop (exit
+    1 for a guard or a capacity, 130 for SIGINT, 143 for SIGTERM)."""
+    from . import plot
+    from .errors import CapacityError, SimulationError, Stopped
+
+    try:
+        result = run()
     except (SimulationError, CapacityError, Stopped) as err:
         print(f"error: {err}" if not isinstance(err, Stopped) else str(err), file=sys.stderr)
         done = err.result.summary["n_steps"]
         print(f"wrote {out / 'summary.json'}, frames/ and records/ up to step {done}", file=sys.stderr)
         return {"SIGINT": 130, "SIGTERM": 143}.get(getattr(err, "signal", None), 1)
-    figures = plot.write_figures(scene, result, out)
+    from . import probes
+
+    figures = plot.write_figures(scene, result, out) + probes.write(scene, result.records, out)
     s = result.summary
     rate = f", {s['particle_steps_per_s']:.3g} particle-steps/s" if s["n_fluid"] else ""
     print(f"{s['n_steps']} steps in {s['run_s']:.1f} s (+{s['compile_s']:.1f} s compile){rate}",
@@ -234,6 +354,8 @@ def _run(args):
         why = f" ({s['unavailable'][key]})" if key in s["unavailable"] else ""
         print(f"  {key} = {value}" if value is not None else f"  {key} = null{why}")
     print(f"wrote {out / 'summary.json'} and {', '.join(figures)}", file=sys.stderr)
+    if animate:
+        _animate(out)
     return 0
 
 

@@ -14,11 +14,11 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from . import compiles, errors, stops
+from . import compiles, errors, provenance, stops
 from . import params as params_mod
 from . import step as step_mod
 from . import summary as summary_mod
-from .io import folder
+from .io import checkpoint, folder
 from .nmm.elastic import Material
 from .params import Params
 from .progress import Progress
@@ -151,7 +151,8 @@ def chunks(n_steps: int, chunk: int) -> list[int]:
 
 def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = None,
              params: Params | Material | None = None, progress: bool | None = None,
-             out=None, command: list[str] | None = None) -> Result:
+             out=None, vtk: bool = False, checkpoint_every: float | None = None,
+             command: list[str] | None = None) -> Result:
     """Run ``scene`` to ``t_end`` [s] (default the scene's; reached exactly, see
     :func:`steps`) or for ``n_steps`` steps.
 
@@ -162,65 +163,114 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     the chunk in flight (:class:`~jaxfsi.errors.Stopped`). Each of these carries
     ``result``, the run to its last good chunk, its summary's ``"stopped"`` naming the
     cause, step and time. ``out``: a folder the run is written to as it goes
-    (:mod:`jaxfsi.io.folder`); ``command``: the command line the summary records (None:
-    ``sys.argv``); ``progress``: shown on stderr (:class:`~jaxfsi.progress.Progress`:
-    None a bar on a terminal only, True log lines too, False nothing). Exclusions above 1 %
-    of the fluid and a CG solve that missed its tolerance give warnings.
+    (:mod:`jaxfsi.io.folder`), with ParaView files if ``vtk`` (:mod:`jaxfsi.io.vtk`) and
+    a checkpoint every ``checkpoint_every`` [s] of simulated time (:func:`resume`);
+    ``command``: the command line the summary records (None: ``sys.argv``);
+    ``progress``: shown on stderr (:class:`~jaxfsi.progress.Progress`: None a bar on a
+    terminal only, True log lines too, False nothing). Exclusions above 1 % of the fluid
+    and a CG solve that missed its tolerance give warnings.
     """
     params = params_mod.checked(scene.params, params)
     asked = None if n_steps is not None else scene.t_end if t_end is None else t_end
+    if checkpoint_every is not None and (out is None or not checkpoint_every > 0):
+        raise ValueError(f"checkpoint_every must be positive and needs out, got {checkpoint_every} and {out}")
     scene, n_steps, chunk = steps(scene, t_end, n_steps)
-    run, compile_s, state, constants = compiled(scene, params, chunk)
-    runs = {chunk: run}
-    if n_steps % chunk:  # the shorter last chunk
-        executable, tail_s = compiled_chunk(scene.parts, n_steps % chunk, params, constants, state)
-        runs[n_steps % chunk] = functools.partial(executable, scene.parts, params, constants)
-        compile_s += tail_s
-    writer = None if out is None else folder.Writer(out, scene, params)
-    frames = Frames(scene)
-    records, failure, failed = [], None, None
+    meta = {"t_end_s": asked, "n_steps": n_steps, "vtk": vtk, "checkpoint_every_s": checkpoint_every,
+            "run": provenance.record(scene, t_end=asked, n_steps=n_steps, dt=scene.dt, command=command)}
+    return _Run(scene, params, n_steps, chunk, out, vtk, meta).go(progress, command)
 
-    def keep(state, rec=None):
-        frames.take(params, state)
+
+def resume(out, scene: Scene, *, progress: bool | None = None, command: list[str] | None = None) -> Result:
+    """Continue the run written to ``out`` from its last checkpoint, to the end it was
+    given; ``scene``: the scene it was run with (``jaxfsi resume`` rebuilds a built-in
+    one from the checkpoint's record). Ends bitwise where the run uninterrupted ends."""
+    meta = checkpoint.meta(out)
+    t_end, n_steps = meta["t_end_s"], None if meta["t_end_s"] is not None else meta["n_steps"]
+    scene, n_steps, chunk = steps(scene, t_end, n_steps)
+    if n_steps != meta["n_steps"]:
+        raise ValueError(f"{out}: the checkpointed run had {meta['n_steps']} steps, this scene {n_steps}")
+    run = _Run(scene, params_mod.checked(scene.params, None), n_steps, chunk, out, meta["vtk"], meta)
+    return run.go(progress, command, resumed=True)
+
+
+class _Run:
+    """One run's host loop: the compiled chunks, what it keeps (frames, records) and
+    writes (the folder, checkpoints), the checks after each chunk and the summary."""
+
+    def __init__(self, scene, params, n_steps, chunk, out, vtk, meta):
+        self.scene, self.params, self.n_steps, self.chunk, self.out, self.meta = \
+            scene, params, n_steps, chunk, out, meta
+        run, self.compile_s, self.state0, constants = compiled(scene, params, chunk)
+        self.runs = {chunk: run}
+        if n_steps % chunk:  # the shorter last chunk
+            executable, tail_s = compiled_chunk(scene.parts, n_steps % chunk, params, constants, self.state0)
+            self.runs[n_steps % chunk] = functools.partial(executable, scene.parts, params, constants)
+            self.compile_s += tail_s
+        self.frames, self.records, self.vtk = Frames(scene), [], vtk
+        every = meta["checkpoint_every_s"]
+        self.checkpoint_chunks = None if every is None else max(int(round(every / (chunk * scene.dt))), 1)
+
+    def keep(self, writer, state, rec=None):
+        self.frames.take(self.params, state)
         if writer is not None:
             writer.frame(state)
         if rec is not None:
-            records.append(rec)
+            self.records.append(rec)
             if writer is not None:
-                writer.records(summary_mod.records_by_name(scene, rec))
+                writer.records(summary_mod.records_by_name(self.scene, rec))
 
-    keep(state)
-    shown = Progress(n_steps, scene.n_fluid, progress)
-    t0 = time.perf_counter()
-    done = 0
-    with compiles.counting() as recompiles, stops.trapped() as caught:
-        for n in chunks(n_steps, chunk):
-            new, rec = runs[n](state)
-            try:
-                check(scene, new)
-            except (errors.SimulationError, errors.CapacityError) as err:
-                failure, failed = err, new
-                break
-            state = new
-            keep(state, jax.device_get(rec))
-            done += n
-            shown.update(done, float(state.t))
-            if caught.signal is not None:
-                message = f"stopped by {caught.signal} at step {done} (t = {float(state.t):.6g} s)"
-                failure = errors.Stopped(message, caught.signal)
-                break
-    run_s = time.perf_counter() - t0
-    shown.close()
-    summary, by_name, failure = _summary(scene, state, records, frames, failure, failed, n_steps=done,
-                                         compile_s=compile_s, run_s=run_s, recompiles=recompiles[0],
-                                         t_end=asked, command=command)
-    if writer is not None:
-        writer.summary(summary)
-    result = Result(summary, state, frames.fluid, by_name, frames.solid, frames.crack)
-    if failure is not None:
-        failure.result = result
-        raise failure
-    return result
+    def start(self, resumed: bool):
+        """``(writer, state, chunks done, steps done)``: at t = 0 (its frame kept), or
+        from the checkpoint in ``out``."""
+        if not resumed:
+            writer = None if self.out is None else folder.Writer(self.out, self.scene, self.params,
+                                                                 vtk=self.vtk)
+            self.keep(writer, self.state0)
+            return writer, self.state0, 0, 0
+        c = checkpoint.read(self.out, self.state0, self.params, self.frames)
+        self.params, self.records = c.params, c.records
+        kept = (c.chunks_done + 1, c.chunks_done)  # the frames (with t = 0's) and records written
+        writer = folder.Writer(self.out, self.scene, self.params, vtk=self.vtk, kept=kept)
+        return writer, c.state, c.chunks_done, c.steps_done
+
+    def go(self, progress, command, resumed=False) -> Result:
+        """Run the chunks left, check and keep each, checkpoint where due; the result (or
+        the failure carrying it, raised)."""
+        scene = self.scene
+        writer, state, first, done = self.start(resumed)
+        failure = failed = None
+        shown = Progress(self.n_steps, scene.n_fluid, progress)
+        t0 = time.perf_counter()
+        with compiles.counting() as recompiles, stops.trapped() as caught:
+            for k, n in enumerate(chunks(self.n_steps, self.chunk)[first:], start=first):
+                new, rec = self.runs[n](state)
+                try:
+                    check(scene, new)
+                except (errors.SimulationError, errors.CapacityError) as err:
+                    failure, failed = err, new
+                    break
+                state, done = new, done + n
+                self.keep(writer, state, jax.device_get(rec))
+                if self.checkpoint_chunks and (k + 1) % self.checkpoint_chunks == 0 and done < self.n_steps:
+                    checkpoint.write(self.out, state, self.params, self.frames, self.records,
+                                     chunks_done=k + 1, steps_done=done, meta=self.meta)
+                shown.update(done, float(state.t))
+                if caught.signal is not None:
+                    message = f"stopped by {caught.signal} at step {done} (t = {float(state.t):.6g} s)"
+                    failure = errors.Stopped(message, caught.signal)
+                    break
+        shown.close()
+        summary, by_name, failure = _summary(
+            scene, state, self.records, self.frames, failure, failed, n_steps=done, compile_s=self.compile_s,
+            run_s=time.perf_counter() - t0, recompiles=recompiles[0], t_end=self.meta["t_end_s"],
+            command=command)
+        if writer is not None:
+            writer.summary(summary)
+        result = Result(summary, state, self.frames.fluid, by_name, self.frames.solid, self.frames.crack)
+        if failure is not None:
+            failure.result = result
+            raise failure
+        return result
 
 
 def _stopped(scene: Scene, failure, state, failed) -> dict:

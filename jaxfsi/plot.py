@@ -1,6 +1,7 @@
 """Matplotlib figures of a run (written to files; the Agg backend, no display needed)."""
 
 import math
+from pathlib import Path
 
 import matplotlib
 
@@ -76,6 +77,18 @@ def time_series(t, ys, labels, ylabel, path, reference_value=None, xlabel="t [s]
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def panels(t, ys, labels, path, xlabel="t [s]"):
+    """One panel a series over t, stacked, each labelled (a probe's record and unit)."""
+    fig, axes = plt.subplots(len(ys), 1, figsize=(7, 1.8 * len(ys) + 0.6), sharex=True,
+                             constrained_layout=True, squeeze=False)
+    for ax, y, label in zip(axes[:, 0], ys, labels):
+        ax.plot(t, y, lw=0.8)
+        ax.set_ylabel(label, fontsize=7)
+    axes[-1, 0].set_xlabel(xlabel)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -281,3 +294,63 @@ def write_figures(scene, result, out) -> list[str]:
                              xlabel="x [m]" if x == "x_m" else "t [s]")
             written.append(name)
     return written
+
+
+def animate(run, path, fps: int = 10) -> Path:
+    """An animation of a run read back (:func:`jaxfsi.load`), a picture a frame: the fluid
+    particles coloured by pressure, rigid walls grey, the solid's manifold elements at
+    their displaced vertices coloured by von Mises stress, a crack's quadrature points
+    by von Mises and its segments in black. MP4 where ``path`` ends so and ffmpeg is there,
+    else a GIF (Pillow); returns the file written."""
+    from matplotlib import animation
+    from matplotlib.collections import PolyCollection
+
+    from .fields import von_mises
+
+    f, g = run.frames, run.geometry
+    path = Path(path)
+    if path.suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        path = path.with_suffix(".gif")
+    p_max = float(np.percentile(f["fluid_p"], 99)) if "fluid_p" in f else 1.0
+    stress = f.get("solid_von_mises", None)
+    if "crack_points_stress" in f:
+        stress = von_mises(*np.moveaxis(f["crack_points_stress"], -1, 0))
+    s_max = (float(np.percentile(stress, 99)) or 1.0) if stress is not None else 1.0
+    points = [a for a in (f.get("fluid_x"), f.get("wall_x"), f.get("crack_points_x")) if a is not None]
+    if "solid_node_u" in f:
+        points.append(g["solid_vertices"][None] + f["solid_node_u"])
+    everything = np.concatenate([a.reshape(-1, 2) for a in points])
+    lo, hi = everything.min(axis=0), everything.max(axis=0)
+    fig, ax = plt.subplots(figsize=(7, 7 * (hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-12) + 0.8),
+                           constrained_layout=True)
+
+    def draw(k):
+        ax.clear()
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {f['t'][k]:.4g} s")
+        if "wall_x" in f:
+            rigid = f["wall_x"][k][: int(g["n_rigid"])]
+            ax.scatter(rigid[:, 0], rigid[:, 1], s=0.5, c="0.6", marker="s")
+        if "fluid_x" in f:
+            on = f["fluid_active"][k]
+            ax.scatter(*f["fluid_x"][k][on].T, c=f["fluid_p"][k][on], s=1.5, cmap="viridis", vmin=0,
+                       vmax=p_max)
+        if "solid_node_u" in f:
+            moved = g["solid_vertices"] + f["solid_node_u"][k]
+            polys = np.split(moved, np.cumsum(g["solid_counts"])[:-1])
+            ax.add_collection(PolyCollection(polys, array=f["solid_von_mises"][k], cmap="magma",
+                                             clim=(0, s_max), edgecolors="0.3", linewidths=0.1))
+        if "crack_points_x" in f:
+            used = f["crack_points_used"][k]
+            ax.scatter(*f["crack_points_x"][k][used].T, c=stress[k][used], s=2, cmap="magma", vmin=0,
+                       vmax=s_max)
+            for a, b in f["crack_segments"][k][f["crack_owner"][k] >= 0]:
+                ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=1.5)
+
+    movie = animation.FuncAnimation(fig, draw, frames=len(f["t"]))
+    writer = animation.FFMpegWriter(fps=fps) if path.suffix == ".mp4" else animation.PillowWriter(fps=fps)
+    movie.save(path, writer=writer, dpi=100)
+    plt.close(fig)
+    return path

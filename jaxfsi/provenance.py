@@ -46,7 +46,10 @@ def host() -> dict:
 
 def record(scene: Scene, *, t_end: float | None, n_steps: int, dt: float, command=None) -> dict:
     """``summary.json``'s ``"run"``: enough to run it again (``jaxfsi run --from``)."""
+    from .probes import text
+
     return {"scene": scene.get("registered"), "options": options(scene),
+            "probes": [text(p) for p in scene.get("probes", ())],
             "dx": None if scene.fluid is None else scene.fluid.structure.dx,
             "t_end_s": t_end, "n_steps": n_steps, "dt_s": dt,
             "precision": "float64" if jax.config.jax_enable_x64 else "float32",

@@ -170,3 +170,15 @@ def test_python_run_of_a_scene_built_by_hand_records_no_options():
     s = jaxfsi.simulate(plain, n_steps=2, progress=False).summary
     assert s["run"]["scene"] is None and s["run"]["options"] is None and s["run"]["n_steps"] == 2
 
+
+
+def test_animate_writes_a_picture_a_frame(tmp_path):
+    scene = jaxfsi.scenes.elastic_gate(dx=0.01)
+    jaxfsi.simulate(scene, n_steps=2 * scene.save_every, progress=False, out=tmp_path)
+    assert cli.main(["animate", str(tmp_path), "--output", str(tmp_path / "gate.gif"), "--fps", "5"]) == 0
+    from PIL import Image
+
+    movie = Image.open(tmp_path / "gate.gif")
+    assert movie.n_frames == len(jaxfsi.load(tmp_path).frames["t"]) == 3
+    with pytest.raises(SystemExit, match="holds no run"):
+        cli.main(["animate", str(tmp_path / "nothing")])

@@ -14,7 +14,7 @@ import numpy as np
 from .. import fields
 from ..scene import Scene
 
-FRAMES, RECORDS, SUMMARY = "frames", "records", "summary.json"
+FRAMES, RECORDS, SUMMARY, GEOMETRY = "frames", "records", "summary.json", "geometry.npz"
 
 
 def _replace(path: Path, write) -> None:
@@ -31,24 +31,37 @@ def _numbered(folder: Path) -> list[Path]:
 
 class Writer:
     """Writes a run into ``out`` (created; frames and records of an earlier run there are
-    removed first, so that the folder holds one run)."""
+    removed first, so that the folder holds one run; ``kept``: resuming, the counts of
+    frames and records to keep, those after them removed); ``vtk``: each frame's
+    ParaView files too (:mod:`jaxfsi.io.vtk`)."""
 
-    def __init__(self, out, scene: Scene, params):
+    def __init__(self, out, scene: Scene, params, vtk: bool = False, kept: tuple[int, int] = (0, 0)):
         self.out, self.scene, self.params = Path(out), scene, params
-        for name in (FRAMES, RECORDS):
+        for name, keep in zip((FRAMES, RECORDS), kept):
             folder = self.out / name
             folder.mkdir(parents=True, exist_ok=True)
-            for old in _numbered(folder):
+            for old in _numbered(folder)[keep:]:
                 old.unlink()
         (self.out / SUMMARY).unlink(missing_ok=True)
         self.mesh = fields.Mesh(scene) if scene.solid is not None else None
-        self.n_frames = self.n_records = 0
+        geometry = {"n_rigid": np.asarray(fields.boundary_counts(scene)[0])}
+        if self.mesh is not None:
+            geometry.update({"solid_vertices": self.mesh.vertices, "solid_counts": self.mesh.counts})
+        _replace(self.out / GEOMETRY, lambda f: np.savez(f, **geometry))
+        self.n_frames, self.n_records = kept
+        self.series = None
+        if vtk:
+            from . import vtk as vtk_files
+
+            self.series = vtk_files.Series(self.out, scene, self.mesh, kept=kept[0])
 
     def frame(self, state) -> None:
         """Append the frame of ``state``."""
         data = fields.frame(self.scene, self.params, state, self.mesh)
         _replace(self.out / FRAMES / f"{self.n_frames:05d}.npz", lambda f: np.savez(f, **data))
         self.n_frames += 1
+        if self.series is not None:
+            self.series.frame(data)
 
     def records(self, by_name: dict) -> None:
         """Append one chunk's records (arrays by name, a row a step)."""
@@ -63,12 +76,16 @@ class Writer:
 
 class Run(NamedTuple):
     """A run read back (:func:`load`): its ``summary`` (None if the run was killed before
-    writing it), ``records`` (arrays by name, a row a step) and ``frames`` (arrays by name,
-    a row a frame: ``frames["t"]``, ``frames["fluid_x"]`` (n_frames, n_fluid, 2), ...)."""
+    writing it), ``records`` (arrays by name, a row a step), ``frames`` (arrays by name,
+    a row a frame: ``frames["t"]``, ``frames["fluid_x"]`` (n_frames, n_fluid, 2), ...) and
+    ``geometry``: what does not change (``n_rigid``, the boundary rows of rigid walls; a
+    solid's ``solid_vertices`` (V, 2) [m] and ``solid_counts``, the vertices of each of
+    its manifold elements, in order)."""
 
     summary: dict | None
     records: dict
     frames: dict
+    geometry: dict
 
 
 def _stacked(files: list[Path], join) -> dict:
@@ -84,5 +101,6 @@ def load(out) -> Run:
     if not (out / FRAMES).is_dir():
         raise FileNotFoundError(f"{out} holds no run (no {FRAMES}/ folder)")
     summary = json.loads((out / SUMMARY).read_text()) if (out / SUMMARY).exists() else None
+    geometry = dict(np.load(out / GEOMETRY)) if (out / GEOMETRY).exists() else {}
     return Run(summary, _stacked(_numbered(out / RECORDS), np.concatenate),
-               _stacked(_numbered(out / FRAMES), np.stack))
+               _stacked(_numbered(out / FRAMES), np.stack), geometry)

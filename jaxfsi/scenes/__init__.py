@@ -26,11 +26,28 @@ def recorded(name, function):
     def build(*args, **kwargs):
         bound = signature.bind(*args, **kwargs)
         bound.apply_defaults()
+        _numbers(name, signature, bound.arguments)
         scene = function(*args, **kwargs)
         options = tuple((key, _hashable(value)) for key, value in bound.arguments.items())
         return dataclasses.replace(scene, info=scene.info + (("registered", name), ("options", options)))
 
     return build
+
+
+#: keywords that take a number or None (their default) in every scene that has them
+NUMBERS = ("dx", "mesh_size", "t_end", "dt", "c0", "skin")
+
+
+def _numbers(name, signature, arguments):
+    """Refuse, naming it, a keyword given text or another type where its default (or
+    :data:`NUMBERS`) says a number, before anything is built."""
+    for key, value in arguments.items():
+        default = signature.parameters[key].default
+        numeric = (isinstance(default, (int, float)) and not isinstance(default, bool)) or (
+            default is None and key in NUMBERS)
+        wrong = isinstance(value, (str, bool)) or not hasattr(value, "__float__")
+        if numeric and value is not None and wrong:
+            raise TypeError(f"{name}: {key} must be a number, got {value!r}")
 
 
 def _hashable(value):

@@ -55,6 +55,9 @@ def cantilever(length=1.0, height=0.1, E=2.0e11, nu=0.3, rho=7850.0, load=1.0e3,
     damping rate (None: undamped, no damping term in the step).
     """
     mesh_size = height / 4 if mesh_size is None else mesh_size
+    if not 0 < mesh_size <= height:
+        raise ValueError(f"mesh_size must be positive and at most the beam's height {height} m (one element "
+                         f"across it at the least), got {mesh_size}")
     model = SolidModel(order=order, plane=plane, damping=damping is not None)
     material = elastic.Material(E=E, nu=nu, rho=rho, damping=damping or 0.0)
     cover, fixed = shared.clamped_beam(length, height, mesh_size, conforming, model)

@@ -33,10 +33,10 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
     every staggered coupled scene, :func:`~jaxfsi.nmm.dynamics.dissipative`).
     ``walls="rigid"``: fixed walls, ``wall_model`` "dummy" (default) or "virtual".
     ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". c0 defaults to
-    10 sqrt(g depth). Metrics: bottom pressure against rho g d (rigid walls: eq. 9 at 7
-    points of the bottom; NMM walls: the traction the fluid puts on the bottom, load per
-    spacing / spacing, with the eq. 9 reading as ``bottom_probe_pressure_pa``), r.m.s.
-    speed; with NMM walls the load per particle spacing on the bottom against rho g d dx.
+    10 sqrt(g depth). Metrics: bottom pressure against rho g d (eq. 9 at 7 points of the
+    bottom; NMM walls also the traction the fluid puts on the bottom, load per spacing /
+    spacing, as ``bottom_load_pressure_pa``), r.m.s. speed; with NMM walls the load per
+    particle spacing on the bottom against rho g d dx.
     """
     if walls not in ("nmm", "rigid"):
         raise ValueError(f"walls must be 'nmm' or 'rigid', got {walls!r}")
@@ -99,8 +99,8 @@ def _metrics(scene, records, final, frames):
         more, extra = _bottom_loads(scene, records, last, ref * scene.get("dx"))
         traction = more["bottom_point_load_n"] / scene.get("dx")
         metrics.update(more)
-        metrics.update({"bottom_probe_pressure_pa": p_bottom, "bottom_pressure_pa": traction,
-                        "bottom_pressure_rel_error": abs(traction - ref) / ref})
+        metrics.update({"bottom_load_pressure_pa": traction,
+                        "bottom_load_pressure_rel_error": abs(traction - ref) / ref})
         series.update(extra)
     return metrics, series
 

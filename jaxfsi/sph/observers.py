@@ -10,6 +10,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .fluid import interpolate_pressure
+from .kernels import safe_hypot
 
 
 class AbstractObserver(eqx.Module):
@@ -19,6 +20,12 @@ class AbstractObserver(eqx.Module):
 
     def check(self, lower, upper):
         """Raise ``ValueError`` if the sensor lies outside the domain [lower, upper] [m]."""
+
+
+def _inside(points, lower, upper, what):
+    for point in points:
+        if not all(lo <= c <= hi for c, lo, hi in zip(point, lower, upper)):
+            raise ValueError(f"{what} {tuple(point)} lies outside the domain {lower}-{upper}")
 
 
 class PressureProbe(AbstractObserver):
@@ -33,9 +40,29 @@ class PressureProbe(AbstractObserver):
         return value
 
     def check(self, lower, upper):
-        for point in self.points:
-            if not all(lo <= c <= hi for c, lo, hi in zip(point, lower, upper)):
-                raise ValueError(f"pressure probe {tuple(point)} lies outside the domain {lower}-{upper}")
+        _inside(self.points, lower, upper, "pressure probe")
+
+
+class FieldProbe(AbstractObserver):
+    """The fluid's velocity [m/s] (``field`` "v", (m, 2)) or density [kg/m^3] ("rho", (m,))
+    at fixed points: the Shepard average sum_j f_j W_ij / sum_j W_ij over the active
+    particles near each (0 where none is)."""
+
+    points: tuple[tuple[float, float], ...] = eqx.field(static=True)
+    field: str = eqx.field(static=True)
+
+    def __call__(self, kernel, h, params, x, v, rho, p, active):
+        points = jnp.asarray(self.points, x.dtype)
+        r = safe_hypot(points[:, 0, None] - x[None, :, 0], points[:, 1, None] - x[None, :, 1])
+        w = jnp.where(active[None] & (r < kernel.support * h), kernel.w(r, h), 0.0)
+        total = jnp.sum(w, axis=1)
+        scale = jnp.where(total > 0, 1.0 / jnp.where(total > 0, total, 1.0), 0.0)
+        if self.field == "v":
+            return (w @ v) * scale[:, None]
+        return (w @ rho) * scale
+
+    def check(self, lower, upper):
+        _inside(self.points, lower, upper, f"{self.field} probe")
 
 
 class SurgeFront(AbstractObserver):
