@@ -66,6 +66,7 @@ nav:
   - ParaView: paraview.md
   - Restart: restart.md
   - Probes: probes.md
+  - Case files: case-files.md
   - API reference:
       - api/index.md
       - Running: api/driver.md

@@ -5,32 +5,10 @@ import argparse
 import inspect
 import json
 import os
-import re
 import sys
 from pathlib import Path
 
-
-def plain(text: str) -> str:
-    """Docstring text without its reStructuredText markup (``code``, :role:`target`)."""
-    text = re.sub(r":[a-z]+:`~?([^`]+)`", lambda m: m.group(1).rsplit(".", 1)[-1], text)
-    return re.sub(r"``([^`]+)``", r"\1", text)
-
-
-def summary_line(function) -> str:
-    """The first paragraph of a function's docstring (whole sentences), on one line, plain."""
-    return plain(" ".join(inspect.getdoc(function).split("\n\n")[0].split()))
-
-
-def option_units(function) -> dict:
-    """Each keyword's unit as its docstring gives it (the first [unit] within a few words
-    after the keyword's name), where it does."""
-    doc = plain(inspect.getdoc(function))
-    units = {}
-    for name in inspect.signature(function).parameters:
-        match = re.search(rf"\b{re.escape(name)}\b[^\[\].;,]{{0,40}}?\[([^\]]+)\]", doc)
-        if match:
-            units[name] = match.group(1)
-    return units
+from .docstrings import option_units, plain, summary_line
 
 
 def _parse_value(text, default):
@@ -82,8 +60,9 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="print the built-in scenes")
     show = sub.add_parser("show", help="print a scene's options, their defaults and units")
     show.add_argument("scene")
+    show.add_argument("--case", action="store_true", help="print the scene's case file instead (TOML)")
     run = sub.add_parser("run", help="run a built-in scene, write summary.json and figures")
-    run.add_argument("scene", nargs="?", help="a built-in scene (jaxfsi list)")
+    run.add_argument("scene", nargs="?", help="a built-in scene (jaxfsi list) or a case file (CASE.toml)")
     run.add_argument("--from", dest="from_summary", metavar="SUMMARY",
                      help="run again the run a summary.json records (its scene, options, end and precision)")
     run.add_argument("--dx", type=float, help="particle spacing [m]")
@@ -145,6 +124,12 @@ def main(argv=None):
             print(f"{name:20s} {summary_line(function)}")
         return 0
     if args.command == "show":
+        if args.case:
+            from .io.case import case_text
+
+            _scene_function(args.scene)
+            print(case_text(args.scene), end="")
+            return 0
         return _show(args.scene)
     if args.command == "resume":
         return _resume(args)
@@ -226,9 +211,12 @@ def _recorded_run(args):
         args.probe = list(meta["run"].get("probes", []))
         args.x64 = meta["run"]["precision"] == "float64"
         return
+    args.case = None
     if args.from_summary is None:
         if args.scene is None:
             raise SystemExit("jaxfsi run: name a scene (jaxfsi list) or give --from SUMMARY")
+        if args.scene.endswith(".toml"):
+            _case_run(args)
         return
     if args.scene is not None:
         raise SystemExit("jaxfsi run: give a scene or --from SUMMARY, not both")
@@ -244,8 +232,29 @@ def _recorded_run(args):
     args.x64 = args.x64 or run["precision"] == "float64"
 
 
+def _case_run(args):
+    """``run CASE.toml``: the case read and checked (a mistake exits naming its key and
+    line); its end, precision and probes into ``args``."""
+    from .io.case import Case, CaseError
+
+    try:
+        args.case = Case(args.scene)
+    except (OSError, CaseError) as err:
+        raise SystemExit(f"jaxfsi run: {err}") from None
+    case = args.case
+    if args.t_end is None:
+        args.t_end, args.n_steps = case.t_end, case.n_steps
+    args.x64 = args.x64 or case.precision == "float64"
+    args.probe = case.probes + args.probe
+    case.probes = []  # added once, with the command line's
+
+
 def _scene(args):
-    """The scene ``jaxfsi run`` or ``resume`` builds, from its name, options and flags."""
+    """The scene ``jaxfsi run`` or ``resume`` builds, from its name (or case file), options
+    and flags."""
+    if getattr(args, "case", None) is not None:
+        scene = _built(args.scene, args.case.build)
+        return _added_probes(scene, args.probe)
     function = _scene_function(args.scene)
     kwargs = {**args.options, **scene_kwargs(function, getattr(args, "set", []))}
     if getattr(args, "dx", None) is not None:
@@ -254,21 +263,25 @@ def _scene(args):
         # A solid scene's spacing is its cover's mesh size.
         key = "dx" if "dx" in inspect.signature(function).parameters else "mesh_size"
         kwargs[key] = args.dx
-    scene = _built(args.scene, function, kwargs)
-    if getattr(args, "probe", None):
+    return _added_probes(_built(args.scene, lambda: function(**kwargs)), getattr(args, "probe", None))
+
+
+def _added_probes(scene, given):
+    """The scene with the ``--probe`` probes; its size said."""
+    if given:
         from . import probes
 
         try:
-            scene = probes.added(scene, args.probe)
+            scene = probes.added(scene, given)
         except ValueError as err:
             raise SystemExit(f"--probe: {err}") from None
+    name = scene.get("registered") or scene.name
     if scene.fluid is not None:
-        print(f"{args.scene}: {scene.n_fluid} fluid and {scene.fluid.structure.n_wall} wall particles, "
+        print(f"{name}: {scene.n_fluid} fluid and {scene.fluid.structure.n_wall} wall particles, "
               f"dt = {scene.dt:.3g} s", file=sys.stderr)
-        print(_size(scene, getattr(args, "t_end", None), getattr(args, "n_steps", None)), file=sys.stderr)
     else:
         step = f"dt = {scene.dt:.3g} s" if scene.dt else "static"
-        print(f"{args.scene}: {scene.solid.n_patches} physical patches, {scene.solid.cover.n_elements} "
+        print(f"{name}: {scene.solid.n_patches} physical patches, {scene.solid.cover.n_elements} "
               f"manifold elements, {step}", file=sys.stderr)
     return scene
 
@@ -303,6 +316,8 @@ def _run(args):
         raise SystemExit(f"--checkpoint-every must be positive, got {args.checkpoint_every}")
     out = _writable(args.out)
     scene = _scene(args)
+    if scene.fluid is not None:
+        print(_size(scene, args.t_end, args.n_steps), file=sys.stderr)
     return _report(scene, out, lambda: simulate(
         scene, t_end=args.t_end, n_steps=args.n_steps, progress=not args.no_progress, out=out, vtk=args.vtk,
         checkpoint_every=args.checkpoint_every, command=args.argv), animate=args.animate)
@@ -359,21 +374,21 @@ def _report(scene, out: Path, run, animate=False) -> int:
     return 0
 
 
-def _built(name, function, kwargs):
-    """The scene, built; one that needs float64 gets it, said so (a refusal of its input
-    exits naming it)."""
+def _built(name, build):
+    """The scene ``build()`` makes; one that needs float64 gets it, said so (a refusal of
+    its input exits naming it)."""
     import jax
 
     from .errors import NeedsFloat64
 
     try:
-        return function(**kwargs)
+        return build()
     except NeedsFloat64 as err:
         if jax.config.jax_enable_x64:
             raise SystemExit(f"{name}: {err}") from None
         print(f"{name} needs float64 ({err}): running in float64", file=sys.stderr)
         jax.config.update("jax_enable_x64", True)
-        return _built(name, function, kwargs)
+        return _built(name, build)
     except (ValueError, TypeError) as err:
         raise SystemExit(f"{name}: {err}") from None
 

@@ -90,6 +90,7 @@ def commands(code: str) -> list[str]:
 def check_command(command: str) -> None:
     """A ``jaxfsi`` command parses, and names what exists; a script it runs exists."""
     words = shlex.split(command, comments=True)
+    words = words[:words.index(">")] if ">" in words else words  # a redirection is the shell's
     if not words:
         return
     if words[0] == "jaxfsi":
@@ -97,9 +98,10 @@ def check_command(command: str) -> None:
             args = cli.parser().parse_args(words[1:])
         except SystemExit as exc:
             raise AssertionError(f"{command!r} does not parse (exit {exc.code})") from None
-        if args.command == "show" or (args.command == "run" and args.from_summary is None):
+        case = args.command == "run" and (args.scene or "").endswith(".toml")
+        if args.command == "show" or (args.command == "run" and args.from_summary is None and not case):
             assert args.scene in scenes.REGISTRY, f"{command!r}: no scene {args.scene!r}"
-        if args.command == "run" and args.from_summary is None:
+        if args.command == "run" and args.from_summary is None and not case:
             cli.scene_kwargs(scenes.REGISTRY[args.scene], args.set)  # unknown option: SystemExit
         elif args.command == "calibrate":
             assert args.case in cases.CASES, f"{command!r}: no case {args.case!r}"

@@ -34,7 +34,8 @@ def test_velocity_and_density_probes_are_the_shepard_average_of_the_particles(da
     steps = np.searchsorted(run.records["t"], f["t"][1:] - 1e-12)  # the record of each saved frame's step
     for k, step in enumerate(steps, start=1):
         x, on = f["fluid_x"][k], f["fluid_active"][k]
-        for name, point, field in (("mid", (1.0, 0.1), f["fluid_v"][k]), ("low", (0.2, 0.05), f["fluid_rho"][k])):
+        gauges = (("mid", (1.0, 0.1), f["fluid_v"][k]), ("low", (0.2, 0.05), f["fluid_rho"][k]))
+        for name, point, field in gauges:
             r = np.hypot(*(np.asarray(point) - x).T)
             w = np.where(on & (r < kernel.support * h), np.asarray(kernel.w(r, h)), 0.0)
             expected = (w @ field) / w.sum()
@@ -44,7 +45,8 @@ def test_velocity_and_density_probes_are_the_shepard_average_of_the_particles(da
 def test_the_csv_holds_every_probe_every_step(dam_run):
     out, run = dam_run
     header = (out / "probes.csv").read_text().splitlines()[0].split(",")
-    assert header == ["t_s", "P1_pressure_Pa", "mid_velocity_x_m/s", "mid_velocity_y_m/s", "low_density_kg/m^3"]
+    assert header == ["t_s", "P1_pressure_Pa", "mid_velocity_x_m/s", "mid_velocity_y_m/s",
+                      "low_density_kg/m^3"]
     rows = np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(rows[:, 0], run.records["t"])
     np.testing.assert_allclose(rows[:, 2:4], run.records["mid"][:, 0])

@@ -87,9 +87,10 @@ def score(row, dx):
     import numpy as np
 
     from jaxfsi.scenes.dam_break import front_against_martin_moyce
+    from jaxfsi.summary import available
 
     t, front = np.asarray(row.pop("t")), np.asarray(row.pop("front"))
-    row.update(front_against_martin_moyce(t, front, A, G, TANK))
+    row.update(available(front_against_martin_moyce(t, front, A, G, TANK))[0])
     row["particle_steps_per_s"] = row["n_fluid"] * row["n_steps"] / row["run_s"]
     row["dx"] = dx
     row["front_series"] = {"t_s": t.tolist(), "x_m": front.tolist()}

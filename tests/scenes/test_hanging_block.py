@@ -62,10 +62,11 @@ def test_water_fills_the_gap_stays_out_of_the_pieces_and_pushes_the_faces_apart(
     assert result.summary["finite"] and m["solid_intrusions"] == 0
     # and directly: no particle inside either piece at any saved frame (the block moves as
     # a rigid body, its probes on its middle line giving its translation and rotation)
-    every, (xc, xl, xr), yc = scene.save_every, PROBES.values(), 0.5 * (Y0 + CRACK)
-    for k, (_, x, _, active) in enumerate(result.frames):
+    (xc, xl, xr), yc = PROBES.values(), 0.5 * (Y0 + CRACK)
+    for t, x, _, active in result.frames:
         x = x[active]
-        u = result.records["solid_probes"][k * every - 1] if k else np.zeros((3, 2))
+        step = int(round(t / result.summary["dt_s"]))  # the frame's step (the last chunk may be short)
+        u = result.records["solid_probes"][step - 1] if step else np.zeros((3, 2))
         angle = (u[2, 1] - u[1, 1]) / (xr - xl)
         d = x - np.array([xc, yc]) - u[0]
         local = np.stack([d[:, 0] + angle * d[:, 1], d[:, 1] - angle * d[:, 0]], axis=1)  # R(-angle) d
@@ -73,7 +74,7 @@ def test_water_fills_the_gap_stays_out_of_the_pieces_and_pushes_the_faces_apart(
         block = local + np.array([xc, yc])  # in the block's own frame
         for (a, b, c, top), y in (((X0, X1, CRACK, Y1), x), ((X0, X1, Y0, CRACK), block)):
             inside = (y[:, 0] > a + e) & (y[:, 0] < b - e) & (y[:, 1] > c + e) & (y[:, 1] < top - e)
-            assert not inside.any(), (k, y[inside])
+            assert not inside.any(), (t, y[inside])
     _, x, _, active = result.frames[-1]
     x = x[active]
     gap = -result.records["solid_probes"][-1, 0, 1]  # the block's centre's fall
