@@ -316,7 +316,7 @@ def animate(run, path, fps: int = 10) -> Path:
     if "crack_points_stress" in f:
         stress = von_mises(*np.moveaxis(f["crack_points_stress"], -1, 0))
     s_max = (float(np.percentile(stress, 99)) or 1.0) if stress is not None else 1.0
-    points = [a for a in (f.get("fluid_x"), f.get("wall_x"), f.get("crack_points_x")) if a is not None]
+    points = [a for a in (f.get("fluid_x"), g.get("rigid_x"), f.get("crack_points_x")) if a is not None]
     if "solid_node_u" in f:
         points.append(g["solid_vertices"][None] + f["solid_node_u"])
     everything = np.concatenate([a.reshape(-1, 2) for a in points])
@@ -330,9 +330,8 @@ def animate(run, path, fps: int = 10) -> Path:
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
         ax.set_title(f"t = {f['t'][k]:.4g} s")
-        if "wall_x" in f:
-            rigid = f["wall_x"][k][: int(g["n_rigid"])]
-            ax.scatter(rigid[:, 0], rigid[:, 1], s=0.5, c="0.6", marker="s")
+        if "rigid_x" in g:
+            ax.scatter(g["rigid_x"][:, 0], g["rigid_x"][:, 1], s=3, c="0.55", marker="s", linewidths=0)
         if "fluid_x" in f:
             on = f["fluid_active"][k]
             ax.scatter(*f["fluid_x"][k][on].T, c=f["fluid_p"][k][on], s=1.5, cmap="viridis", vmin=0,

@@ -264,6 +264,24 @@ def _check_solid(solid: Solid, x_f, wetted, lower, upper, options: InterfaceOpti
         if np.any(line < np.array(lower) - 1e-12) or np.any(line > np.array(upper) + 1e-12):
             raise ValueError(f"a wetted boundary {line.tolist()} lies outside the fluid's domain "
                              f"{lower}-{upper}")
+        _check_orientation(solid, line)
+
+
+def _check_orientation(solid: Solid, line):
+    """Refuse a wetted polyline drawn the wrong way round: the fluid goes on its left, so
+    just left of each segment's middle must lie outside the body and just right of it
+    inside (most segments; a segment over a crack or a corner may see neither)."""
+    a, b = line[:-1], line[1:]
+    length = np.linalg.norm(b - a, axis=1)
+    keep = length > 0
+    t = (b - a)[keep] / length[keep, None]
+    left = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    eps = 0.05 * length[keep, None]
+    middle = 0.5 * (a + b)[keep]
+    wet_left = solid.cover.contains(middle + eps * left) & ~solid.cover.contains(middle - eps * left)
+    if len(t) and np.mean(wet_left) > 0.5:
+        raise ValueError(f"the wetted boundary {line.round(6).tolist()} has the solid on its left, where the "
+                         "fluid goes: list its points the other way round")
 
 
 def _check_walls(x_f, walls, wetted, dx, r_cut):

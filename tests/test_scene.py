@@ -53,6 +53,8 @@ def test_bad_coupled_input_is_refused_before_any_compute():
     with pytest.raises(ValueError, match="outside the fluid's domain"):
         jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0.3, 0, 1, 0.3)], wetted=[top],
                           **{**kw, "lower": (0.2, -0.5)})
+    with pytest.raises(ValueError, match="has the solid on its left, where the fluid goes"):
+        jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], wetted=[top[::-1]], **kw)
     with pytest.raises(ValueError, match="leaves the solid's boundary"):
         jaxfsi.make_scene("x", fluid=[jaxfsi.rectangle(0, 0.1, 1, 0.3)],
                           wetted=[np.array([[0.0, 0.05], [1.0, 0.05]])], **kw)

@@ -44,7 +44,10 @@ class Writer:
                 old.unlink()
         (self.out / SUMMARY).unlink(missing_ok=True)
         self.mesh = fields.Mesh(scene) if scene.solid is not None else None
-        geometry = {"n_rigid": np.asarray(fields.boundary_counts(scene)[0])}
+        n_rigid = fields.boundary_counts(scene)[0]
+        geometry = {"n_rigid": np.asarray(n_rigid)}
+        if n_rigid:
+            geometry["rigid_x"] = np.asarray(scene.fluid.wall.x[:n_rigid])
         if self.mesh is not None:
             geometry.update({"solid_vertices": self.mesh.vertices, "solid_counts": self.mesh.counts})
         _replace(self.out / GEOMETRY, lambda f: np.savez(f, **geometry))
@@ -78,9 +81,9 @@ class Run(NamedTuple):
     """A run read back (:func:`load`): its ``summary`` (None if the run was killed before
     writing it), ``records`` (arrays by name, a row a step), ``frames`` (arrays by name,
     a row a frame: ``frames["t"]``, ``frames["fluid_x"]`` (n_frames, n_fluid, 2), ...) and
-    ``geometry``: what does not change (``n_rigid``, the boundary rows of rigid walls; a
-    solid's ``solid_vertices`` (V, 2) [m] and ``solid_counts``, the vertices of each of
-    its manifold elements, in order)."""
+    ``geometry``: what does not change (``n_rigid``, the boundary rows of rigid walls, and
+    ``rigid_x``, their positions [m]; a solid's ``solid_vertices`` (V, 2) [m] and
+    ``solid_counts``, the vertices of each of its manifold elements, in order)."""
 
     summary: dict | None
     records: dict
