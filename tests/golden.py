@@ -21,6 +21,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import jaxfsi  # noqa: E402
+from jaxfsi.summary import strict  # noqa: E402  (JSON with null for a non-finite float)
 
 DATA = Path(__file__).parent / "data" / "golden.json"
 
@@ -158,17 +159,6 @@ def run(case: str) -> dict:
         "records": {name: digest(value) for name, value in records_of(result).items()},
         "final": {name: digest(value) for name, value in final_fields(result).items()},
     }
-
-
-def strict(value):
-    """JSON with null for a non-finite float."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: strict(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [strict(v) for v in value]
-    return value
 
 
 def main(cases):

@@ -10,7 +10,6 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .fluid import interpolate_pressure
-from .kernels import safe_hypot
 
 
 class AbstractObserver(eqx.Module):
@@ -53,13 +52,13 @@ class FieldProbe(AbstractObserver):
 
     def __call__(self, kernel, h, params, x, v, rho, p, active):
         points = jnp.asarray(self.points, x.dtype)
-        r = safe_hypot(points[:, 0, None] - x[None, :, 0], points[:, 1, None] - x[None, :, 1])
-        w = jnp.where(active[None] & (r < kernel.support * h), kernel.w(r, h), 0.0)
-        total = jnp.sum(w, axis=1)
-        scale = jnp.where(total > 0, 1.0 / jnp.where(total > 0, total, 1.0), 0.0)
+
+        def average(f):  # eq. (9)'s Shepard average, of any field
+            return interpolate_pressure(kernel, h, params, points, x, f, rho, active, hydrostatic=False)[0]
+
         if self.field == "v":
-            return (w @ v) * scale[:, None]
-        return (w @ rho) * scale
+            return jnp.stack([average(v[:, 0]), average(v[:, 1])], axis=1)
+        return average(rho)
 
     def check(self, lower, upper):
         _inside(self.points, lower, upper, f"{self.field} probe")
