@@ -55,6 +55,7 @@ nav:
   - Home: index.md
   - Concepts: concepts.md
   - Scenes: scenes.md
+  - Your own FSI scene: fsi-scene.md
   - Validation: validation.md
   - Accuracy and cost: accuracy.md
   - Stability: stability.md

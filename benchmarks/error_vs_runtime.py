@@ -52,13 +52,13 @@ class Ladder:
 
 
 LADDERS = {
-    "hydrostatic-tank": Ladder(
-        "dx", (0.04, 0.0333, 0.025, 0.02), (0.04, 0.0333),
+    "hydrostatic-tank": Ladder(  # a 0.48 m square of water: every rung's spacing divides it
+        "dx", (0.04, 0.032, 0.024, 0.02), (0.04, 0.032),
         (("bottom load", "bottom_point_load_n", "bottom_point_load_rel_error", "bottom_point_load_ref_n"),),
         "rho g d dx per particle spacing on the bottom (hydrostatics), NMM walls",
-        quick_precisions=("float32",)),
+        quick_precisions=("float32",), options={"width": 0.48}),
     "dam-break": Ladder(
-        "dx", (0.048, 0.024, 0.012), (),
+        "dx", (0.05, 0.024, 0.012), (),  # H/12, H/25, H/50: spacings that divide the 0.6 m x 1.2 m column
         (("P1 rise t*", "p1_rise_tstar", "p1_rise_tstar_rel_error", "p1_rise_tstar_ref"),
          ("P1 plateau t* 3-5", "p1_mean_3_5_pstar", "p1_mean_3_5_pstar_rel_error", "p1_mean_3_5_pstar_ref"),
          ("front vs Martin & Moyce", None, "front_martin_moyce_rel_error", None)),

@@ -15,7 +15,7 @@ The cases (float64):
   remedy's cost per step where both run;
 - nu = 0.3, 0.45, 0.49, 0.499 (static cantilever, plane strain, linear covers): the
   locking error against Timoshenko;
-- dt at 0.5, 0.9, 1.0 and 1.5 the bound on a dam break (H/12.5), 1.5 refused and then
+- dt at 0.5, 0.9, 1.0 and 1.5 the bound on a dam break (H/12), 1.5 refused and then
   forced;
 - coincident particles, all particles in one cell, a plate thinner than the particle
   spacing under a breaking column (particles that cross it counted), a 10 m water column
@@ -200,7 +200,7 @@ def poisson_case(nu):
 # -- the time step ------------------------------------------------------------------------------------
 
 def _dam_break(**kw):
-    return jaxfsi.scenes.dam_break(dx=0.048, **kw)
+    return jaxfsi.scenes.dam_break(dx=0.05, **kw)
 
 
 def dt_case(factor, force):

@@ -72,8 +72,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     run.add_argument("--probe", action="append", default=[], metavar="KIND:NAME=x,y",
                      help="a gauge at (x, y) [m], recorded every step into probes.csv: KIND p (pressure), "
-                          "v (velocity), rho (density) of the fluid, u (displacement) of the solid "
-                          "(repeatable)")
+                          "v (velocity), rho (density) of the fluid, u (displacement) and s (stress) of "
+                          "the solid (repeatable)")
     run.add_argument("--vtk", action="store_true",
                      help="also write each frame as VTK files and run.pvd, the series ParaView opens")
     run.add_argument("--checkpoint-every", type=float, metavar="T",

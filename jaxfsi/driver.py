@@ -8,6 +8,7 @@ import dataclasses
 import functools
 import math
 import time
+import warnings
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -132,6 +133,9 @@ def steps(scene: Scene, t_end: float | None = None, n_steps: int | None = None) 
     to reach ``t_end`` exactly. A static solid: its one solve."""
     if scene.fluid is None and scene.solid.structure.scheme is None:
         return scene, 1, 1
+    if not scene.dt > 0:
+        raise ValueError(f"the solid scene {scene.name!r} has no dt: give make_solid_scene a dt (and "
+                         "t_end) to run it alone (coupled, it steps with the fluid)")
     if n_steps is None:
         t_end = scene.t_end if t_end is None else t_end
         if not t_end > 0:
@@ -198,17 +202,45 @@ class _Run:
     writes (the folder, checkpoints), the checks after each chunk and the summary."""
 
     def __init__(self, scene, params, n_steps, chunk, out, vtk, meta):
-        self.scene, self.params, self.n_steps, self.chunk, self.out, self.meta = \
-            scene, params, n_steps, chunk, out, meta
-        run, self.compile_s, self.state0, constants = compiled(scene, params, chunk)
-        self.runs = {chunk: run}
-        if n_steps % chunk:  # the shorter last chunk
-            executable, tail_s = compiled_chunk(scene.parts, n_steps % chunk, params, constants, self.state0)
-            self.runs[n_steps % chunk] = functools.partial(executable, scene.parts, params, constants)
-            self.compile_s += tail_s
+        self.params, self.n_steps, self.chunk, self.out, self.meta = params, n_steps, chunk, out, meta
+        self.compile_s, self.raised = 0.0, list(meta.get("capacity_raised", []))
+        self.start_spec = None if scene.fluid is None else scene.fluid.structure.spec
+        if meta.get("capacities"):  # raised by the run before its checkpoint
+            scene = _with_spec(scene, **meta["capacities"])
+        self.compile(scene)
         self.frames, self.records, self.vtk = Frames(scene), [], vtk
         every = meta["checkpoint_every_s"]
         self.checkpoint_chunks = None if every is None else max(int(round(every / (chunk * scene.dt))), 1)
+
+    def compile(self, scene):
+        """The scene's compiled chunks (with the shorter last one), its initial state."""
+        self.scene = scene
+        run, compile_s, self.state0, constants = compiled(scene, self.params, self.chunk)
+        self.runs = {self.chunk: run}
+        tail = self.n_steps % self.chunk
+        if tail:
+            executable, tail_s = compiled_chunk(scene.parts, tail, self.params, constants, self.state0)
+            self.runs[tail] = functools.partial(executable, scene.parts, self.params, constants)
+            compile_s += tail_s
+        self.compile_s += compile_s
+
+    def widen(self, state, failed, changes):
+        """After a neighbour capacity overflowed in the chunk from ``state`` (ending in
+        ``failed``): the capacities raised by ``changes`` (:func:`jaxfsi.sph.neighbors.raised`),
+        said in a warning and kept for the summary, the chunks recompiled, and ``state``
+        with its neighbour lists padded to them, to run the chunk again."""
+        step = int(failed.status.overflow_step)
+        for name, (old, new) in changes.items():
+            self.raised.append({"capacity": name, "from": old, "to": new, "step": step,
+                                "t_s": step * self.scene.dt, "rerun_from_step": int(state.step)})
+            warnings.warn(f"{name}={old} was too small at step {step}: raised to {new}, the chunk from step "
+                          f"{int(state.step)} run again", stacklevel=2)
+        capacities = {**self.meta.get("capacities", {}), **{name: new for name, (_, new) in changes.items()}}
+        self.meta["capacity_raised"], self.meta["capacities"] = self.raised, capacities
+        self.compile(_with_spec(self.scene, **capacities))
+        spec = self.scene.fluid.structure.spec
+        fluid = state.fluid._replace(neighbors=neighbors.padded(spec, state.fluid.neighbors))
+        return state._replace(fluid=fluid)
 
     def keep(self, writer, state, rec=None):
         self.frames.take(self.params, state)
@@ -244,6 +276,11 @@ class _Run:
         with compiles.counting() as recompiles, stops.trapped() as caught:
             for k, n in enumerate(chunks(self.n_steps, self.chunk)[first:], start=first):
                 new, rec = self.runs[n](state)
+                while _overflowed(new) and (changes := neighbors.raised(
+                        self.scene.fluid.structure.spec, new.fluid.neighbors, self.start_spec)):
+                    state = self.widen(state, new, changes)
+                    new, rec = self.runs[n](state)
+                scene = self.scene
                 try:
                     check(scene, new)
                 except (errors.SimulationError, errors.CapacityError) as err:
@@ -264,6 +301,8 @@ class _Run:
             scene, state, self.records, self.frames, failure, failed, n_steps=done, compile_s=self.compile_s,
             run_s=time.perf_counter() - t0, recompiles=recompiles[0], t_end=self.meta["t_end_s"],
             command=command)
+        if self.raised:
+            summary["capacity_raised"] = self.raised
         if writer is not None:
             writer.summary(summary)
         result = Result(summary, state, self.frames.fluid, by_name, self.frames.solid, self.frames.crack)
@@ -271,6 +310,20 @@ class _Run:
             failure.result = result
             raise failure
         return result
+
+
+def _overflowed(state) -> bool:
+    """A neighbour capacity overflowed in a chunk that did not blow up."""
+    fluid = state.fluid
+    return fluid is not None and int(fluid.neighbors.error) != 0 and not int(state.status.nonfinite)
+
+
+def _with_spec(scene: Scene, **capacities) -> Scene:
+    """The scene with its neighbour search's capacities set to ``capacities``."""
+    S = scene.fluid.structure
+    spec = dataclasses.replace(S.spec, **capacities)
+    structure = dataclasses.replace(S, spec=spec)
+    return dataclasses.replace(scene, fluid=dataclasses.replace(scene.fluid, structure=structure))
 
 
 def _stopped(scene: Scene, failure, state, failed) -> dict:

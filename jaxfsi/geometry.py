@@ -4,6 +4,8 @@ Convention: a wall polyline is an (m, 2) array of vertices [m]; the fluid lies o
 left (the left normal of each segment points into the fluid).
 """
 
+import math
+
 import numpy as np
 
 
@@ -16,6 +18,30 @@ def lattice(lower, upper, dx, origin=(0.0, 0.0)):
     jj = np.arange(first[1], last[1] + 1)
     gx, gy = np.meshgrid(origin[0] + (ii + 0.5) * dx, origin[1] + (jj + 0.5) * dx, indexing="xy")
     return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def aligned_edges(polygon) -> list[tuple[int, float]]:
+    """The axis-aligned edges of ``polygon``: ``[(axis, coordinate [m])]``, axis 0 for an
+    edge at constant x, 1 at constant y."""
+    poly = np.asarray(polygon, np.float64)
+    return [(axis, float(a[axis])) for a, b in zip(poly, np.roll(poly, -1, axis=0)) for axis in (0, 1)
+            if abs(a[axis] - b[axis]) <= 1e-12 * max(1.0, abs(a[axis]))]
+
+
+def fitting_spacing(lengths, dx) -> float | None:
+    """The largest spacing <= ``dx`` that divides every one of ``lengths`` [m] (a common
+    divisor to 1e-9 relative), or None where they have none above dx / 1000."""
+    lengths = [abs(v) for v in lengths if abs(v) > 1e-12]
+    g = lengths[0]
+    for v in lengths[1:]:
+        a, b = max(g, v), min(g, v)
+        while b > 1e-9 * max(lengths):
+            a, b = b, a % b
+            if b > a - 1e-9 * max(lengths):
+                b = 0.0
+        g = a
+    n = math.ceil(g / dx - 1e-9)
+    return g / n if g / n > dx / 1000 else None
 
 
 def inside_polygon(points, polygon):

@@ -7,18 +7,20 @@ before any compute."""
 import dataclasses
 import math
 
-from .coupling.virtual import LOAD_MODELS, AbstractLoadModel, PressureLoads
+from .coupling.virtual import LOAD_MODELS, AbstractLoadModel, ReactionLoads
 from .named import chosen, positive
 from .sph.integrators import INTEGRATORS, AbstractIntegrator, Leapfrog
-from .sph.kernels import KERNELS, AbstractKernel, WendlandC2
-from .sph.walls import WALL_MODELS, AbstractWallModel, VirtualParticles
+from .sph.kernels import H_FACTORS, KERNELS, AbstractKernel, ModifiedGaussian
+from .sph.walls import WALL_MODELS, AbstractWallModel, DummyParticles
 
 
 @dataclasses.dataclass(frozen=True)
 class SPHOptions:
-    """The fluid step's static choices: ``kernel`` (:data:`~jaxfsi.sph.kernels.KERNELS`)
-    at smoothing length h = ``h_factor`` dx; ``wall_model`` the rigid walls' boundary
-    particles (:data:`~jaxfsi.sph.walls.WALL_MODELS`; eq. 9: "virtual"); ``integrator``
+    """The fluid step's static choices, by default those of the shipped scenes: ``kernel``
+    (:data:`~jaxfsi.sph.kernels.KERNELS`; the paper's Gaussian, eq. 2) at smoothing length
+    h = ``h_factor`` dx (None: the kernel's, :data:`~jaxfsi.sph.kernels.H_FACTORS`, where its
+    lattice sum is 1 within 1e-3); ``wall_model`` the rigid walls' boundary particles
+    (:data:`~jaxfsi.sph.walls.WALL_MODELS`; "dummy" layers, or eq. 9: "virtual"); ``integrator``
     (:data:`~jaxfsi.sph.integrators.INTEGRATORS`); density regularisation (Shepard) every
     ``shepard_every`` steps (0: never); ``delta_sph``: delta-SPH density diffusion
     (coefficient ``params.delta``); ``artificial_viscosity``: Monaghan's (coefficient
@@ -27,12 +29,12 @@ class SPHOptions:
     causes) once it has excluded more than this fraction of its fluid particles (left the
     domain, density out of bounds, moved too far in a step): a flow that blew up."""
 
-    kernel: AbstractKernel | str = WendlandC2()
-    h_factor: float = 1.3
-    wall_model: AbstractWallModel | str = VirtualParticles()
+    kernel: AbstractKernel | str = ModifiedGaussian()
+    h_factor: float | None = None
+    wall_model: AbstractWallModel | str = DummyParticles()
     integrator: AbstractIntegrator | str = Leapfrog()
     shepard_every: int = 30
-    delta_sph: bool = False
+    delta_sph: bool = True
     artificial_viscosity: bool = True
     max_excluded_fraction: float = 0.1
 
@@ -41,6 +43,10 @@ class SPHOptions:
                                    ("integrator", AbstractIntegrator, INTEGRATORS),
                                    ("wall_model", AbstractWallModel, WALL_MODELS)):
             object.__setattr__(self, label, chosen(label, getattr(self, label), base, names))
+        if self.h_factor is None:
+            if type(self.kernel) not in H_FACTORS:
+                raise ValueError(f"h_factor must be given for the kernel {type(self.kernel).__name__}")
+            object.__setattr__(self, "h_factor", H_FACTORS[type(self.kernel)])
         positive("h_factor", self.h_factor)
         if not isinstance(self.shepard_every, int) or self.shepard_every < 0:
             raise ValueError(f"shepard_every must be a non-negative integer, got {self.shepard_every!r}")
@@ -70,22 +76,21 @@ class SearchOptions:
 
 @dataclasses.dataclass(frozen=True)
 class InterfaceOptions:
-    """A coupled solid's interface: ``load_model``, how the fluid loads the solid
-    ("pressure": eq. 10, or "reaction": :mod:`jaxfsi.coupling`); ``load_relaxation`` w in
-    (0, 1]: the solid's load is w times the fluid's new one plus (1 - w) times its last
-    (1: none), which damps the period-2 mode of the staggered step (a light solid against
-    a stiff fluid; the impulse the solid lags behind the fluid stays (1 - w)/w steps'
-    change of the load); ``impedance``: the solid's step takes the part of the fluid's
-    load that answers its normal velocity, rho0 c0 v_n, implicitly
-    (:func:`jaxfsi.coupling.impedance`): a solid lighter than the fluid a sound wave
-    crosses in a step (areal mass rho_s t below rho0 c0 dt) needs it, or its wet modes
-    near omega dt ~ 1 grow; it adds rho0 c0 dt of mass per unit boundary length to the
-    slow modes (an O(dt) error); ``crack_faces``: a cracking solid's crack faces get
-    virtual particles where they open wider than dx, so the fluid can enter the crack
-    and push on its faces (:func:`jaxfsi.coupling.with_crack_faces`; False: the fluid
-    stays out)."""
+    """A coupled solid's interface: ``load_model``, how the fluid loads the solid ("reaction",
+    the shipped scenes' default: :mod:`jaxfsi.coupling`; or "pressure": eq. 10);
+    ``load_relaxation`` w in (0, 1]: the solid's load is w times the fluid's new one plus (1
+    - w) times its last (1: none), which damps the period-2 mode of the staggered step (a
+    light solid against a stiff fluid; the impulse the solid lags behind the fluid stays (1
+    - w)/w steps' change of the load); ``impedance``: the solid's step takes the part of the
+    fluid's load that answers its normal velocity, rho0 c0 v_n, implicitly
+    (:func:`jaxfsi.coupling.impedance`): a solid lighter than the fluid a sound wave crosses
+    in a step (areal mass rho_s t below rho0 c0 dt) needs it, or its wet modes near omega dt
+    ~ 1 grow; it adds rho0 c0 dt of mass per unit boundary length to the slow modes (an
+    O(dt) error); ``crack_faces``: a cracking solid's crack faces get virtual particles
+    where they open wider than dx, so the fluid can enter the crack and push on its faces
+    (:func:`jaxfsi.coupling.with_crack_faces`; False: the fluid stays out)."""
 
-    load_model: AbstractLoadModel | str = PressureLoads()
+    load_model: AbstractLoadModel | str = ReactionLoads()
     load_relaxation: float = 1.0
     impedance: bool = False
     crack_faces: bool = True

@@ -163,5 +163,8 @@ def checked(default, params):
     ``params`` checked against it (:func:`check_matches`) and validated (:func:`validate`)."""
     if params is None:
         return default
+    solid = getattr(params, "solid", None)
+    if solid is not None and solid.gravity is None and default.solid.gravity is not None:
+        params = params.replace(solid=solid.with_gravity(params.gravity))  # as the scene did
     check_matches(default, params)
     return validate(params)

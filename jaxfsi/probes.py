@@ -1,6 +1,7 @@
 """Gauges placed anywhere, recorded every step: the fluid's pressure (``p``, eq. 9 with the
 hydrostatic correction, as the scenes' wall sensors), velocity (``v``) and density
-(``rho``) at a point, and the solid's displacement (``u``) at a point of the body. Given
+(``rho``) at a point, and the solid's displacement (``u``) and Cauchy stress (``s``: xx,
+yy, xy) at a point of the body. Given
 as ``KIND:NAME=x,y`` (``jaxfsi run --probe``, a case file's ``probes``) or as
 :class:`Probe`; written as ``probes.csv`` and shown in ``probes.png``."""
 
@@ -18,7 +19,11 @@ from .sph.observers import FieldProbe, PressureProbe
 
 #: kind -> (what it records, unit, the part it reads)
 KINDS = {"p": ("pressure", "Pa", "fluid"), "v": ("velocity", "m/s", "fluid"),
-         "rho": ("density", "kg/m^3", "fluid"), "u": ("displacement", "m", "solid")}
+         "rho": ("density", "kg/m^3", "fluid"), "u": ("displacement", "m", "solid"),
+         "s": ("stress", "Pa", "solid")}
+
+#: a record's components, by its width
+COMPONENTS = {2: ("x", "y"), 3: ("xx", "yy", "xy")}
 
 
 class Probe(NamedTuple):
@@ -62,10 +67,11 @@ def added(scene: Scene, probes) -> Scene:
         if getattr(scene, part) is None:
             raise ValueError(f"probe {probe.name!r} ({probe.kind}) reads the {part}; "
                              f"scene {scene.name!r} has none")
-        if probe.name in taken:
+        names = {probe.name, f"{probe.name}_stress"} if part == "solid" else {probe.name}
+        if names & taken:
             raise ValueError(f"probe name {probe.name!r} is taken (by a record of the scene or "
                              "another probe)")
-        taken.add(probe.name)
+        taken |= names
     fluid = [p for p in probes if KINDS[p.kind][2] == "fluid"]
     solid = [p for p in probes if KINDS[p.kind][2] == "solid"]
     if fluid:
@@ -90,26 +96,33 @@ def added(scene: Scene, probes) -> Scene:
     return dataclasses.replace(scene, info=scene.info + (("probes", tuple(probes)),))
 
 
+def record_name(probe: Probe) -> str:
+    """The name of the probe's record in :func:`jaxfsi.summary.records_by_name`: a solid
+    probe records its point's displacement as NAME and its stress as NAME_stress."""
+    return f"{probe.name}_stress" if probe.kind == "s" else probe.name
+
+
 def _record_names(scene: Scene):
     names = ["t"]
     if scene.fluid is not None:
         names += [name for name, _ in scene.fluid.structure.observers]
     if scene.solid is not None:
-        names += list(scene.solid.structure.probe_names)
+        names += [n + suffix for n in scene.solid.structure.probe_names for suffix in ("", "_stress")]
     return names
 
 
 def table(scene: Scene, records: dict) -> tuple[list[str], np.ndarray]:
     """The scene's probes' records as CSV columns: ``(header, rows)``, t [s] first, then
-    a column per probe (two, ``_x`` and ``_y``, for a vector), units in the header."""
+    a column per probe (``_x`` and ``_y`` for a vector, ``_xx``, ``_yy``, ``_xy`` for a
+    stress), units in the header."""
     header, columns = ["t_s"], [np.asarray(records["t"])]
     for probe in scene.get("probes", ()):
         what, unit, _ = KINDS[probe.kind]
-        value = np.asarray(records[probe.name]).reshape(len(columns[0]), -1)
+        value = np.asarray(records[record_name(probe)]).reshape(len(columns[0]), -1)
         if value.shape[1] == 1:
             header.append(f"{probe.name}_{what}_{unit}")
         else:
-            header += [f"{probe.name}_{what}_{c}_{unit}" for c in ("x", "y")]
+            header += [f"{probe.name}_{what}_{c}_{unit}" for c in COMPONENTS[value.shape[1]]]
         columns += list(value.T)
     return header, np.stack(columns, axis=1)
 

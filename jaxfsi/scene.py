@@ -209,7 +209,10 @@ def _coupled_params(params, solid, observers, impedance):
     clash = {name for name, _ in observers} & set(solid.solid.structure.probe_names)
     if clash:
         raise ValueError(f"an observer and a solid probe share the name {sorted(clash)[0]!r}")
-    return (params.replace(solid=solid.params) if params.solid is None else params), solid.solid
+    material = solid.params if params.solid is None else params.solid
+    if material.gravity is None:  # the solid weighs what the fluid's gravity says
+        material = material.with_gravity(params.gravity)
+    return params.replace(solid=material), solid.solid
 
 
 def _domain(lower, upper, observers):
@@ -236,12 +239,32 @@ def _fluid_points(fluid, dx, lower, upper, origin):
         if np.any(lo < np.array(lower) - 1e-12) or np.any(hi > np.array(upper) + 1e-12):
             raise ValueError(f"fluid region {lo.tolist()}-{hi.tolist()} lies outside the "
                              f"domain {lower}-{upper}")
+        _check_fill(polygon, dx, origin)
         cand = geometry.lattice(lo, hi, dx, origin)
         points.append(cand[geometry.inside_polygon(cand, polygon)])
     x_f = np.concatenate(points) if points else np.zeros((0, 2))
     if len(x_f) == 0:
         raise ValueError("the fluid regions hold no particle at this dx")
     return x_f
+
+
+def _check_fill(polygon, dx, origin):
+    """Refuse a fluid region whose axis-aligned edges lie off the lattice's cell lines
+    ``origin + i dx``: the particles, at the cells' centres, would stop short of them (a
+    0.146 m column at dx 4 mm holds 0.144 m of water)."""
+    edges = [(axis, c - origin[axis]) for axis, c in geometry.aligned_edges(polygon)]
+    off = [(axis, k) for axis, k in ((axis, c / dx) for axis, c in edges) if abs(k - round(k)) > 1e-6]
+    if not off:
+        return
+    axis, k = off[0]
+    name, o = "xy"[axis], origin[axis]
+    fits = geometry.fitting_spacing([c for _, c in edges], dx)
+    hint = f"dx = {fits:.6g} m fits its edges" if fits else "no dx near this one fits its edges"
+    below, above = o + math.floor(k) * dx, o + math.ceil(k) * dx
+    raise ValueError(f"the fluid region's edge {name} = {o + k * dx:.6g} m lies between the particle "
+                     f"lattice's lines {name} = {below:.6g} and {above:.6g} m (dx {dx:.6g} m, lattice_origin "
+                     f"{tuple(origin)}): the water would stop short of it; {hint}, or move the edge or "
+                     f"lattice_origin")
 
 
 def _check_solid(solid: Solid, x_f, wetted, lower, upper, options: InterfaceOptions, wall_model):
@@ -354,16 +377,18 @@ def make_solid_scene(name, *, cover: Cover, model: SolidModel, material: Materia
                      ground=(0.0, 0.0), contact=None) -> Scene:
     """A scene of a solid alone: its part (:func:`jaxfsi.nmm.scene.solid`, which the other
     arguments go to) run for ``t_end`` [s] in steps ``dt`` [s] by ``scheme`` (a
-    :class:`~jaxfsi.nmm.dynamics.Newmark`), or one static solve (``scheme`` None)."""
-    if scheme is not None and (dt is None or not dt > 0 or t_end is None or not t_end > 0):
-        raise ValueError(f"a dynamic scene needs positive dt and t_end, got {dt}, {t_end}")
+    :class:`~jaxfsi.nmm.dynamics.Newmark`), or one static solve (``scheme`` None). A dynamic
+    solid given to :func:`make_scene` needs neither ``dt`` nor ``t_end``: it steps with the
+    fluid, to the coupled scene's end."""
+    if scheme is not None and not all(v is None or v > 0 for v in (dt, t_end)):
+        raise ValueError(f"a dynamic scene's dt and t_end must be positive, got {dt}, {t_end}")
     part = nmm_scene.solid(cover=cover, model=model, material=material, fixed=fixed, loads=loads,
                            probes=probes, scheme=scheme, options=options, u0=u0, v0=v0,
                            spare_patches=spare_patches, spare_elements=spare_elements,
                            coarse_groups=coarse_groups, cracks=cracks, growth_rule=growth_rule,
                            crack_capacity=crack_capacity, load_ramp=load_ramp, ground=ground, contact=contact)
-    dt, t_end = (float(dt), float(t_end)) if scheme is not None else (0.0, 0.0)
-    n_total = max(int(math.ceil(t_end / dt)), 1) if scheme is not None else 1
+    dt, t_end = (float(v or 0.0) for v in (dt, t_end))  # 0: none (static, or set when coupled)
+    n_total = max(int(math.ceil(t_end / dt)), 1) if dt and t_end else 1
     return Scene(name=name, fluid=None, solid=part, interface=None, params=material, dt=dt, dt_bound=None,
                  t_end=t_end, save_every=int(save_every or max(n_total // 40, 1)), metrics=metrics,
                  info=tuple((info or {}).items()))

@@ -63,25 +63,28 @@ class Frames:
 
 def records_by_name(scene: Scene, record) -> dict:
     """A run's stacked :class:`~jaxfsi.step.Record` (host arrays) by name: ``t``, each
-    observer's, each solid probe's displacement (n, 2) and ``solid_probes`` (n, P, 2),
-    the solid's CG report (``cg_iterations``, ``cg_residual``, ``cg_converged``,
-    ``newton_residual``) and, alone, its ``energy``; coupled, the interface's
-    ``solid_probe_stress``, ``solid_energy_change``, ``interface_work``, ``virtual_load``,
+    observer's, each solid probe's displacement NAME (n, 2) [m] and stress NAME_stress
+    (n, 3) [Pa] (xx, yy, xy), all of them as ``solid_probes`` (n, P, 2) and
+    ``solid_probe_stress`` (n, P, 3), the solid's CG report (``cg_iterations``,
+    ``cg_residual``, ``cg_converged``, ``newton_residual``) and, alone, its ``energy``;
+    coupled, the interface's ``solid_energy_change``, ``interface_work``, ``virtual_load``,
     ``interface_load`` and ``interface_reaction``; a crack's (:func:`crack_records`)."""
     out = {"t": record.t, **record.observers}
     solid = record.solid
     if solid is not None:
         for j, name in enumerate(scene.solid.structure.probe_names):
             out[name] = solid.probes[:, j]
+            out[f"{name}_stress"] = solid.stress[:, j]
         info = solid.info
-        out.update({"solid_probes": solid.probes, "cg_iterations": info.cg_iterations,
+        out.update({"solid_probes": solid.probes, "solid_probe_stress": solid.stress,
+                    "cg_iterations": info.cg_iterations,
                     "cg_residual": info.cg_residual, "cg_converged": info.converged,
                     "newton_residual": info.newton_residual})
         if solid.energy is not None:
             out["energy"] = solid.energy
     if record.interface is not None:
         r = record.interface
-        out.update({"solid_probe_stress": r.probe_stress, "solid_energy_change": r.energy_change,
+        out.update({"solid_energy_change": r.energy_change,
                     "interface_work": r.work, "virtual_load": r.virtual_load, "interface_load": r.load,
                     "interface_reaction": r.reaction})
     if solid is not None and solid.crack is not None:

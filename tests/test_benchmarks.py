@@ -34,7 +34,7 @@ def test_error_vs_runtime_refuses_bad_arguments(args, message, tmp_path):
 
 
 def test_error_vs_runtime_refuses_a_ladder_too_fine_for_memory(tmp_path):
-    """H/1200 is ~5e6 particles: the estimate (from the H/12.5 rung's counts) is refused."""
+    """H/1200 is ~5e6 particles: the estimate (from the H/12 rung's counts) is refused."""
     done = _run("error_vs_runtime.py", "--scenes", "dam-break", "--ladder", "dam-break=0.0005",
                 "--out", str(tmp_path))
     assert done.returncode == 1, done.stderr
@@ -45,19 +45,19 @@ def test_error_vs_runtime_refuses_a_ladder_too_fine_for_memory(tmp_path):
 
 def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
     """No peer environment: each peer is skipped with a message saying how to set it up, and
-    jaxfsi's own row (the n^2 = 2 column at dx 0.08 to 0.1 s) is measured and scored."""
+    jaxfsi's own row (the n^2 = 2 column at dx 0.1 to 0.1 s) is measured and scored."""
     import json
     import os
 
     env = {**os.environ, "JAXFSI_PEERS": str(tmp_path / "none")}
-    done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.08",
+    done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.1",
                            "--t-end", "0.1", "--out", str(tmp_path)], capture_output=True, text=True,
                           timeout=600, env=env)
     assert done.returncode == 0, done.stderr
     assert "PySPH skipped: no environment" in done.stderr and "jax-sph skipped: no environment" in done.stderr
     result = json.loads((tmp_path / "peers.json").read_text())
     (row,) = result["rows"]
-    assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 300
+    assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 10 * 20
     assert row["particle_steps_per_s"] > 0 and (tmp_path / "peers.png").exists()
 
 

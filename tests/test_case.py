@@ -83,3 +83,94 @@ def test_a_key_inside_a_table_is_named_at_its_own_line(tmp_path):
     case.write_text(WATER_COLUMN.replace("t_end = 1.0", "t_end = -1.0"))
     with pytest.raises(SystemExit, match=r"line 10: fluid_scene.t_end: must be positive"):
         cli.main(["run", str(case), "--out", str(tmp_path)])
+
+
+PLATE = """\
+t_end = 0.005
+precision = "float64"
+probes = ["u:mid=0.5,-0.025", "s:root=0.05,-0.025"]
+
+[fluid_scene]
+name = "water-on-a-plate"
+dx = 0.1
+lower = [-0.4, -0.45]
+upper = [1.4, 1.6]
+v_ref = 3.1
+t_end = 0.5
+fluid = [[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]
+walls = [[[0.0, 1.2], [0.0, 0.0]], [[1.0, 0.0], [1.0, 1.2]]]
+
+[fluid_scene.params]
+c0 = 31.3
+
+[fluid_scene.solid]
+name = "plate"
+body = [[0.0, -0.05], [1.0, -0.05], [1.0, 0.0], [0.0, 0.0]]
+mesh_size = 0.025
+fixed = [[[0.0, -0.05], [0.0, 0.0]], [[1.0, -0.05], [1.0, 0.0]]]
+wetted = [[[0.0, 0.0], [1.0, 0.0]]]
+
+[fluid_scene.solid.material]
+E = 67.5e9
+nu = 0.3
+rho = 2700.0
+
+[[fluid_scene.solid.loads]]
+from = [1.0, -0.05]
+to = [0.0, -0.05]
+traction = [0.0, 2000.0]
+"""
+
+
+def test_a_coupled_scene_from_a_case_file_is_the_scene_built_in_python(tmp_path):
+    """The water on an aluminium plate (docs/scenes.md's), clamped at both ends, a traction
+    on its underside: the case file's run records, to the bit, what the scene made with
+    make_solid_scene and make_scene records; the plate weighs what the fluid's gravity says."""
+    import numpy as np
+
+    import jaxfsi
+    from jaxfsi.nmm import cover, dynamics
+    from jaxfsi.nmm import scene as nmm_scene
+
+    case = tmp_path / "plate.toml"
+    case.write_text(PLATE)
+    assert cli.main(["run", str(case), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    run = jaxfsi.load(tmp_path / "out")
+
+    body = cover.build_cover(cover.structured_mesh((0.0, -0.05), (1.0, 0.0), 0.025, origin=(0.0, -0.05)),
+                             jaxfsi.rectangle(0.0, -0.05, 1.0, 0.0))
+    model = jaxfsi.SolidModel(order=1, plane="strain")
+    clamped = np.zeros((body.n_patches, model.dofs_per_patch), bool)
+    for x in (0.0, 1.0):
+        clamped[nmm_scene.patches_on(body, (x, -0.05), (x, 0.0))] = True
+    under = nmm_scene.edge_load(body, (1.0, -0.05), (0.0, -0.05),
+                                lambda s: np.stack([0 * s, 2000 + 0 * s], 1))
+    plate = jaxfsi.make_solid_scene("plate", cover=body, model=model, fixed=clamped, loads=[under],
+                                    material=jaxfsi.Material(E=67.5e9, nu=0.3, rho=2700.0),
+                                    scheme=dynamics.dissipative(0.6), options=dynamics.SolverOptions())
+    scene = jaxfsi.make_scene(
+        "water-on-a-plate", dx=0.1, fluid=[jaxfsi.rectangle(0.0, 0.0, 1.0, 1.0)],
+        walls=[np.array([[0.0, 1.2], [0.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 1.2]])],
+        lower=(-0.4, -0.45), upper=(1.4, 1.6), params=jaxfsi.Params(c0=31.3), v_ref=3.1, t_end=0.5,
+        solid=plate, wetted=[np.array([[0.0, 0.0], [1.0, 0.0]])])
+    scene = jaxfsi.probes.added(scene, ["u:mid=0.5,-0.025", "s:root=0.05,-0.025"])
+    by_hand = jaxfsi.simulate(scene, t_end=0.005, progress=False)
+    assert np.array_equal(by_hand.records["mid"], run.records["mid"])
+    assert np.array_equal(by_hand.records["root_stress"], run.records["root_stress"])
+    assert np.max(np.abs(run.records["mid"][:, 1])) > 0
+    assert run.summary["n_patches"] == by_hand.summary["n_patches"]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("rho = 2700.0", "rho = 2700.0\nYoung = 1.0"),
+     r"line 29: fluid_scene.solid.material.Young: unknown key"),
+    (("mesh_size = 0.025\n", ""), r"line 18: fluid_scene.solid: mesh_size is missing"),
+    (("[[1.0, -0.05], [1.0, 0.0]]]", "[[1.01, -0.05], [1.01, 0.0]]]"), r"the support .* holds no patch"),
+    (("traction = [0.0, 2000.0]", "traction = [0.0]"), r"fluid_scene.solid.loads.traction: must be \[x, y\]"),
+])
+def test_a_malformed_solid_is_refused_naming_the_key(tmp_path, edit, message):
+    case = tmp_path / "bad.toml"
+    case.write_text(PLATE.replace(*edit, 1))
+    with pytest.raises(SystemExit, match=message):
+        cli.main(["run", str(case), "--out", str(tmp_path / "out"), "--no-progress"])
+    assert not (tmp_path / "out" / "summary.json").exists()

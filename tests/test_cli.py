@@ -54,15 +54,12 @@ def test_cli_lists_the_scenes(capsys):
     assert {"hydrostatic-plate", "dam-break-elastic", "elastic-gate"} <= set(listed.split())
 
 
-def test_a_capacity_too_small_stops_the_run_naming_the_value_to_use(tmp_path, capsys):
-    code = cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.01", "--out",
-                     str(tmp_path), "--no-progress", "--set", "max_neighbors=4", "--set", "walls=rigid"])
-    assert code == 1
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["finite"] is True  # stopped on the capacity, not on a blow-up
-    assert summary["stopped"]["cause"] == "capacity"
-    assert "max_neighbors=4 is too small" in summary["stopped"]["message"]
-    assert "rerun with max_neighbors >=" in capsys.readouterr().err
+def test_a_capacity_below_the_initial_need_is_refused_naming_the_value_to_use(tmp_path):
+    with pytest.raises(SystemExit, match="max_neighbors=4 is too small: a particle has 44 neighbours at "
+                                         "t = 0; use max_neighbors >= 55"):
+        cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.01", "--out", str(tmp_path),
+                  "--no-progress", "--set", "max_neighbors=4", "--set", "walls=rigid", "--set", "depth=0.3"])
+    assert not (tmp_path / "summary.json").exists()  # refused before the run
 
 
 def test_cli_runs_a_solid_scene_and_writes_the_contract(tmp_path):

@@ -9,7 +9,8 @@ and round-off (and the CG tolerance, 1e-10) grows as 1/eps. The runs use Wendlan
 the paper's modified Gaussian has a force jump at its cut-off (its slope there is
 exp(-9) of its peak's), which a time-stepped run turns into jumps of the result when a
 pair crosses the cut-off one step earlier or later (measured on the hydrostatic plate:
-0.4 % off in the rho0 derivative at every step from 1e-3 to 1e-5; Wendland: 2e-7).
+0.4 % off in the rho0 derivative at every step from 1e-3 to 1e-5; Wendland: 2e-7). The
+fluid column keeps Wendland at h = 1.3 dx with virtual walls, where its steps were swept.
 """
 
 import jax
@@ -66,7 +67,7 @@ def _column(**overrides):
     kwargs = dict(dx=0.025, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.3)], walls=[tank],
                   lower=(-0.1, -0.1), upper=(0.6, 0.7), params=params, v_ref=2.0, t_end=0.1,
                   initial_pressure=lambda x: 0.0 * x[:, 0],
-                  sph=jaxfsi.SPHOptions(delta_sph=True, shepard_every=10),
+                  sph=jaxfsi.SPHOptions("wendland", h_factor=1.3, wall_model="virtual", shepard_every=10),
                   observers=[("p1", jaxfsi.PressureProbe(((0.0, 0.05),)))])
     kwargs.update(overrides)
     return jaxfsi.make_scene("column", **kwargs)

@@ -1,6 +1,7 @@
 """Probes (``--probe KIND:NAME=x,y``, :func:`jaxfsi.probes.added`): a pressure probe at P1
 records what the dam break's own sensor does, a velocity and a density probe the Shepard
-average of the saved particles, a solid probe what the gate's tip probe does; written to
+average of the saved particles, a solid probe what the gate's tip probe does (displacement
+and stress, the stress checked against the uniaxial patch test in tests/nmm); written to
 ``probes.csv``; bad probes refused, naming them, before any compute."""
 
 import numpy as np
@@ -53,10 +54,20 @@ def test_the_csv_holds_every_probe_every_step(dam_run):
     assert (out / "probes.png").stat().st_size > 0
 
 
-def test_a_solid_probe_records_the_displacement_at_its_point():
-    scene = jaxfsi.scenes.elastic_gate(dx=0.01)
-    result = jaxfsi.simulate(probes.added(scene, ["u:end=0.1025,0.0"]), n_steps=30, progress=False)
+def test_a_solid_probe_records_the_displacement_and_stress_at_its_point(tmp_path):
+    """At the gate's tip: what its own probe records; the stress as the coupled step's
+    probes record it; in the CSV, a column per component."""
+    scene = probes.added(jaxfsi.scenes.elastic_gate(dx=0.01), ["u:end=0.1025,0.0", "s:end_s=0.1025,0.0"])
+    result = jaxfsi.simulate(scene, n_steps=30, progress=False)
     np.testing.assert_allclose(result.records["end"], result.records["tip"], rtol=1e-12, atol=1e-15)
+    peak = np.max(np.abs(result.records["tip_stress"]))
+    assert peak > 0  # the water has loaded it
+    # to round-off: the tip probe's point is 0.1 + 0.0025, the probe's 0.1025
+    np.testing.assert_allclose(result.records["end_s_stress"], result.records["tip_stress"], rtol=0,
+                               atol=1e-9 * peak)
+    header, rows = probes.table(scene, result.records)
+    assert header[3:] == ["end_s_stress_xx_Pa", "end_s_stress_yy_Pa", "end_s_stress_xy_Pa"]
+    np.testing.assert_allclose(rows[:, 3:], result.records["tip_stress"])
 
 
 @pytest.mark.parametrize("probe, message", [

@@ -101,3 +101,58 @@ def test_sensors_outside_the_domain_or_the_body_are_refused():
         jaxfsi.make_solid_scene("beam", cover=beam.solid.cover, model=beam.solid.structure.model,
                                         material=beam.params, fixed=~np.asarray(beam.solid.free, bool),
                                         probes=[("off", (0.5, 0.3))])
+
+
+def test_a_fluid_region_the_lattice_stops_short_of_is_refused_with_a_dx_that_fits():
+    """Walhorn's 0.146 m x 0.292 m column at dx 4 mm would hold 0.144 m of water (36
+    columns of particles): refused, naming the edge, the lattice lines beside it and a dx
+    that fits (0.146 / 37 m); at that dx the particles fill it, their area the column's."""
+    column = jaxfsi.rectangle(0.0, 0.0, 0.146, 0.292)
+    kw = dict(fluid=[column], walls=[np.array([[0, 0.6], [0, 0], [0.584, 0], [0.584, 0.6]])],
+              lower=(-0.05, -0.05), upper=(0.65, 0.65), v_ref=2.4, t_end=0.1)
+    with pytest.raises(ValueError, match=r"edge x = 0.146 m lies between the particle lattice's lines "
+                                         r"x = 0.144 and 0.148 m .*dx = 0.00394595 m fits its edges"):
+        jaxfsi.make_scene("column", dx=0.004, **kw)
+    scene = jaxfsi.make_scene("column", dx=0.146 / 37, **{**kw, "walls": [np.array(
+        [[0, 0.6], [0, 0], [0.146 * 4, 0], [0.146 * 4, 0.6]])]})
+    assert scene.n_fluid == 37 * 74
+    assert float(np.sum(scene.fluid.volume)) == pytest.approx(0.146 * 0.292, rel=1e-12)
+
+
+def test_make_scene_defaults_are_the_shipped_coupled_scenes():
+    """SPHOptions() and InterfaceOptions() are what the elastic gate, the hydrostatic plate,
+    the NMM tank and the elastic dam break are built with."""
+    sph, interface = jaxfsi.SPHOptions(), jaxfsi.InterfaceOptions()
+    for scene in (jaxfsi.scenes.elastic_gate(dx=0.01), jaxfsi.scenes.hydrostatic_plate(),
+                  jaxfsi.scenes.hydrostatic_tank()):
+        S = scene.fluid.structure
+        assert (S.kernel, S.h / S.dx, S.walls, S.delta_sph, S.shepard_every, type(S.integrator)) == (
+            sph.kernel, pytest.approx(sph.h_factor), sph.wall_model, sph.delta_sph, sph.shepard_every,
+            type(sph.integrator))
+        assert scene.interface.load_model == interface.load_model
+
+
+def test_a_coupled_solid_weighs_what_the_fluids_gravity_says_unless_set():
+    body, model = block()
+    fixed = np.zeros((body.n_patches, model.dofs_per_patch), bool)
+    fixed[jaxfsi.nmm.scene.patches_on(body, (0, -0.2), (1, -0.2))] = True
+    kw = dict(dx=0.05, fluid=[jaxfsi.rectangle(0, 0, 1, 0.3)], wetted=[np.array([[0.0, 0.0], [1.0, 0.0]])],
+              lower=(-0.5, -0.5), upper=(1.5, 1.5), v_ref=1.0, t_end=0.01,
+              params=jaxfsi.Params(gravity=(0.0, -3.0)))
+
+    def coupled(**gravity):
+        # a dynamic solid for coupling needs no dt or t_end: it steps with the fluid, to its end
+        solid = jaxfsi.make_solid_scene("block", cover=body, model=model, fixed=fixed,
+                                        material=jaxfsi.Material(E=1e9, nu=0.3, rho=1000.0, **gravity),
+                                        scheme=jaxfsi.nmm.dynamics.AVERAGE_ACCELERATION)
+        return solid, jaxfsi.make_scene("x", solid=solid, **kw)
+
+    solid, scene = coupled()
+    assert np.array_equal(scene.params.solid.gravity, [0.0, -3.0])
+    assert np.array_equal(coupled(gravity=(0.0, 0.0))[1].params.solid.gravity, [0.0, 0.0])
+    # the same material without gravity passed to the run gets the fluid's, as the scene did
+    assert jaxfsi.simulate(scene, n_steps=2, progress=False,
+                           params=scene.params.replace(solid=jaxfsi.Material(E=1e9, nu=0.3, rho=1000.0))
+                           ).summary["finite"]
+    with pytest.raises(ValueError, match="the solid scene 'block' has no dt: give make_solid_scene a dt"):
+        jaxfsi.simulate(solid, progress=False)

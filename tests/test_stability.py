@@ -38,7 +38,7 @@ def test_a_light_plate_runs_with_the_impedance_where_the_default_boundary_runs_a
 
 
 def test_a_time_step_above_the_bound_is_refused_then_forced():
-    """1.5 times the bound: refused before running, naming it; forced, the dam break (H/12.5)
+    """1.5 times the bound: refused before running, naming it; forced, the dam break (H/12)
     still runs (the CFL bound's factor 0.25 is conservative) and P1 rises within the suite's
     0.25 of t* of Buchner's."""
     refused = stability.run(_case("dam break dt=1.5x bound"))

@@ -37,12 +37,10 @@ class Exchange(NamedTuple):
 
 
 class Record(NamedTuple):
-    """Per step: the stress (n_probes, 3) [Pa] (xx, yy, xy) at the solid's probes, the
-    change of the solid's energy with the fluid layer it carries [J/m], the work of the
+    """Per step: the change of the solid's energy with the fluid layer it carries [J/m], the work of the
     load it solved with [J/m], the point loads (nv, 2) [N/m] on the solid, their sum (2,)
     and the sum (2,) of the reactions of the fluid's pair forces on the virtual particles."""
 
-    probe_stress: Float[Array, "n_probes 3"]
     energy_change: Scalar
     work: Scalar
     virtual_load: Float[Array, "n_virtual 2"]
@@ -150,7 +148,7 @@ def felt(solid: Solid, iface: Interface, extra, old: nmm_step.SolidState, new: n
 
 def record(solid: Solid, material, constants: nmm_step.Constants, iface: Interface, exchange: Exchange,
            old: nmm_step.SolidState, new: nmm_step.SolidState, forces, felt_now) -> Record:
-    """The step's :class:`Record`: the solid's probe stresses, its energy change against
+    """The step's :class:`Record`: the solid's energy change against
     the work of the load it solved with (Newmark's velocity update weighs the two ends'
     accelerations (1 - gamma, gamma)), the point loads and the reactions."""
     def energy(s):  # a cracking solid's on its own topology
@@ -158,11 +156,9 @@ def record(solid: Solid, material, constants: nmm_step.Constants, iface: Interfa
         return nmm_step.carried_energy(body, material, s.motion, constants.system, iface.added_mass,
                                        constants.loads)
 
-    model, gamma = solid.structure.model, solid.structure.scheme.gamma
+    gamma = solid.structure.scheme.gamma
     u0, u1 = old.motion.u, new.motion.u
-    stress = elastic.stress(model, material, solid.probes, u1)
-    return Record(jnp.stack([stress[:, 0, 0], stress[:, 1, 1], stress[:, 0, 1]], axis=1),
-                  energy(new) - energy(old),
+    return Record(energy(new) - energy(old),
                   jnp.sum(((1 - gamma) * exchange.felt + gamma * felt_now) * (u1 - u0)),
                   forces, jnp.sum(forces, axis=0), jnp.sum(exchange.loads.reaction, axis=0))
 

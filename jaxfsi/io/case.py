@@ -24,6 +24,22 @@ or a fluid scene built from polygons (:func:`jaxfsi.make_scene`)::
     [fluid_scene.params]       # jaxfsi.Params keywords
     c0 = 20.0
 
+with, optionally, a solid body coupled to it (:func:`jaxfsi.make_solid_scene`)::
+
+    [fluid_scene.solid]
+    body = [[0.5, 0], [0.52, 0], [0.52, 0.1], [0.5, 0.1]]   # a polygon [m]
+    mesh_size = 0.005          # the cover's cells [m]; mesh lines through the body's lower-left corner
+    fixed = [[[0.5, 0], [0.52, 0]]]                        # segments [m] on mesh lines, clamped
+    wetted = [[[0.5, 0], [0.5, 0.1], [0.52, 0.1], [0.52, 0]]]  # polylines [m], the fluid on their left
+    [fluid_scene.solid.material]   # jaxfsi.Material keywords: E, nu, rho (damping, gravity)
+    E = 1e6
+    nu = 0.3
+    rho = 1100.0
+    [[fluid_scene.solid.loads]]    # a uniform traction [Pa] along a segment of the body
+    from = [0.5, 0.1]
+    to = [0.52, 0.1]
+    traction = [0.0, -100.0]
+
 :func:`case_text` writes a built-in scene's own case file (``jaxfsi show SCENE --case``).
 """
 
@@ -36,9 +52,15 @@ import tomllib
 
 TOP = {"scene", "t_end", "n_steps", "precision", "options", "probes", "fluid_scene"}
 FLUID_SCENE = {"name", "dx", "lower", "upper", "v_ref", "t_end", "fluid", "walls", "params", "dt",
-               "save_every"}
+               "save_every", "solid"}
 REQUIRED = ("name", "dx", "lower", "upper", "v_ref", "t_end", "fluid")
 PARAMS = ("rho0", "c0", "alpha", "nu", "delta", "gravity")
+#: the solid table's keys, with their defaults (None: required)
+SOLID = {"name": "solid", "body": None, "mesh_size": None, "fixed": None, "wetted": None, "material": None,
+         "loads": [], "order": 1, "plane": "strain", "kinematics": "linear", "newmark_gamma": 0.6,
+         "newton_iterations": 1, "load_relaxation": 1.0}
+MATERIAL = {"E", "nu", "rho", "damping", "gravity"}
+LOAD = {"from", "to", "traction"}
 
 
 class CaseError(ValueError):
@@ -157,6 +179,53 @@ class Case:
                 self.fail(f"fluid_scene.params.{key}", f"unknown parameter (they are: {', '.join(PARAMS)})")
         out["params"] = params
         out["save_every"] = self.typed("save_every", int, table=("fluid_scene", table))
+        out["solid"] = self._solid(table["solid"]) if "solid" in table else None
+        return out
+
+    def vector(self, name, value):
+        numbers = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                  for v in value)
+        if not (numbers and len(value) == 2):
+            self.fail(name, f"must be [x, y], got {value!r}")
+        return tuple(float(v) for v in value)
+
+    def _solid(self, table):
+        """The ``[fluid_scene.solid]`` table checked: its keys, body, supports, wetted
+        polylines, material and loads."""
+        name = "fluid_scene.solid"
+        if not isinstance(table, dict):
+            self.fail(name, f"must be a table, got {type(table).__name__}")
+        for key in table:
+            if key not in SOLID:
+                self.fail(f"{name}.{key}", f"unknown key (the keys are: {', '.join(sorted(SOLID))})")
+        missing = [key for key, default in SOLID.items() if default is None and key not in table]
+        if missing:
+            self.fail(name, f"{missing[0]} is missing (needed: "
+                            f"{', '.join(k for k, v in SOLID.items() if v is None)})")
+        out = {key: table.get(key, default) for key, default in SOLID.items()}
+        where = (name, table)
+        for key in ("name", "plane", "kinematics"):
+            self.typed(key, str, table=where)
+        for key in ("order", "newton_iterations"):
+            self.typed(key, int, table=where)
+        for key in ("mesh_size", "newmark_gamma", "load_relaxation"):
+            value = self.number(key, table, positive=True, name=f"{name}.{key}")
+            out[key] = SOLID[key] if value is None else value
+        out["body"] = self.points(f"{name}.body", table["body"], True)
+        for key in ("fixed", "wetted"):
+            lines = self.typed(key, list, table=where)
+            out[key] = [self.points(f"{name}.{key}", line, False) for line in lines]
+        material = self.typed("material", dict, table=where)
+        for key in material:
+            if key not in MATERIAL:
+                self.fail(f"{name}.material.{key}", f"unknown key (they are: {', '.join(sorted(MATERIAL))})")
+        out["material"] = {k: tuple(v) if isinstance(v, list) else v for k, v in material.items()}
+        loads = self.typed("loads", list, [], table=where)
+        out["loads"] = []
+        for load in loads:
+            if not isinstance(load, dict) or set(load) != LOAD:
+                self.fail(f"{name}.loads", f"each load is a table of {', '.join(sorted(LOAD))}, got {load!r}")
+            out["loads"].append({k: self.vector(f"{name}.loads.{k}", load[k]) for k in sorted(LOAD)})
         return out
 
     def build(self):
@@ -182,15 +251,55 @@ class Case:
             f = self.fluid_scene
             try:
                 params = Params(**{k: tuple(v) if isinstance(v, list) else v for k, v in f["params"].items()})
+                coupled = {} if f["solid"] is None else _coupled(f["solid"])
                 scene = make_scene(f["name"], dx=f["dx"], fluid=f["fluid"], walls=f["walls"],
                                    lower=f["lower"], upper=f["upper"], v_ref=f["v_ref"], t_end=f["t_end"],
-                                   params=params, dt=f["dt"], save_every=f["save_every"])
+                                   params=params, dt=f["dt"], save_every=f["save_every"], **coupled)
             except (TypeError, ValueError) as err:
                 raise CaseError(f"{self.path}: fluid_scene: {err}") from err
         try:
             return probes.added(scene, self.probes) if self.probes else scene
         except ValueError as err:
             raise CaseError(f"{self.path}: probes: {err}") from None
+
+
+def _coupled(solid: dict) -> dict:
+    """:func:`jaxfsi.make_scene`'s ``solid``, ``wetted`` and ``interface`` from a checked
+    solid table: the body on a structured cover whose mesh lines pass through its
+    lower-left corner, clamped on the ``fixed`` segments, dissipative Newmark."""
+    from ..nmm import cover as nmm_cover
+    from ..nmm import dynamics
+    from ..nmm import scene as nmm_scene
+    from ..nmm.elastic import Material
+    from ..nmm.model import SolidModel
+    from ..options import InterfaceOptions
+    from ..scene import make_solid_scene
+
+    body = solid["body"]
+    lower, upper = body.min(axis=0), body.max(axis=0)
+    mesh = nmm_cover.structured_mesh(lower, upper, solid["mesh_size"], origin=lower)
+    cover = nmm_cover.build_cover(mesh, body)
+    model = SolidModel(order=solid["order"], plane=solid["plane"], kinematics=solid["kinematics"])
+    fixed = np.zeros((cover.n_patches, model.dofs_per_patch), bool)
+    for a, b in solid["fixed"]:
+        on = nmm_scene.patches_on(cover, a, b)
+        if not on.any():
+            raise ValueError(f"the support {a.tolist()}-{b.tolist()} holds no patch: put it on a mesh line "
+                             f"(the cover's lines pass through {lower.tolist()} every mesh_size)")
+        fixed[on] = True
+    loads = [nmm_scene.edge_load(cover, load["from"], load["to"], _uniform(load["traction"]))
+             for load in solid["loads"]]
+    scene = make_solid_scene(solid["name"], cover=cover, model=model, material=Material(**solid["material"]),
+                             fixed=fixed, loads=loads, scheme=dynamics.dissipative(solid["newmark_gamma"]),
+                             options=dynamics.SolverOptions(newton_iterations=solid["newton_iterations"]))
+    return {"solid": scene, "wetted": solid["wetted"],
+            "interface": InterfaceOptions(load_relaxation=solid["load_relaxation"])}
+
+
+def _uniform(traction):
+    """The traction function of :func:`jaxfsi.nmm.scene.edge_load`: ``traction`` (2,) [Pa]
+    everywhere along the segment."""
+    return lambda s: np.tile(np.asarray(traction, np.float64), (len(s), 1))
 
 
 def _self_intersecting(x) -> bool:

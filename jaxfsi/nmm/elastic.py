@@ -39,7 +39,8 @@ class Material(eqx.Module):
     """Differentiable solid parameters, one entry per material: E (n,) [Pa], nu (n,)
     Poisson's ratio [-], rho (n,) [kg/m^3], damping (n,) [1/s]: the rate a of Rayleigh
     mass-proportional damping C = a M (each mode's amplitude decays as exp(-a t / 2);
-    used where the model has ``damping=True``); gravity (2,) [m/s^2]; for a body that may
+    used where the model has ``damping=True``); gravity (2,) [m/s^2] (None, no leaf: a
+    coupled solid takes the fluid's ``Params.gravity``, a solid alone is weightless); for a body that may
     crack, its strength per material: tensile strength t0 [Pa], cohesion [Pa] and friction
     angle phi [rad] (None, and no leaves, otherwise)."""
 
@@ -52,15 +53,18 @@ class Material(eqx.Module):
     cohesion: jax.Array | None
     phi: jax.Array | None
 
-    def __init__(self, *, E, nu, rho, damping=0.0, gravity=(0.0, 0.0), t0=None, cohesion=None, phi=None,
+    def __init__(self, *, E, nu, rho, damping=0.0, gravity=None, t0=None, cohesion=None, phi=None,
                  dtype=None):
         dtype = dtype or jnp.result_type(float)
         E, nu, rho = (np.atleast_1d(np.asarray(v, np.float64)) for v in (E, nu, rho))
         damping = np.broadcast_to(np.asarray(damping, np.float64), E.shape)
         if not (E.shape == nu.shape == rho.shape):
             raise ValueError("E, nu and rho need one value per material")
-        values = {"E": E, "nu": nu, "rho": rho, "damping": damping,
-                  "gravity": np.asarray(gravity, np.float64)}
+        values = {"E": E, "nu": nu, "rho": rho, "damping": damping}
+        if gravity is not None:
+            values["gravity"] = np.asarray(gravity, np.float64)
+            if values["gravity"].shape != (2,):
+                raise ValueError(f"gravity must be a vector (gx, gy) [m/s^2], got {gravity!r}")
         strength = {"t0": t0, "cohesion": cohesion, "phi": phi}
         given = [v is not None for v in strength.values()]
         if any(given) and not all(given):
@@ -91,6 +95,11 @@ class Material(eqx.Module):
             value = jnp.broadcast_to(jnp.asarray(value, old.dtype), old.shape)
             out = eqx.tree_at(lambda m, name=name: getattr(m, name), out, value)
         return out
+
+    def with_gravity(self, gravity) -> "Material":
+        """A copy whose gravity is ``gravity`` (2,) [m/s^2], set or not before."""
+        value = jnp.asarray(gravity, self.rho.dtype)
+        return eqx.tree_at(lambda m: m.gravity, self, value, is_leaf=lambda x: x is None)
 
     def damping_material(self) -> "Material":
         """The material whose mass matrix is the damping matrix C = damping M (density
@@ -261,6 +270,8 @@ def nodal_force(model, P: Points, forces, n_patches):
 
 def gravity_force(model, material, P: Points, n_patches):
     """Generalised body force of gravity rho g over the body [N/m]."""
+    if material.gravity is None:  # weightless
+        return jnp.zeros((n_patches, model.dofs_per_patch), material.rho.dtype)
     forces = (P.weight * material.rho[P.material])[:, None] * material.gravity[None, :]
     return nodal_force(model, P, forces, n_patches)
 

@@ -29,12 +29,14 @@ class SolidState(NamedTuple):
 
 
 class Record(NamedTuple):
-    """Per step: probe displacements (n_probes, 2) [m], the energy [J/m] under the
+    """Per step: probe displacements (n_probes, 2) [m] and Cauchy stresses (n_probes, 3)
+    [Pa] (xx, yy, xy; plane strain keeps zz aside), the energy [J/m] under the
     scene's own loads (None in a coupled step: the interface's record has the balance),
     the step's :class:`dynamics.StepInfo` and, where cracks grow, their
     :class:`fracturing.CrackRecord`."""
 
     probes: Float[Array, "n_probes 2"]
+    stress: Float[Array, "n_probes 3"]
     energy: Float[Array, ""] | None
     info: dynamics.StepInfo
     crack: fracturing.CrackRecord | None = None
@@ -73,7 +75,7 @@ def scene_loads(solid: Solid, material: Material) -> Loads:
     gravity = elastic.gravity_force(S.model, material, solid.quadrature, S.n_patches)
     ground = points = None
     if S.ground[0]:  # gravity's force is linear in g: a_g's part from a unit one
-        unit = material.replace(gravity=jnp.asarray([1.0, 0.0], gravity.dtype))
+        unit = material.with_gravity([1.0, 0.0])
         ground = elastic.gravity_force(S.model, unit, solid.quadrature, S.n_patches)
     if solid.load_forces.shape[0]:
         points = elastic.nodal_force(S.model, solid.load_points, solid.load_forces.astype(gravity.dtype),
@@ -172,7 +174,10 @@ def initial_state(solid: Solid, material: Material, dt: ScalarLike,
 
 
 def _record(solid: Solid, material, motion, f_ext, lumped, info, system=None, crack_record=None):
-    return Record(elastic.displacement(solid.structure.model, solid.probes, motion.u),
+    model = solid.structure.model
+    sigma = elastic.stress(model, material, solid.probes, motion.u)
+    return Record(elastic.displacement(model, solid.probes, motion.u),
+                  jnp.stack([sigma[:, 0, 0], sigma[:, 1, 1], sigma[:, 0, 1]], axis=1),
                   dynamics.energy(solid.discretisation, material, motion, f_ext, lumped, system), info,
                   crack_record)
 

@@ -13,11 +13,11 @@ import numpy as np
 
 from .. import reference
 from ..nmm import elastic
-from ..options import InterfaceOptions, SearchOptions
+from ..options import InterfaceOptions, SearchOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
 from ..sph.observers import PressureProbe, RunUp, SurgeFront
-from .shared import CONCRETE, sph_options, tank_walls
+from .shared import CONCRETE, tank_walls
 
 P1_HEIGHT_OVER_H = 0.2
 HIGH_SENSOR = 0.16
@@ -65,7 +65,7 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
     c0 = 10.0 * math.sqrt(g * H) if c0 is None else c0
     t_ref = math.sqrt(H / g)
     t_end = 7.5 * t_ref if t_end is None else t_end
-    sph = sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph)
+    sph = SPHOptions(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph)
     margin = max(0.1 * tank_height, 1.5 * wall)
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
     inner = np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0], [tank_length, tank_height]])
@@ -73,7 +73,7 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
     if walls == "nmm":
         root = (tank_length + 0.9 * wall, 0.1 * tank_height)
         material = elastic.Material(E=E, nu=nu, rho=rho_s, gravity=(0.0, -g))
-        solid = tank_walls(tank_length, tank_height, wall, mesh_size, order, material, 1e-4, t_end,
+        solid = tank_walls(tank_length, tank_height, wall, mesh_size, order, material, None, None,
                            newmark_gamma, probes=[("wall_top", (tank_length + 0.5 * wall, tank_height)),
                                                   ("wall_root", root)])
         coupled = {"walls": [], "solid": solid, "wetted": [inner], "interface": InterfaceOptions(load_model)}

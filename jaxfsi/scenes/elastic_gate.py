@@ -10,10 +10,9 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
-from ..options import InterfaceOptions, SearchOptions
+from ..options import InterfaceOptions, SearchOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .shared import sph_options
 
 #: The rubber: E = 7.8 MPa, nu = 0.47 as in SPHinXsys's 2D elastic-gate test (Han, Zhang &
 #: Hu; tests/2d_examples/test_2d_elastic_gate), also a St. Venant-Kirchhoff plane model at
@@ -70,7 +69,7 @@ def elastic_gate(dx=0.0025, *, width=0.1, water=0.14, gate=0.079, thickness=0.00
         lower=(-margin, -margin), upper=(x1 + floor + margin, top + margin), params=params,
         initial_pressure=lambda x: rho0 * g * (water - x[:, 1]), v_ref=v_max,
         t_end=t_end, dt=dt, force_dt=force_dt,
-        sph=sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
+        sph=SPHOptions(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
         search=SearchOptions(skin, cell_capacity, max_neighbors),
         metrics=_metrics, info={"width": width, "water": water}, solid=solid,
         # each face its own layers; the free end's first, so that it keeps the corners
@@ -96,7 +95,7 @@ def _gate(width, gate, thickness, mesh_size, order, newton_iterations, scheme, m
     return make_solid_scene(
         "gate", cover=cover, model=model, material=material, fixed=fixed,
         probes=[("tip", (width + 0.5 * thickness, 0.0))], scheme=scheme,
-        options=dynamics.SolverOptions(newton_iterations=newton_iterations), dt=1e-4, t_end=1.0)
+        options=dynamics.SolverOptions(newton_iterations=newton_iterations))
 
 
 def _metrics(scene, records, final, frames):

@@ -19,7 +19,6 @@ from ..nmm.model import SolidModel
 from ..options import InterfaceOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from ..sph.kernels import WendlandC2
 from ..sph.walls import VirtualParticles
 
 #: the tank (width, water depth, walls' top), the block (x0, x1, y0, y1) and its crack's height [m]
@@ -54,7 +53,7 @@ def hanging_block(dx=0.02, *, t_end=0.25, rho_s=7800.0, E=1e9, nu=0.3, rho_w=100
     solid = make_solid_scene(
         "hanging-block", cover=body, model=SolidModel(order=0, plane="strain"), material=material,
         fixed=fixed, probes=[(name, (x, 0.5 * (y0 + CRACK))) for name, x in PROBES.items()],
-        scheme=dynamics.dissipative(0.6), dt=1e-4, t_end=t_end,
+        scheme=dynamics.dissipative(0.6),
         cracks=[np.array([[x0 - 0.05, CRACK], [x1 + 0.05, CRACK]])],
         growth_rule=fracturing.GrowthRule(0.15, 0.4, 1e-9), spare_elements=8, spare_patches=12)
     fluid = [rectangle(0, 0, width, y0), rectangle(0, y0, x0, y1), rectangle(x1, y0, width, y1),
@@ -66,8 +65,7 @@ def hanging_block(dx=0.02, *, t_end=0.25, rho_s=7800.0, E=1e9, nu=0.3, rho_w=100
         params=Params(rho0=rho_w, c0=c0, alpha=alpha, gravity=(0.0, -g)),
         initial_pressure=lambda x: rho_w * g * (depth - x[:, 1]), v_ref=math.sqrt(2.0 * g * depth),
         t_end=t_end,
-        sph=SPHOptions(WendlandC2(), h_factor=2.0, wall_model=VirtualParticles(hydrostatic=False),
-                       delta_sph=True),
+        sph=SPHOptions("wendland", wall_model=VirtualParticles(hydrostatic=False)),
         solid=solid, wetted=[np.array([[x0, y0], [x0, y1], [x1, y1], [x1, y0], [x0, y0]])],
-        interface=InterfaceOptions(crack_faces=crack_faces),
+        interface=InterfaceOptions("pressure", crack_faces=crack_faces),
         info={"dx": dx, "rho_s": rho_s, "crack_faces": crack_faces})

@@ -10,10 +10,9 @@ from ..nmm import cover as nmm_cover
 from ..nmm import dynamics, elastic
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
-from ..options import InterfaceOptions, SearchOptions
+from ..options import InterfaceOptions, SearchOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
-from .shared import sph_options
 
 
 def midspan_deflection(width, water, thickness, E, nu, rho_f, rho_s, g):
@@ -62,7 +61,7 @@ def hydrostatic_plate(width=1.0, water=2.0, thickness=0.05, dx=0.05, *, E=67.5e9
         lower=(-margin, -thickness - margin), upper=(width + margin, top + margin),
         params=params, initial_pressure=lambda x: rho0 * g * (water - x[:, 1]),
         v_ref=math.sqrt(g * water), t_end=t_end, dt=dt, force_dt=force_dt,
-        sph=sph_options(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
+        sph=SPHOptions(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph),
         search=SearchOptions(skin, cell_capacity, max_neighbors), metrics=_metrics,
         info={"ref": ref, "width": width, "water": water, "thickness": thickness, "g": g},
         solid=solid, wetted=[np.array([[0.0, 0.0], [width, 0.0]])],
@@ -83,8 +82,7 @@ def _plate(width, thickness, mesh_size, order, scheme, material, options=None):
         fixed[nmm_scene.patches_on(cover, (x, -thickness), (x, 0.0))] = True
     return make_solid_scene(
         "plate", cover=cover, model=model, material=material, fixed=fixed,
-        probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, options=options, dt=1e-4,
-        t_end=1.0)
+        probes=[("midspan", (0.5 * width, -0.5 * thickness))], scheme=scheme, options=options)
 
 
 def solid_alone_deflection(scene):

@@ -7,11 +7,11 @@ import numpy as np
 
 from .. import reference
 from ..nmm import elastic
-from ..options import InterfaceOptions, SearchOptions
+from ..options import InterfaceOptions, SearchOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, rectangle
 from ..sph.observers import KineticEnergy, PressureProbe
-from .shared import CONCRETE, sph_options, tank_walls
+from .shared import CONCRETE, tank_walls
 
 
 def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls="nmm", *,
@@ -54,7 +54,7 @@ def hydrostatic_tank(width=0.5, height=0.5, depth=0.48, wall=0.1, dx=0.02, walls
         lower=(-wall, -wall), upper=(width + wall, height + wall),
         params=params, initial_pressure=lambda x: rho0 * g * (depth - x[:, 1]),
         v_ref=math.sqrt(g * depth), t_end=t_end, force_dt=force_dt,
-        sph=sph_options(kernel, wall_model=wall_model or "dummy", shepard_every=shepard_every,
+        sph=SPHOptions(kernel, wall_model=wall_model or "dummy", shepard_every=shepard_every,
                         delta_sph=delta_sph),
         search=SearchOptions(skin, cell_capacity, max_neighbors),
         observers=(("bottom", PressureProbe(probes)), ("energy", KineticEnergy(dx * dx))),
@@ -97,10 +97,14 @@ def _metrics(scene, records, final, frames):
     }
     if scene.get("walls") == "nmm":
         more, extra = _bottom_loads(scene, records, last, ref * scene.get("dx"))
-        traction = more["bottom_point_load_n"] / scene.get("dx")
+        load = more["bottom_point_load_n"]
         metrics.update(more)
-        metrics.update({"bottom_load_pressure_pa": traction,
-                        "bottom_load_pressure_rel_error": abs(traction - ref) / ref})
+        if isinstance(load, reference.Unavailable):
+            metrics.update(bottom_load_pressure_pa=load, bottom_load_pressure_rel_error=load)
+        else:
+            traction = load / scene.get("dx")
+            metrics.update(bottom_load_pressure_pa=traction,
+                           bottom_load_pressure_rel_error=abs(traction - ref) / ref)
         series.update(extra)
     return metrics, series
 
@@ -120,13 +124,15 @@ def _bottom_loads(scene, records, window, ref):
     x = (columns + 0.5) * dx
     margin = 3.0 * scene.fluid.structure.h
     inner = (x > margin) & (x < width - margin)
-    mean = float(np.mean(per_column[inner]))
-    metrics = {
-        "bottom_point_load_n": mean,
-        "bottom_point_load_ref_n": ref,
-        "bottom_point_load_rel_error": abs(mean - ref) / ref,
-        "bottom_point_load_max_rel_error": float(np.max(np.abs(per_column[inner] - ref)) / ref),
-        "bottom_point_load_particles": int(inner.sum()),
-    }
+    metrics = {"bottom_point_load_ref_n": ref, "bottom_point_load_particles": int(inner.sum())}
+    if inner.any():
+        mean = float(np.mean(per_column[inner]))
+        metrics.update(bottom_point_load_n=mean, bottom_point_load_rel_error=abs(mean - ref) / ref,
+                       bottom_point_load_max_rel_error=float(np.max(np.abs(per_column[inner] - ref)) / ref))
+    else:
+        why = reference.Unavailable(f"no bottom particle lies three smoothing lengths ({margin:.3g} m) from "
+                                    f"both corners of the {width:.3g} m tank")
+        metrics.update(dict.fromkeys(("bottom_point_load_n", "bottom_point_load_rel_error",
+                                      "bottom_point_load_max_rel_error"), why))
     series = {"bottom_point_load": {"x_m": x.tolist(), "load_n": per_column.tolist()}}
     return metrics, series

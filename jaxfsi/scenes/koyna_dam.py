@@ -26,11 +26,10 @@ from ..nmm import dynamics, elastic, fracturing
 from ..nmm import scene as nmm_scene
 from ..nmm import step as nmm_step
 from ..nmm.model import SolidModel
-from ..options import InterfaceOptions
+from ..options import InterfaceOptions, SPHOptions
 from ..params import Params
 from ..scene import make_scene, make_solid_scene, rectangle
 from ..sph.walls import VirtualParticles
-from .shared import sph_options
 
 #: the section's vertices [m]: base 70 m, crest 14.8 m, height 103 m, upstream face vertical,
 #: the downstream slope changing at 66.5 m (Chopra & Chakrabarti 1973; some sources give a
@@ -106,15 +105,15 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
 
     ``reservoir="sph"`` (default): the water is a weakly-compressible SPH reservoir
     ``reservoir_length`` [m] long (default ``water``, rounded to whole spacings) behind the
-    dam, particles every ``dx`` [m] (default ``mesh_size``), loading the upstream face
-    through the paper's virtual particles (eq. 9 as printed, no hydrostatic wall term:
-    that term's added mass is built on the uncut elements and cannot follow a crack) and
-    eq. 10, rigid floor and back wall, ``kernel`` (default Wendland C2), delta-SPH, alpha;
-    c0 [m/s] defaults to 10 sqrt(g_max water) with g_max the largest effective gravity of
-    the run; dt defaults to the fluid's bound, which the solid shares. Returns a coupled
-    :class:`~jaxfsi.scene.Scene`. ``reservoir="hydrostatic"``: the water's pressure on the
-    face, rho_w g (water - y), no hydrodynamic part; dt defaults to 0.01 s; returns the
-    solid scene.
+    dam, particles every ``dx`` [m] (default ``mesh_size``; rounded to divide ``water``),
+    loading the upstream face through the paper's virtual particles (eq. 9 as printed, no
+    hydrostatic wall term: that term's added mass is built on the uncut elements and cannot
+    follow a crack) and eq. 10, rigid floor and back wall, ``kernel`` (default Wendland C2),
+    delta-SPH, alpha; c0 [m/s] defaults to 10 sqrt(g_max water) with g_max the largest
+    effective gravity of the run; dt defaults to the fluid's bound, which the solid shares.
+    Returns a coupled :class:`~jaxfsi.scene.Scene`. ``reservoir="hydrostatic"``: the water's
+    pressure on the face, rho_w g (water - y), no hydrodynamic part; dt defaults to 0.01 s;
+    returns the solid scene.
 
     A horizontal crack ``crack_length`` [m] (default about one cell, its tip moved to the next element
     edge) into the upstream face at the neck (66.5 m), growing inside the step by
@@ -131,9 +130,9 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
     if reservoir not in ("sph", "hydrostatic"):
         raise ValueError(f"reservoir must be 'sph' or 'hydrostatic', got {reservoir!r}")
     fluid_dt = dt  # the SPH reservoir's step (None: its bound), which the dam shares
-    if dt is None:
-        dt = 0.01 if reservoir == "hydrostatic" else 1.0  # 1.0: a stand-in until the fluid sets it
-    if not (load_ramp >= 0 and dt > 0 and t_end > 0):
+    if dt is None and reservoir == "hydrostatic":
+        dt = 0.01
+    if not (load_ramp >= 0 and (dt is None or dt > 0) and t_end > 0):
         raise ValueError(f"load_ramp must be non-negative and dt, t_end positive, got {load_ramp}, {dt}, "
                          f"{t_end}")
     mesh = nmm_cover.structured_mesh(VERTICES.min(axis=0), VERTICES.max(axis=0), size)
@@ -154,7 +153,7 @@ def koyna_dam(mesh_size=2.0, *, water=100.0, crack_length=None, load_ramp=1.0, g
         # PCG, not the dense factor: the factor would be refactorised at each growth event and
         # cost two triangular solves a step, several times PCG's time for the same answer
         options=dynamics.SolverOptions(dense_max_dofs=0), metrics=_metrics,
-        save_every=max(int(round(t_end / dt / 40)), 1),
+        save_every=None if dt is None else max(int(round(t_end / dt / 40)), 1),
         info={"water": water, "mesh_size": size, "neck_width": width, "load_ramp": load_ramp,
               "ground": (ground_amplitude, ground_frequency), "contact": bool(contact),
               "fracture_energy": fracture_energy, "reservoir": reservoir})
@@ -180,7 +179,8 @@ def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ra
     pressure), rigid floor and back wall."""
     if not (length > 0 and dx > 0):
         raise ValueError(f"reservoir_length and dx must be positive, got {length}, {dx}")
-    length = max(round(length / dx), 1) * dx  # a whole number of spacings: the back wall off the lattice
+    dx = water / max(round(water / dx), 1)  # a whole number of spacings deep: the water fills to its level
+    length = max(round(length / dx), 1) * dx  # and long: the back wall off the lattice
     dam = eqx.tree_at(lambda s: (s.solid.load_points, s.solid.load_forces), dam,
                       (jax.tree.map(lambda a: a[:0], dam.solid.load_points), dam.solid.load_forces[:0]))
     g_max = g * (1.0 + load_ramp * t_end) + abs(ground_amplitude)
@@ -194,7 +194,7 @@ def _with_reservoir(dam, water, length, dx, rho_w, g, c0, alpha, kernel, load_ra
         params=Params(rho0=rho_w, c0=c0, alpha=alpha, gravity=(0.0, -g)),
         initial_pressure=lambda x: rho_w * g * (water - x[:, 1]), v_ref=math.sqrt(2.0 * g_max * water),
         t_end=t_end, dt=dt,
-        sph=sph_options(kernel, wall_model=VirtualParticles(hydrostatic=False), delta_sph=True),
+        sph=SPHOptions(kernel, wall_model=VirtualParticles(hydrostatic=False), delta_sph=True),
         solid=dam, wetted=[np.array([[0.0, 0.0], [0.0, top]])], interface=InterfaceOptions("pressure"),
         metrics=_metrics, info=dict(dam.info) | {"reservoir": "sph", "dx": dx, "reservoir_length": length,
                                                  "c0": c0},

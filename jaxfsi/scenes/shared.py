@@ -1,36 +1,20 @@
-"""What several built-in scenes share: materials, the SPH options of the kernel names the
-scene keywords take, the NMM tank walls, a rectangular body clamped at x = 0 on a cover
-that may or may not follow its edges, and the period of a recorded oscillation."""
+"""What several built-in scenes share: materials, the NMM tank walls, a rectangular body
+clamped at x = 0 on a cover that may or may not follow its edges, and the period of a recorded oscillation."""
 
 import math
 
 import numpy as np
 
-from .. import named, reference
+from .. import reference
 from ..nmm import cover as nmm_cover
 from ..nmm import dynamics
 from ..nmm import scene as nmm_scene
 from ..nmm.model import SolidModel
-from ..options import SPHOptions
 from ..scene import make_solid_scene, rectangle
-from ..sph.kernels import KERNELS, AbstractKernel, CubicSpline, ModifiedGaussian, WendlandC2
 
 #: Concrete (normal-weight, C30/37 class of EN 1992-1-1: E_cm = 33 GPa, nu = 0.2,
 #: 2400 kg/m^3): the tank walls' default material.
 CONCRETE = {"E": 3.3e10, "nu": 0.2, "rho": 2400.0}
-
-
-#: kernel class -> h / dx: each at the h/dx where its lattice sum is 1 +- 1e-3
-#: (the paper's Gaussian at h = dx, cut off at 3h) or where it is commonly used.
-H_FACTORS = {ModifiedGaussian: 1.0, WendlandC2: 1.3, CubicSpline: 1.3}
-
-
-def sph_options(kernel: str | AbstractKernel, **options) -> SPHOptions:
-    """The scene's :class:`~jaxfsi.options.SPHOptions`: the kernel (or its name in
-    :data:`~jaxfsi.sph.kernels.KERNELS`) at its h/dx (:data:`H_FACTORS`), and the other
-    ``options``."""
-    choice = named.chosen("kernel", kernel, AbstractKernel, KERNELS)
-    return SPHOptions(kernel=choice, h_factor=H_FACTORS[type(choice)], **options)
 
 
 def tank_walls(width, height, wall, mesh_size, order, material, dt, t_end, newmark_gamma, probes):

@@ -108,5 +108,11 @@ class ModifiedGaussian(AbstractKernel):
         return jnp.where(r < self.support * h, -2.0 / a2 * jnp.exp(-(r**2) / a2) / norm, 0.0)
 
 
+#: kernel class -> the h/dx a scene uses it at: the smallest (to 0.05) at which its lattice sum
+#: sum_j dx^2 W(x - x_j) is 1 +- 1e-3 wherever x lies in the lattice's cell and the gradient's
+#: first moment sum_j dx^2 x_ij grad W_ij is -I within 1.5e-2 (at 1.3 dx, PySPH's choice for
+#: both splines, Wendland C2's sum is 1 + 1.05e-2 and the cubic's 1 + 1.07e-3)
+H_FACTORS = {ModifiedGaussian: 1.0, WendlandC2: 2.2, CubicSpline: 1.8}
+
 #: the kernels by the names a user types (CLI, scene keywords, :func:`jaxfsi.make_scene`)
 KERNELS = {"gaussian": ModifiedGaussian(), "wendland": WendlandC2(), "cubic": CubicSpline()}

@@ -175,6 +175,9 @@ def allocate(
     densest = int(occupancy.max()) if occupancy.size else 1
     if cell_capacity is None:
         cell_capacity = max(int(math.ceil(margin * densest)), 4)
+    elif cell_capacity < densest:
+        raise ValueError(f"cell_capacity={cell_capacity} is too small: a cell holds {densest} particles at "
+                         f"t = 0; use cell_capacity >= {int(math.ceil(margin * densest))} (None: chosen)")
     probe = NeighborSpec(
         tuple(float(v) for v in lower), size, n_cells, float(r_cut), skin,
         int(cell_capacity), 9 * int(cell_capacity),
@@ -185,6 +188,10 @@ def allocate(
     most = int(measured.max_count)
     if max_neighbors is None:
         max_neighbors = max(int(math.ceil(neighbor_margin * most)), 8)
+    elif max_neighbors < most:
+        need = int(math.ceil(neighbor_margin * most))
+        raise ValueError(f"max_neighbors={max_neighbors} is too small: a particle has {most} neighbours at "
+                         f"t = 0; use max_neighbors >= {need} (None: chosen)")
     return NeighborSpec(
         probe.lower, size, n_cells, float(r_cut), skin, int(cell_capacity), int(max_neighbors)
     )
@@ -206,3 +213,37 @@ def check(spec: NeighborSpec, neighbors: NeighborList) -> None:
             f"neighbors; rerun with max_neighbors >= {int(math.ceil(1.25 * need))}"
         )
 
+
+
+#: a run raises an overflowed capacity to at most this many times the one it started with
+#: (:func:`raised`): a weakly compressible fluid's counts stay within its density bounds
+#: (+-30 %) and a splash's packing; more is particles collapsing onto each other, a failure
+RAISE_LIMIT = 2.0
+
+
+def raised(spec: NeighborSpec, overflowed: NeighborList,
+           start: NeighborSpec | None = None) -> dict[str, tuple[int, int]] | None:
+    """``{capacity: (old, new)}``: each capacity of ``spec`` that ``overflowed`` exceeded,
+    raised to 1.25 times the largest count it saw (the value :func:`check` names); None
+    where that is more than :data:`RAISE_LIMIT` times the capacity of ``start`` (the spec
+    the run started with; default ``spec``)."""
+    start = spec if start is None else start
+    error = int(overflowed.error)
+    changes = {}
+    if error & CELL_OVERFLOW:
+        changes["cell_capacity"] = (spec.cell_capacity, int(math.ceil(1.25 * int(overflowed.max_cell))))
+    if error & NEIGHBOR_OVERFLOW:
+        changes["max_neighbors"] = (spec.max_neighbors, int(math.ceil(1.25 * int(overflowed.max_count))))
+    if any(new > RAISE_LIMIT * getattr(start, name) for name, (_, new) in changes.items()):
+        return None
+    return changes
+
+
+def padded(spec: NeighborSpec, neighbors: NeighborList) -> NeighborList:
+    """A list that did not overflow, its rows padded to ``spec.max_neighbors`` (>= its own):
+    the list a search with ``spec``'s capacities would have built."""
+    n, k = neighbors.idx.shape
+    if spec.max_neighbors < k:
+        raise ValueError(f"cannot pad a list of {k} neighbours a row to {spec.max_neighbors}")
+    idx = jnp.pad(neighbors.idx, ((0, 0), (0, spec.max_neighbors - k)), constant_values=n)
+    return neighbors._replace(idx=idx)

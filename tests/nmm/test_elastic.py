@@ -55,6 +55,8 @@ def test_patch_test_reproduces_a_linear_field_to_round_off(order, conforming):
     assert bool(record.info.converged)
     err = np.max(np.abs(np.asarray(record.probes) - exact)) / np.max(np.abs(exact))
     assert err < 1e-10
+    # the probes' stress: the uniaxial s, no transverse or shear stress
+    np.testing.assert_allclose(np.asarray(record.stress), np.tile([1.0e6, 0.0, 0.0], (20, 1)), atol=1e-4)
 
 
 @pytest.mark.parametrize("conforming", [True, False])

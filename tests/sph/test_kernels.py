@@ -5,7 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxfsi.sph.kernels import CubicSpline, ModifiedGaussian, WendlandC2, safe_norm
+from jaxfsi.options import SPHOptions
+from jaxfsi.sph.kernels import H_FACTORS, CubicSpline, ModifiedGaussian, WendlandC2, safe_norm
 
 KERNELS = [WendlandC2(), CubicSpline(), ModifiedGaussian(), ModifiedGaussian(support=2.5)]
 IDS = ["wendland_c2", "cubic_spline", "gaussian_3h", "gaussian_2.5h"]
@@ -19,20 +20,21 @@ def _lattice_pairs(dx, h, kernel, offset=(0.0, 0.0)):
     return jnp.asarray(-x_j)  # x_ij from a point at the origin
 
 
-# h/dx at which each kernel's lattice sum reaches 1e-3 (Wendland C2 converges slowest)
-RESOLVED = [(WendlandC2(), 2.5), (CubicSpline(), 1.3), (ModifiedGaussian(), 1.0),
-            (ModifiedGaussian(), 1.33)]
+# each kernel at the h/dx the scenes use it at (H_FACTORS), and the Gaussian at a wider h
+RESOLVED = [(cls(), h_factor) for cls, h_factor in H_FACTORS.items()] + [(ModifiedGaussian(), 1.33)]
+OFFSETS = [(a, b) for a in np.linspace(0.0, 0.5, 6) for b in np.linspace(0.0, 0.5, 6)]
 
 
 @pytest.mark.parametrize(("kernel", "h_factor"), RESOLVED,
-                         ids=["wendland_2.5", "cubic_1.3", "gauss_1.0", "gauss_1.33"])
+                         ids=[f"{type(k).__name__}_{f}" for k, f in RESOLVED])
 def test_partition_of_unity_and_moments_in_the_bulk(kernel, h_factor):
+    """The lattice sum is 1 within 1e-3 wherever the point lies in the lattice's cell."""
     dx = 0.01
     h = h_factor * dx
     vol = dx * dx
-    for offset in [(0.0, 0.0), (0.3 * dx, 0.45 * dx)]:
-        r = safe_norm(_lattice_pairs(dx, h, kernel, offset))
-        assert float(jnp.sum(vol * kernel.w(r, h))) == pytest.approx(1.0, abs=1e-3)
+    for offset in OFFSETS:
+        r = safe_norm(_lattice_pairs(dx, h, kernel, (offset[0] * dx, offset[1] * dx)))
+        assert float(jnp.sum(vol * kernel.w(r, h))) == pytest.approx(1.0, abs=1e-3), offset
     # at a lattice site: the gradient's zeroth moment vanishes by symmetry and its first
     # moment sum V x_ij grad_i W is -identity to the lattice's discretisation error
     x_ij = _lattice_pairs(dx, h, kernel)
@@ -40,6 +42,12 @@ def test_partition_of_unity_and_moments_in_the_bulk(kernel, h_factor):
     assert np.allclose(np.asarray(jnp.sum(vol * grad, axis=0)) * h, 0.0, atol=1e-9)
     moment = np.asarray(jnp.einsum("na,nb->ab", vol * x_ij, grad))
     assert np.allclose(moment, -np.eye(2), atol=1.5e-2)
+
+
+def test_the_scenes_default_h_is_the_kernels():
+    for cls, h_factor in H_FACTORS.items():
+        assert SPHOptions(kernel=cls()).h_factor == h_factor
+    assert SPHOptions().kernel == ModifiedGaussian() and SPHOptions().h_factor == 1.0
 
 
 def test_wendland_lattice_error_falls_with_h_over_dx():

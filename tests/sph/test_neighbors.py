@@ -1,5 +1,7 @@
 """Cell list against brute force, and overflow reported (after PySPH's NNPS tests)."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -77,21 +79,58 @@ def test_verlet_list_stays_complete_as_particles_move():
     assert 1 < builds[-1] < 30  # rebuilt when needed, not every step
 
 
-def test_neighbor_overflow_is_reported_with_the_value_to_use():
+def _spread(n):
+    """``n`` particles on a lattice over the unit square: a few neighbours each."""
+    side = int(np.ceil(np.sqrt(n)))
+    g = (np.arange(side) + 0.5) / side
+    return np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n]
+
+
+def test_a_capacity_below_the_initial_need_is_refused_before_any_search_runs():
     rng = np.random.default_rng(3)
     x = 0.5 + 0.05 * rng.random((50, 2))
     ones = np.ones(50, bool)
-    spec = _spec(x, ones, ones, max_neighbors=10)
+    with pytest.raises(ValueError, match=r"max_neighbors=10 is too small: a particle has 49 neighbours"):
+        _spec(x, ones, ones, max_neighbors=10)
+    with pytest.raises(ValueError, match=r"cell_capacity=4 is too small: a cell holds 50 particles"):
+        _spec(x, ones, ones, cell_capacity=4)
+
+
+def test_neighbor_overflow_is_reported_with_the_value_to_use():
+    rng = np.random.default_rng(3)
+    ones = np.ones(50, bool)
+    spec = _spec(_spread(50), ones, ones, max_neighbors=32, cell_capacity=60)
+    x = 0.5 + 0.05 * rng.random((50, 2))  # crowded after the search was sized
     nl = _build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones))
-    assert int(nl.error) & neighbors.NEIGHBOR_OVERFLOW
-    with pytest.raises(CapacityError, match=r"max_neighbors=10 is too small: .*49"):
+    assert int(nl.error) == neighbors.NEIGHBOR_OVERFLOW
+    with pytest.raises(CapacityError, match=r"max_neighbors=32 is too small: .*49"):
         neighbors.check(spec, nl)
+    # raised to 1.25 x the need seen; the list of a search that had that capacity padded to it
+    assert neighbors.raised(spec, nl) == {"max_neighbors": (32, 62)}
+    wide = dataclasses.replace(spec, max_neighbors=62)
+    full = _build(wide, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones))
+    assert int(full.error) == 0 and _listed(full, 50) == _brute(x, ones, ones, R_CUT + spec.skin)
+    calm = _build(spec, jnp.asarray(_spread(50)), jnp.asarray(ones), jnp.asarray(ones))
+    grown = neighbors.padded(wide, calm)
+    assert np.array_equal(grown.idx, _build(wide, jnp.asarray(_spread(50)), jnp.asarray(ones),
+                                            jnp.asarray(ones)).idx)
+
+
+def test_a_collapse_is_not_raised_for():
+    """Past RAISE_LIMIT times the capacity the run started with, the particles have collapsed
+    onto each other: no raise, from the run's first capacity or from one raised since."""
+    ones = np.ones(200, bool)
+    spec = _spec(_spread(200), ones, ones, cell_capacity=4)
+    crowd = 0.55 + 0.01 * np.random.default_rng(4).random((200, 2))
+    nl = _build(spec, jnp.asarray(crowd), jnp.asarray(ones), jnp.asarray(ones))
+    assert int(nl.error) & neighbors.CELL_OVERFLOW and neighbors.raised(spec, nl) is None
+    assert neighbors.raised(dataclasses.replace(spec, cell_capacity=150), nl, start=spec) is None
 
 
 def test_cell_overflow_is_reported_with_the_value_to_use():
     rng = np.random.default_rng(4)
-    x = rng.random((200, 2))
     ones = np.ones(200, bool)
+    x = _spread(200)
     spec = _spec(x, ones, ones, cell_capacity=4)
     crowd = x.copy()
     crowd[:30] = 0.55 + 0.01 * rng.random((30, 2))
