@@ -52,11 +52,11 @@ class Ladder:
 
 
 LADDERS = {
-    "hydrostatic-tank": Ladder(  # a 0.48 m square of water: every rung's spacing divides it
-        "dx", (0.04, 0.032, 0.024, 0.02), (0.04, 0.032),
+    "hydrostatic-tank": Ladder(  # 0.4 m of water in the 0.5 m tank: every rung's spacing divides both
+        "dx", (0.05, 1 / 30, 0.025, 0.02), (0.05, 1 / 30),
         (("bottom load", "bottom_point_load_n", "bottom_point_load_rel_error", "bottom_point_load_ref_n"),),
         "rho g d dx per particle spacing on the bottom (hydrostatics), NMM walls",
-        quick_precisions=("float32",), options={"width": 0.48}),
+        quick_precisions=("float32",), options={"depth": 0.4}),
     "dam-break": Ladder(
         "dx", (0.05, 0.024, 0.012), (),  # H/12, H/25, H/50: spacings that divide the 0.6 m x 1.2 m column
         (("P1 rise t*", "p1_rise_tstar", "p1_rise_tstar_rel_error", "p1_rise_tstar_ref"),
@@ -371,7 +371,7 @@ def markdown(result):
     for r in shown:
         outcome = r["outcome"] if r["outcome"] == "stable" else f"{r['outcome']}: {r['cause'][:90]}"
         lines.append(f"| {r['scene']} | {r['quantity']} | {r['precision']} | {r['resolution_key']} "
-                     f"{r['resolution']} | {f(r['n_fluid'], 'd')} | {f(r['n_dof'], 'd')} | "
+                     f"{r['resolution']:.4g} | {f(r['n_fluid'], 'd')} | {f(r['n_dof'], 'd')} | "
                      f"{f(r['n_steps'], 'd')} | {f(r['compile_s'], '.1f')} | {f(r['run_s'], '.2f')} | "
                      f"{f(r['error'], '.2e')} | {f(r['reference'], '.4g')} | {outcome} |")
     lines += ["", "Observed order: the slope of log error against log resolution over the stable rungs "
