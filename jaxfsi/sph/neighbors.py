@@ -197,22 +197,22 @@ def allocate(
     )
 
 
+def _overflows(spec: NeighborSpec, neighbors: NeighborList) -> dict[str, tuple[int, int, int]]:
+    """``{capacity: (its value, the largest count seen, the value to use: 1.25 x that)}`` for
+    each capacity of ``spec`` that ``neighbors`` exceeded."""
+    error = int(neighbors.error)
+    seen = {"cell_capacity": (CELL_OVERFLOW, neighbors.max_cell),
+            "max_neighbors": (NEIGHBOR_OVERFLOW, neighbors.max_count)}
+    return {name: (getattr(spec, name), int(count), int(math.ceil(1.25 * int(count))))
+            for name, (bit, count) in seen.items() if error & bit}
+
+
 def check(spec: NeighborSpec, neighbors: NeighborList) -> None:
     """Raise on the host if a capacity was exceeded, naming it and the value to use."""
-    error = int(neighbors.error)
-    if error & CELL_OVERFLOW:
-        need = int(neighbors.max_cell)
-        raise CapacityError(
-            f"cell_capacity={spec.cell_capacity} is too small: a cell held {need} particles; "
-            f"rerun with cell_capacity >= {int(math.ceil(1.25 * need))}"
-        )
-    if error & NEIGHBOR_OVERFLOW:
-        need = int(neighbors.max_count)
-        raise CapacityError(
-            f"max_neighbors={spec.max_neighbors} is too small: a particle had {need} "
-            f"neighbors; rerun with max_neighbors >= {int(math.ceil(1.25 * need))}"
-        )
-
+    what = {"cell_capacity": "a cell held {} particles", "max_neighbors": "a particle had {} neighbors"}
+    for name, (value, count, use) in _overflows(spec, neighbors).items():
+        raise CapacityError(f"{name}={value} is too small: {what[name].format(count)}; "
+                            f"rerun with {name} >= {use}")
 
 
 #: a run raises an overflowed capacity to at most this many times the one it started with
@@ -224,16 +224,11 @@ RAISE_LIMIT = 2.0
 def raised(spec: NeighborSpec, overflowed: NeighborList,
            start: NeighborSpec | None = None) -> dict[str, tuple[int, int]] | None:
     """``{capacity: (old, new)}``: each capacity of ``spec`` that ``overflowed`` exceeded,
-    raised to 1.25 times the largest count it saw (the value :func:`check` names); None
+    raised to the value :func:`check` names (1.25 times the largest count seen); None
     where that is more than :data:`RAISE_LIMIT` times the capacity of ``start`` (the spec
     the run started with; default ``spec``)."""
     start = spec if start is None else start
-    error = int(overflowed.error)
-    changes = {}
-    if error & CELL_OVERFLOW:
-        changes["cell_capacity"] = (spec.cell_capacity, int(math.ceil(1.25 * int(overflowed.max_cell))))
-    if error & NEIGHBOR_OVERFLOW:
-        changes["max_neighbors"] = (spec.max_neighbors, int(math.ceil(1.25 * int(overflowed.max_count))))
+    changes = {name: (value, use) for name, (value, _, use) in _overflows(spec, overflowed).items()}
     if any(new > RAISE_LIMIT * getattr(start, name) for name, (_, new) in changes.items()):
         return None
     return changes
