@@ -60,7 +60,8 @@ SOLID = {"name": "solid", "body": None, "mesh_size": None, "fixed": None, "wette
          "loads": [], "order": 1, "plane": "strain", "kinematics": "linear", "newmark_gamma": 0.6,
          "newton_iterations": 1, "load_relaxation": 1.0}
 MATERIAL = {"E", "nu", "rho", "damping", "gravity"}
-LOAD = {"from", "to", "traction"}
+#: a load's keys and their units
+LOAD = {"from": "[m]", "to": "[m]", "traction": "[Pa]"}
 
 
 class CaseError(ValueError):
@@ -163,11 +164,7 @@ class Case:
         for key in ("dx", "v_ref", "t_end", "dt"):
             out[key] = self.number(key, table, positive=True, name=f"fluid_scene.{key}")
         for key in ("lower", "upper"):
-            value = table[key]
-            numbers = isinstance(value, list) and all(isinstance(v, (int, float)) for v in value)
-            if not (numbers and len(value) == 2):
-                self.fail(f"fluid_scene.{key}", f"must be [x, y] [m], got {value!r}")
-            out[key] = tuple(float(v) for v in value)
+            out[key] = self.vector(f"fluid_scene.{key}", table[key], "[m]")
         where = ("fluid_scene", table)
         out["fluid"] = [self.points("fluid_scene.fluid", p, True)
                         for p in self.typed("fluid", list, table=where)]
@@ -182,11 +179,12 @@ class Case:
         out["solid"] = self._solid(table["solid"]) if "solid" in table else None
         return out
 
-    def vector(self, name, value):
+    def vector(self, name, value, unit):
+        """A pair of numbers ``[x, y]`` in ``unit``, checked."""
         numbers = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                   for v in value)
         if not (numbers and len(value) == 2):
-            self.fail(name, f"must be [x, y], got {value!r}")
+            self.fail(name, f"must be [x, y] {unit}, got {value!r}")
         return tuple(float(v) for v in value)
 
     def _solid(self, table):
@@ -223,9 +221,10 @@ class Case:
         loads = self.typed("loads", list, [], table=where)
         out["loads"] = []
         for load in loads:
-            if not isinstance(load, dict) or set(load) != LOAD:
+            if not isinstance(load, dict) or set(load) != set(LOAD):
                 self.fail(f"{name}.loads", f"each load is a table of {', '.join(sorted(LOAD))}, got {load!r}")
-            out["loads"].append({k: self.vector(f"{name}.loads.{k}", load[k]) for k in sorted(LOAD)})
+            out["loads"].append({key: self.vector(f"{name}.loads.{key}", load[key], unit)
+                                 for key, unit in LOAD.items()})
         return out
 
     def build(self):
