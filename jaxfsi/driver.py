@@ -179,9 +179,8 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     if checkpoint_every is not None and (out is None or not checkpoint_every > 0):
         raise ValueError(f"checkpoint_every must be positive and needs out, got {checkpoint_every} and {out}")
     scene, n_steps, chunk = steps(scene, t_end, n_steps)
-    meta = {"t_end_s": asked, "n_steps": n_steps, "vtk": vtk, "checkpoint_every_s": checkpoint_every,
-            "run": provenance.record(scene, t_end=asked, n_steps=n_steps, dt=scene.dt, command=command)}
-    return _Run(scene, params, n_steps, chunk, out, vtk, meta).go(progress, command)
+    meta = {"t_end_s": asked, "n_steps": n_steps, "vtk": vtk, "checkpoint_every_s": checkpoint_every}
+    return _Run(scene, params, n_steps, chunk, out, vtk, meta, command).go(progress)
 
 
 def resume(out, scene: Scene, *, progress: bool | None = None, command: list[str] | None = None) -> Result:
@@ -193,20 +192,22 @@ def resume(out, scene: Scene, *, progress: bool | None = None, command: list[str
     scene, n_steps, chunk = steps(scene, t_end, n_steps)
     if n_steps != meta["n_steps"]:
         raise ValueError(f"{out}: the checkpointed run had {meta['n_steps']} steps, this scene {n_steps}")
-    run = _Run(scene, params_mod.checked(scene.params, None), n_steps, chunk, out, meta["vtk"], meta)
-    return run.go(progress, command, resumed=True)
+    run = _Run(scene, params_mod.checked(scene.params, None), n_steps, chunk, out, meta["vtk"], meta, command)
+    return run.go(progress, resumed=True)
 
 
 class _Run:
     """One run's host loop: the compiled chunks, what it keeps (frames, records) and
     writes (the folder, checkpoints), the checks after each chunk and the summary."""
 
-    def __init__(self, scene, params, n_steps, chunk, out, vtk, meta):
+    def __init__(self, scene, params, n_steps, chunk, out, vtk, meta, command):
         self.params, self.n_steps, self.chunk, self.out, self.meta = params, n_steps, chunk, out, meta
+        meta["run"] = provenance.record(scene, t_end=meta["t_end_s"], n_steps=n_steps, dt=scene.dt,
+                                        command=command)
         self.compile_s, self.raised = 0.0, list(meta.get("capacity_raised", []))
         self.start_spec = None if scene.fluid is None else scene.fluid.structure.spec
         if meta.get("capacities"):  # raised by the run before its checkpoint
-            scene = _with_spec(scene, **meta["capacities"])
+            scene = _with_capacities(scene, meta["capacities"])
         self.compile(scene)
         self.frames, self.records, self.vtk = Frames(scene), [], vtk
         every = meta["checkpoint_every_s"]
@@ -237,7 +238,7 @@ class _Run:
                           f"{int(state.step)} run again", stacklevel=2)
         capacities = {**self.meta.get("capacities", {}), **{name: new for name, (_, new) in changes.items()}}
         self.meta["capacity_raised"], self.meta["capacities"] = self.raised, capacities
-        self.compile(_with_spec(self.scene, **capacities))
+        self.compile(_with_capacities(self.scene, capacities))
         spec = self.scene.fluid.structure.spec
         fluid = state.fluid._replace(neighbors=neighbors.padded(spec, state.fluid.neighbors))
         return state._replace(fluid=fluid)
@@ -265,7 +266,7 @@ class _Run:
         writer = folder.Writer(self.out, self.scene, self.params, vtk=self.vtk, kept=kept)
         return writer, c.state, c.chunks_done, c.steps_done
 
-    def go(self, progress, command, resumed=False) -> Result:
+    def go(self, progress, resumed=False) -> Result:
         """Run the chunks left, check and keep each, checkpoint where due; the result (or
         the failure carrying it, raised)."""
         scene = self.scene
@@ -299,8 +300,7 @@ class _Run:
         shown.close()
         summary, by_name, failure = _summary(
             scene, state, self.records, self.frames, failure, failed, n_steps=done, compile_s=self.compile_s,
-            run_s=time.perf_counter() - t0, recompiles=recompiles[0], t_end=self.meta["t_end_s"],
-            command=command)
+            run_s=time.perf_counter() - t0, recompiles=recompiles[0], provenance=self.meta["run"])
         if self.raised:
             summary["capacity_raised"] = self.raised
         if writer is not None:
@@ -318,12 +318,9 @@ def _overflowed(state) -> bool:
     return fluid is not None and int(fluid.neighbors.error) != 0 and not int(state.status.nonfinite)
 
 
-def _with_spec(scene: Scene, **capacities) -> Scene:
+def _with_capacities(scene: Scene, capacities: dict) -> Scene:
     """The scene with its neighbour search's capacities set to ``capacities``."""
-    S = scene.fluid.structure
-    spec = dataclasses.replace(S.spec, **capacities)
-    structure = dataclasses.replace(S, spec=spec)
-    return dataclasses.replace(scene, fluid=dataclasses.replace(scene.fluid, structure=structure))
+    return scene.with_fluid_structure(spec=dataclasses.replace(scene.fluid.structure.spec, **capacities))
 
 
 def _stopped(scene: Scene, failure, state, failed) -> dict:

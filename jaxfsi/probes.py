@@ -80,8 +80,7 @@ def added(scene: Scene, probes) -> Scene:
                      for p in fluid]
         for _, observer in observers:
             observer.check(S.lower, S.upper)
-        structure = dataclasses.replace(S, observers=S.observers + tuple(observers))
-        scene = dataclasses.replace(scene, fluid=dataclasses.replace(scene.fluid, structure=structure))
+        scene = scene.with_fluid_structure(observers=S.observers + tuple(observers))
     if solid:
         body = scene.solid
         points = elastic.probe(body.cover, np.array([p.point for p in solid]))

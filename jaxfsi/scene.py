@@ -82,6 +82,12 @@ class Scene(eqx.Module):
         """A value of the scene's ``info`` (its geometry, for metrics and plots)."""
         return dict(self.info).get(key, default)
 
+    def with_fluid_structure(self, **changes) -> "Scene":
+        """The scene with these fields of its fluid's structure
+        (:class:`~jaxfsi.sph.step.FluidStructure`) replaced."""
+        structure = dataclasses.replace(self.fluid.structure, **changes)
+        return dataclasses.replace(self, fluid=dataclasses.replace(self.fluid, structure=structure))
+
 
 def rectangle(x0, y0, x1, y1):
     """The polygon (4, 2) of the box [x0, x1] x [y0, y1] [m]."""

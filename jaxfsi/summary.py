@@ -11,7 +11,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import provenance
 from .coupling import exchange
 from .nmm import crack as crack_mod
 from .nmm import topology
@@ -255,17 +254,16 @@ def available(metrics: dict) -> tuple[dict, dict]:
     return out, why
 
 
-def sizes(scene: Scene, state, *, n_steps, compile_s, run_s, recompiles=0, t_end=None, command=None):
+def sizes(scene: Scene, state, *, n_steps, compile_s, run_s, provenance: dict, recompiles=0):
     """``summary.json``'s entries that need no record: the sizes, step, end, timings, the
-    fluid's guards and capacities, and ``"run"`` (:func:`jaxfsi.provenance.record`;
-    ``t_end``: the end asked for [s], None: ``n_steps`` steps; ``command``: the command
-    line, None: ``sys.argv``)."""
+    fluid's guards and capacities, and ``"run"``: ``provenance``
+    (:func:`jaxfsi.provenance.record`)."""
     dtype = state.t.dtype
     out = {"scene": scene.name, "precision": "float64" if dtype == jnp.float64 else "float32",
            "n_fluid": scene.n_fluid, "n_virtual": 0, "n_patches": 0, "n_elements": 0, "n_steps": n_steps,
            "dt_s": scene.dt, "t_end_s": float(state.t), "compile_s": compile_s, "run_s": run_s,
            "particle_steps_per_s": 0.0, "finite": True, "metrics": {}, "series": {}, "unavailable": {},
-           "run": provenance.record(scene, t_end=t_end, n_steps=n_steps, dt=scene.dt, command=command)}
+           "run": provenance}
     if scene.fluid is not None:
         out.update(_fluid_entries(scene, state, n_steps, max(run_s, 1e-300)))
     return strict(out)

@@ -169,8 +169,7 @@ class Cover:
     def boundary_edges(self):
         """The edges (k, 2, 2) [m] of the body's boundary, crack faces included: the ring
         edges of the manifold elements that no other element shares."""
-        edges = np.concatenate([np.stack([r, np.roll(r, -1, axis=0)], axis=1)
-                                for rings in self.element_rings for r in rings])
+        edges = np.concatenate([geometry.material_edges(rings) for rings in self.element_rings])
         scale = np.max(np.ptp(self.mesh.nodes, axis=0))
         key = np.round(edges / (1e-9 * scale)).astype(np.int64)
         forward = {tuple(k.ravel()) for k in key}
@@ -224,13 +223,12 @@ def _winding(rings, x):
 def _distance_outside(rings, x):
     if _winding(rings, x) > 0.5:
         return 0.0
-    d = np.inf
-    for ring in rings:
-        a, b = ring, np.roll(ring, -1, axis=0)
-        ab = b - a
-        t = np.clip(np.sum((x - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0, 1)
-        d = min(d, float(np.min(np.linalg.norm(a + t[:, None] * ab - x, axis=1))))
-    return d
+    edges = geometry.material_edges(rings)
+    if len(edges) == 0:
+        return np.inf
+    a, ab = edges[:, 0], edges[:, 1] - edges[:, 0]
+    t = np.clip(np.sum((x - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0, 1)
+    return float(np.min(np.linalg.norm(a + t[:, None] * ab - x, axis=1)))
 
 
 class _UnionFind:

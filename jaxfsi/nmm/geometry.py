@@ -72,6 +72,32 @@ def clip_halfplane(poly, point, normal):
     return np.array(out).reshape(-1, 2)
 
 
+def material_edges(rings, tol=1e-12):
+    """The edges (k, 2, 2) [m] of ``rings`` that bound material: each ring edge less the
+    parts that collinear edges run back over, so the zero-area bridges and spikes
+    :func:`clip_halfplane` leaves are not taken for boundary. ``tol`` is relative to the
+    rings' size."""
+    edges = np.concatenate([np.stack([r, np.roll(r, -1, axis=0)], axis=1) for r in rings if len(r)])
+    length = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
+    edges, length = edges[length > 0], length[length > 0]
+    eps = tol * max(float(np.max(np.ptp(edges.reshape(-1, 2), axis=0))), 1e-300)
+    kept = []
+    for (a, b), size in zip(edges, length):
+        u = (b - a) / size
+        along = edges - a
+        lined = (np.abs(cross(u, along[:, 0])) <= eps) & (np.abs(cross(u, along[:, 1])) <= eps)
+        t = along[lined] @ u  # (j, 2): where each collinear edge starts and ends along this one
+        cuts = np.unique(np.clip(np.concatenate([[0.0, size], t.ravel()]), 0.0, size))
+        middle = 0.5 * (cuts[:-1] + cuts[1:])
+        lo, hi = np.minimum(t[:, 0], t[:, 1]), np.maximum(t[:, 0], t[:, 1])
+        net = np.sum(np.sign(t[:, 1] - t[:, 0])[None] * ((middle[:, None] > lo) & (middle[:, None] < hi)),
+                     axis=1)
+        at = {0.0: a, size: b}  # the edge's own ends exactly, so shared edges still match
+        kept += [(at.get(s, a + s * u), at.get(e, a + e * u))
+                 for s, e, n in zip(cuts[:-1], cuts[1:], net) if n > 0 and e - s > eps]
+    return np.array(kept, np.float64).reshape(-1, 2, 2)
+
+
 def clip_convex(poly, convex):
     """``poly`` clipped to the convex counter-clockwise polygon ``convex``."""
     for k in range(len(convex)):

@@ -1,6 +1,7 @@
 """NMM covers (:mod:`jaxfsi.nmm.cover`): a non-conforming cover integrates the body exactly,
 its holes and cracks cut it (a crack across in two, a tip's patch whole), the thickness
-behind a boundary point, bad geometry refused."""
+behind a boundary point, the bridges of a clipped concave body not taken for boundary, bad
+geometry refused."""
 
 import numpy as np
 import pytest
@@ -71,6 +72,31 @@ def test_thickness_behind_a_boundary_point_is_the_distance_to_the_far_face():
     np.testing.assert_allclose(c.thickness(points, directions), [1.2, 0.5, 0.2, 2.0, 0.5, 0.4],
                                rtol=1e-9)
     assert np.isinf(c.thickness(np.array([[0.5, 0.0]]), np.array([[0.0, -1.0]])))[0]  # leaves at once
+
+
+def test_a_concave_body_cut_by_the_cells_leaves_no_bridge_taken_for_boundary():
+    # The U-shaped tank (0.48 m inside, 0.1 m walls) on a 0.05 m cover: its inner wall x = 0.48
+    # cuts cells off their lines, and clipping the concave body to a triangle leaves zero-area
+    # spikes along the triangle's diagonal and edges. Points on them lie in the water.
+    width, height, wall = 0.48, 0.5, 0.1
+    body = np.array([[-wall, -wall], [width + wall, -wall], [width + wall, height], [width, height],
+                     [width, 0.0], [0.0, 0.0], [0.0, height], [-wall, height]])
+    mesh = cover.structured_mesh((-wall, -wall), (width + wall, height), 0.05, origin=(-wall, -wall))
+    c = cover.build_cover(mesh, body)
+    on_spikes = np.array([[0.46, 0.06], [0.45, 0.15]])
+    on_faces = np.array([[0.48, 0.2], [0.0, 0.3], [0.2, 0.0], [0.2, -0.1]])
+    assert not np.any(c.contains(on_spikes)) and np.all(c.contains(on_faces))
+    edges = c.boundary_edges()  # the body's perimeter, every face once
+    perimeter = np.sum(np.linalg.norm(np.diff(np.vstack([body, body[:1]]), axis=0), axis=1))
+    np.testing.assert_allclose(np.sum(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)), perimeter,
+                               rtol=1e-12)
+
+
+def test_material_edges_drop_the_parts_an_edge_runs_back_over():
+    spike = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 0.0]])  # back along y = 0 to x = 1
+    edges = geometry.material_edges([spike])
+    np.testing.assert_allclose(edges, [[[1.0, 0.0], [2.0, 0.0]], [[2.0, 0.0], [2.0, 1.0]],
+                                       [[2.0, 1.0], [1.0, 0.0]]], atol=1e-15)
 
 
 def test_bad_geometry_is_refused_before_any_compute():
