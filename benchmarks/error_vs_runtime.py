@@ -356,8 +356,8 @@ def markdown(result):
              "compile [s] | run [s] | error | reference | outcome |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
-    def f(v, spec):
-        return "" if v is None else format(v, spec)
+    def f(v, spec):  # None blank, a word ("every rung") as it is
+        return "" if v is None else v if isinstance(v, str) else format(v, spec)
 
     shown = []  # a ladder that every rung refuses for one reason is one line
     for r in rows:
@@ -371,7 +371,7 @@ def markdown(result):
     for r in shown:
         outcome = r["outcome"] if r["outcome"] == "stable" else f"{r['outcome']}: {r['cause'][:90]}"
         lines.append(f"| {r['scene']} | {r['quantity']} | {r['precision']} | {r['resolution_key']} "
-                     f"{r['resolution']:.4g} | {f(r['n_fluid'], 'd')} | {f(r['n_dof'], 'd')} | "
+                     f"{f(r['resolution'], '.4g')} | {f(r['n_fluid'], 'd')} | {f(r['n_dof'], 'd')} | "
                      f"{f(r['n_steps'], 'd')} | {f(r['compile_s'], '.1f')} | {f(r['run_s'], '.2f')} | "
                      f"{f(r['error'], '.2e')} | {f(r['reference'], '.4g')} | {outcome} |")
     lines += ["", "Observed order: the slope of log error against log resolution over the stable rungs "
@@ -519,6 +519,7 @@ def write(result, out):
     as ``error_vs_runtime.{json,md,csv,png}`` in ``out``."""
     rows = result["rows"]
     result.update(summary=summarise(rows), precision_table=precision_table(rows))
+    _results.save("error_vs_runtime", result, directory=out)  # the rows first: a failing table keeps them
     _results.save("error_vs_runtime", result, markdown(result), directory=out)
     with open(Path(out) / "error_vs_runtime.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))

@@ -1,7 +1,7 @@
 """The benchmark command lines refuse bad input before running anything: an
 unknown scene or precision, a resolution ladder too fine for this machine's memory
 (refused with the estimate), a bad spacing for the peers; a peer not installed is skipped
-with a message."""
+with a message; the results' tables rendered again from their files."""
 
 import importlib.util
 import subprocess
@@ -41,6 +41,17 @@ def test_error_vs_runtime_refuses_a_ladder_too_fine_for_memory(tmp_path):
     assert "dam-break at dx = 0.0005 needs an estimated" in done.stderr
     assert "GiB (half this machine's memory); refused before running" in done.stderr
     assert not any(tmp_path.iterdir())
+
+
+def test_error_vs_runtime_renders_its_results_tables_again(tmp_path):
+    """``--render`` writes the tables from the committed results, a ladder refused at every
+    rung (the cantilever in float32) as one row."""
+    (tmp_path / "error_vs_runtime.json").write_bytes((BENCHMARKS / "results" / "error_vs_runtime.json")
+                                                     .read_bytes())
+    done = _run("error_vs_runtime.py", "--render", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    table = (tmp_path / "error_vs_runtime.md").read_text()
+    assert "| cantilever | tip deflection | float32 | mesh_size every rung |" in table
 
 
 def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
