@@ -2,6 +2,7 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
+from . import blas
 from . import scenes as scenes
 from .driver import resume as resume
 from .driver import rollout as rollout
@@ -33,6 +34,8 @@ from .sph.walls import VirtualParticles as VirtualParticles
 from .step import State as State
 from .step import initial_state as initial_state
 from .summary import Result as Result
+
+blas.limit(blas.threads_from_environment())
 
 try:
     __version__ = version("jaxfsi")
