@@ -51,7 +51,7 @@ def fluid_rollout(scene, n_steps, guards=True):
             rho_w = S.walls.density(params, p_w)
             cat, zero = jnp.concatenate, jnp.zeros_like(p)
             return fluid.Particles(cat([x, wall.x]), cat([v, wall.v]), cat([rho, rho_w]), cat([p, p_w]),
-                                   cat([m_f, rho_w * wall.size]), cat([on, wall.size > 0]), is_fluid,
+                                   cat([m_f, rho_w * wall.size]), cat([on, wall.size > 0]),
                                    cat([0.0 * x, wall.normal]), jnp.zeros(nf + S.n_wall, p.dtype),
                                    cat([zero, wall.depth]), cat([zero, wall.reach]))
 
@@ -63,7 +63,7 @@ def fluid_rollout(scene, n_steps, guards=True):
             nbr = neighbors.update(S.spec, nbr, jnp.concatenate([x, wall.x]),
                                    jnp.concatenate([on, wall.size > 0]), is_fluid)
             P = particles(x, v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho, on, nbr)  # predicted
-            out = fluid.rates(kernel, h, params, P, nbr.idx[:nf], delta_sph=S.delta_sph,
+            out = fluid.rates(kernel, h, params, P, nbr.idx[:nf], nbr.idx[nf:], delta_sph=S.delta_sph,
                               artificial_viscosity=S.artificial_viscosity, surface_walls=False, spacing=S.dx)
             dv, drho = out.dv, out.drho
             v, rho = v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho  # kick

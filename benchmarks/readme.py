@@ -81,7 +81,8 @@ def headline(page: Path = README) -> str:
 
     perf = _docs_link("performance", page)
     fluid = _load("fluid_throughput")
-    fastest = max((r for r in fluid["rows"] if "rebuild" not in r["case"]),
+    whole = [r for r in fluid["rows"] if r.get("table") == "whole run" and r["precision"] == "float32"]
+    fastest = max(whole or [r for r in fluid["rows"] if "rebuild" not in r["case"]],
                   key=lambda r: r["particle_steps_per_s"])
     coupled = _load("coupled_step")
     peers = _load("peers")

@@ -55,8 +55,8 @@ def test_cli_lists_the_scenes(capsys):
 
 
 def test_a_capacity_below_the_initial_need_is_refused_naming_the_value_to_use(tmp_path):
-    with pytest.raises(SystemExit, match="max_neighbors=4 is too small: a particle has 44 neighbours at "
-                                         "t = 0; use max_neighbors >= 55"):
+    with pytest.raises(SystemExit, match="max_neighbors=4 is too small: a particle has 20 neighbours at "
+                                         "t = 0; use max_neighbors >= 25"):
         cli.main(["run", "hydrostatic-tank", "--dx", "0.05", "--t-end", "0.01", "--out", str(tmp_path),
                   "--no-progress", "--set", "max_neighbors=4", "--set", "walls=rigid", "--set", "depth=0.3"])
     assert not (tmp_path / "summary.json").exists()  # refused before the run

@@ -75,7 +75,7 @@ def _column(**overrides):
 
 N_STEPS = 200
 # relative central-difference steps, from the sweep below (fluid run, float64)
-FLUID_STEPS = {("c0", 0): 1e-5, ("alpha", 0): 1e-4, ("rho0", 0): 1e-4, ("nu", 0): 1e-2,
+FLUID_STEPS = {("c0", 0): 1e-6, ("alpha", 0): 1e-4, ("rho0", 0): 1e-4, ("nu", 0): 1e-2,
                ("delta", 0): 1e-4, ("gravity", 1): 1e-5}
 
 

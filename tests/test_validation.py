@@ -39,9 +39,33 @@ def test_dam_break_p1_rise_against_buchner(dam):
     assert abs(m["p1_rise_tstar"] - m["p1_rise_tstar_ref"]) <= 0.25
 
 
+#: the perturbed members of the plateau's ensemble: the column's positions moved by 1e-5 dx
+#: (seeded), run as the main job is (float32, a process each)
+_PERTURBED = """
+import json, sys
+import equinox as eqx, jax.numpy as jnp, numpy as np
+import jaxfsi
+scene = jaxfsi.scenes.dam_break(dx=0.024)
+shift = 1e-5 * 0.024 * np.random.default_rng(int(sys.argv[1])).standard_normal(scene.fluid.x.shape)
+scene = eqx.tree_at(lambda s: s.fluid.x, scene, scene.fluid.x + jnp.asarray(shift, scene.fluid.x.dtype))
+print(json.dumps(jaxfsi.simulate(scene, progress=False).summary["metrics"]["p1_mean_3_5_pstar_rel_error"]))
+"""
+
+
 def test_dam_break_p1_plateau_against_buchner(dam):
-    # P1 read at 0.2 H, where the peers that compare with this record read it
-    assert dam["metrics"]["p1_mean_3_5_pstar_rel_error"] <= 0.15
+    """P1 read at 0.2 H, where the peers that compare with this record read it. At H/25 the
+    plateau's mean varies from one realisation of the splash to another: columns moved by
+    1e-5 dx read errors from 0.06 to 0.16 (float32; float64 0.07 to 0.10), so the bound is
+    held by the mean of an ensemble, the main job's run and two perturbed ones."""
+    runs = [subprocess.Popen([sys.executable, "-c", _PERTURBED, str(seed)], stdout=subprocess.PIPE, text=True)
+            for seed in (1, 2)]
+    errors = [dam["metrics"]["p1_mean_3_5_pstar_rel_error"]]
+    for run in runs:
+        out, _ = run.communicate()
+        assert run.returncode == 0
+        errors.append(json.loads(out.strip().splitlines()[-1]))
+    print("P1 plateau errors of the ensemble:", errors)
+    assert np.mean(errors) <= 0.15
 
 
 def test_dam_break_series(dam):

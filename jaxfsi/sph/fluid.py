@@ -18,7 +18,7 @@ class Particles(NamedTuple):
     """Per-particle fields of all n rows (fluid then wall), SI units.
 
     x (n, 2) [m]; v (n, 2) [m/s]; rho (n,) [kg/m^3]; p (n,) [Pa]; m (n,) [kg] (0 for
-    boundary pieces); active (n,) bool; is_fluid (n,) bool; normal (n, 2) of wall
+    boundary pieces); active (n,) bool; normal (n, 2) of wall
     particles, length (n,) [m] of boundary pieces (virtual particles), depth (n,) [m] of
     wall particles below the wall face (0 elsewhere), reach (n,) [m] of wall particles: a
     fluid particle more than that behind the face is not their neighbour (``WallState``).
@@ -30,7 +30,6 @@ class Particles(NamedTuple):
     p: jax.Array
     m: jax.Array
     active: jax.Array
-    is_fluid: jax.Array
     normal: jax.Array
     length: jax.Array
     depth: jax.Array
@@ -43,50 +42,14 @@ def pad(a, value):
     return jnp.concatenate([a, fill])
 
 
-class Pairs(NamedTuple):
-    """The pairs (i, idx[i, k]) of some rows, with the neighbour fields gathered once.
-
-    Every field is a (rows, K) array: vectors travel as their x and y components (on the
-    CPU, arithmetic on a trailing axis of length 2 does not vectorise). dx, dy = x_i - x_j
-    [m], r [m], valid (a listed, active neighbour within the support, and for a wall
-    neighbour, on its face's side within its reach), and per neighbour: vx, vy, rho, p, m,
-    is_fluid, nx, ny (normal), length, depth.
-    """
-
-    dx: jax.Array
-    dy: jax.Array
-    r: jax.Array
-    valid: jax.Array
-    vx: jax.Array
-    vy: jax.Array
-    rho: jax.Array
-    p: jax.Array
-    m: jax.Array
-    is_fluid: jax.Array
-    nx: jax.Array
-    ny: jax.Array
-    length: jax.Array
-    depth: jax.Array
+def _gather(idx, a, fill=0.0):
+    """``a`` (n,) at the neighbour indices ``idx``, the padding index n giving ``fill``."""
+    return pad(a, fill)[idx]
 
 
-def gather_pairs(x_rows, idx, particles: Particles, r_cut) -> Pairs:
-    """Pairs from rows at ``x_rows`` to their listed neighbours ``idx`` among ``particles``
-    (one gather per scalar field; the padding row is inert: inactive, unit density).
-    ``is_fluid`` is true for active fluid neighbours only."""
-    P = particles
-
-    def take(a, fill=0.0):
-        return pad(a, fill)[idx]
-
-    dx, dy = x_rows[:, 0, None] - take(P.x[:, 0]), x_rows[:, 1, None] - take(P.x[:, 1])
-    nx, ny, depth = take(P.normal[:, 0]), take(P.normal[:, 1]), take(P.depth)
-    kind = take(jnp.where(P.active, jnp.where(P.is_fluid, 1, 2), 0).astype(jnp.int8), 0)  # one gather
-    is_fluid = kind == 1
-    r = safe_hypot(dx, dy)
-    behind = depth - (dx * nx + dy * ny)  # depth - height over the face
-    valid = (kind > 0) & (r < r_cut) & (is_fluid | (behind < take(P.reach)))
-    return Pairs(dx, dy, r, valid, take(P.v[:, 0]), take(P.v[:, 1]), take(P.rho, 1.0), take(P.p),
-                 take(P.m), is_fluid, nx, ny, take(P.length), depth)
+def _own(a):
+    """A row's own value beside its (rows, K) pair arrays."""
+    return a[:, None]
 
 
 def wall_faces(dx, dy, nx, ny, depth, candidate, spacing):
@@ -103,15 +66,20 @@ def wall_faces(dx, dy, nx, ny, depth, candidate, spacing):
     return behind, along2, candidate & (depth < spacing) & (behind < 0.5 * spacing)
 
 
-def deepest_crossing(behind, along2, face, spacing, idx, n_fluid, n_wall):
-    """``(s (nf,) [m], row (nf,))``: each row's deepest crossing of a face within a spacing
-    along it (-inf: no face) and the wall row of that face (among the neighbour rows
-    ``idx``, wall rows from ``n_fluid``; n_wall where s <= 0)."""
+def deepest_crossing(behind, along2, face, spacing, idx_wall, n_fluid):
+    """``(s (nf,) [m], row (nf,))`` from the pairs of the wall rows with their fluid
+    neighbours ``idx_wall`` (n_wall, K): each fluid particle's deepest crossing of a face
+    within a spacing along it (-inf: no face) and the wall row of that face (the lowest
+    such row; n_wall where s <= 0)."""
+    n_wall = idx_wall.shape[0]
     crossed = jnp.where(face & (along2 < spacing**2), behind, -jnp.inf)
-    s = jnp.max(crossed, axis=1)
-    # Two plain reductions (an argmax is not vectorised on the CPU): the lowest such row.
-    deepest = jnp.min(jnp.where(crossed == s[:, None], idx, n_fluid + n_wall), axis=1)
-    return s, jnp.where(s > 0, deepest - n_fluid, n_wall)
+    target = jnp.minimum(idx_wall, n_fluid)  # the padding index: a dropped row
+    s = jnp.full(n_fluid + 1, -jnp.inf, crossed.dtype).at[target].max(crossed)
+    rows = jnp.broadcast_to(jnp.arange(n_wall, dtype=jnp.int32)[:, None], idx_wall.shape)
+    deepest = jnp.full(n_fluid + 1, n_wall, jnp.int32).at[target].min(
+        jnp.where(crossed == s[target], rows, n_wall))
+    s = s[:n_fluid]
+    return s, jnp.where(s > 0, deepest[:n_fluid], n_wall)
 
 
 class Rates(NamedTuple):
@@ -124,10 +92,40 @@ class Rates(NamedTuple):
     crossing: tuple[jax.Array, jax.Array] | None = None
 
 
-def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta_sph: bool,
+def _pair_geometry(kernel, h, dx, dy, listed):
+    """``(r, valid, f, r2)`` of pair offsets (dx, dy) [m]: distance, the ``listed`` pairs
+    within the kernel's support, its radial factor there (0 elsewhere) and r^2."""
+    r = safe_hypot(dx, dy)
+    valid = listed & (r < kernel.support * h)
+    return r, valid, jnp.where(valid, kernel.f(r, h), 0.0), r * r
+
+
+def _momentum(params, h, f, dx, dy, r2, vx, vy, m_j, rho_i, rho_j, p_i, p_j, artificial_viscosity):
+    """Eq. (6)'s pair terms for particle i, ``(ax, ay)`` [m/s^2]: pressure and Monaghan's
+    artificial viscosity ``-m_j ((p_i + p_j)/(rho_i rho_j) + Pi_ij) grad_i W_ij`` and the
+    laminar viscosity of Morris et al. (1997), for offsets x_ij = (dx, dy), v_ij = (vx, vy)."""
+    eta2 = 0.01 * h**2
+    gx, gy = f * dx, f * dy  # grad_i W_ij
+    scalar = (p_i + p_j) / (rho_i * rho_j)
+    if artificial_viscosity:
+        with jax.named_scope("artificial_viscosity"):
+            v_dot_x = vx * dx + vy * dy
+            mu = h * v_dot_x / (r2 + eta2)
+            viscous = -params.alpha * params.c0 * mu / (0.5 * (rho_i + rho_j))
+            scalar = scalar + jnp.where(v_dot_x < 0, viscous, 0.0)
+    # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
+    laminar = 4.0 * params.nu * f * r2 / ((rho_i + rho_j) * (r2 + eta2))
+    return m_j * (-scalar * gx + laminar * vx), m_j * (-scalar * gy + laminar * vy)
+
+
+def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall=None, *, delta_sph: bool,
           surface_walls: bool, spacing: float | None, reactions: bool = False,
           artificial_viscosity: bool = True) -> Rates:
-    """Time derivatives of the first ``idx.shape[0]`` (fluid) rows, a :class:`Rates`:
+    """Time derivatives of the ``nf = idx.shape[0]`` fluid rows, a :class:`Rates`, from
+    each fluid row's fluid neighbours ``idx`` (nf, K) and each wall row's fluid
+    neighbours ``idx_wall`` (n_wall, K_w) (the fluid-wall pairs are evaluated from the
+    wall rows; None: no wall rows):
+
     - continuity, eq. (5): ``drho_i/dt = rho_i sum_j (m_j / rho_j) v_ij . grad_i W_ij``;
     - momentum, eq. (6) with sigma = -p I: ``-sum_j m_j (p_i + p_j)/(rho_i rho_j) grad_i W_ij``,
       plus Monaghan's artificial viscosity ``Pi_ij = -alpha c0 mu_ij / rho_ij`` (approaching
@@ -152,95 +150,145 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, *, delta
     of the forces it exerts on its fluid neighbours, m_i times their share of the
     acceleration (the momentum the fluid gains from the wall, to round-off).
     """
-    nf = idx.shape[0]
-    P = particles
-    q = gather_pairs(P.x[:nf], idx, P, kernel.support * h)
-    f = jnp.where(q.valid, kernel.f(q.r, h), 0.0)
-    gx, gy = f * q.dx, f * q.dy  # grad_i W_ij
-    r2 = q.r**2
-    eta2 = 0.01 * h**2
-
-    rho_i, p_i = P.rho[:nf, None], P.p[:nf, None]
-    vx, vy = P.v[:nf, 0, None] - q.vx, P.v[:nf, 1, None] - q.vy  # v_ij
-    vol_j = q.m / q.rho
-
-    terms = {"continuity": rho_i * vol_j * (vx * gx + vy * gy)}  # eq. (5)
-    scalar = q.m * (p_i + q.p) / (rho_i * q.rho)
-    if artificial_viscosity:
-        with jax.named_scope("artificial_viscosity"):
-            v_dot_x = vx * q.dx + vy * q.dy
-            mu = h * v_dot_x / (r2 + eta2)
-            viscous = jnp.where(v_dot_x < 0, -params.alpha * params.c0 * mu / (0.5 * (rho_i + q.rho)), 0.0)
-            scalar = scalar + q.m * viscous
-    # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
-    laminar = q.m * 4.0 * params.nu * f * r2 / ((rho_i + q.rho) * (r2 + eta2))
-    ax, ay = -scalar * gx + laminar * vx, -scalar * gy + laminar * vy  # eq. (6)
-    backstop, crossing = 0.0, None
-    if spacing is not None:
-        behind, along2, face = wall_faces(q.dx, q.dy, q.nx, q.ny, q.depth, q.valid & ~q.is_fluid, spacing)
-        crossing = deepest_crossing(behind, along2, face, spacing, idx, nf, P.x.shape[0] - nf)
-        crossed = jnp.where(face, jnp.maximum(behind, 0.0), 0.0)
-        hat = jnp.maximum(1.0 - along2 / spacing**2, 0.0)
-        backstop = 2.0 * params.c0**2 / spacing**2 * crossed * hat  # along the normal
-        ax, ay = ax + backstop * q.nx, ay + backstop * q.ny
-    terms.update(ax=ax, ay=ay)
-    if delta_sph:
-        with jax.named_scope("delta_sph"):
-            hydro = -params.rho0 * (params.gravity[0] * q.dx + params.gravity[1] * q.dy) / params.c0**2
-            psi = 2.0 * (q.rho - rho_i - hydro) * (-f * r2) / (r2 + eta2)
-            terms["diffusion"] = jnp.where(q.is_fluid, params.delta * h * params.c0 * vol_j * psi, 0.0)
-    push = gamma = None
+    nf, P = idx.shape[0], particles
+    sums = _fluid_pairs(kernel, h, params, P, idx, delta_sph=delta_sph, surface_walls=surface_walls,
+                        artificial_viscosity=artificial_viscosity)
+    gamma = None
     if surface_walls:
-        w = jnp.where(q.valid, kernel.w(q.r, h), 0.0)
-        wl = jnp.where(q.is_fluid, 0.0, w * q.length)
-        push = (q.p + p_i) / rho_i * wl  # along the normal
-        terms.update(push_x=push * q.nx, push_y=push * q.ny, flux=-rho_i * wl * (vx * q.nx + vy * q.ny),
-                     completeness=jnp.where(q.is_fluid, vol_j * w, 0.0))
-    sums = {name: jnp.sum(t, axis=1) for name, t in terms.items()}
-
+        w0 = kernel.w(jnp.zeros((), P.x.dtype), h)
+        gamma = P.m[:nf] / P.rho[:nf] * w0 + sums["completeness"]
+    reaction = crossing = None
+    if idx_wall is not None:
+        on_fluid, reaction, crossing = _wall_pairs(
+            kernel, h, params, P, nf, idx_wall, gamma, spacing=spacing, surface_walls=surface_walls,
+            reactions=reactions, artificial_viscosity=artificial_viscosity)
+        sums = {name: sums[name] + on_fluid[:, k] for k, name in enumerate(("continuity", "ax", "ay"))} | {
+            name: value for name, value in sums.items() if name not in ("continuity", "ax", "ay")}
     drho, dv = sums["continuity"], jnp.stack([sums["ax"], sums["ay"]], axis=1)
     if delta_sph:
         drho = drho + sums["diffusion"]
     if surface_walls:
-        w0 = kernel.w(jnp.zeros((), q.r.dtype), h)
-        gamma = P.m[:nf] / P.rho[:nf] * w0 + sums["completeness"]
-        dv = (dv + jnp.stack([sums["push_x"], sums["push_y"]], axis=1)) / gamma[:, None]
-        drho = (drho + sums["flux"]) / gamma
-    reaction = _wall_reactions(P, q, idx, (ax, ay), push, backstop, gamma) if reactions else None
+        dv, drho = dv / gamma[:, None], drho / gamma
     return Rates(dv + params.gravity, drho, reaction, crossing)
 
 
-def _wall_reactions(P: Particles, q: Pairs, idx, accelerations, push, backstop, gamma):
-    """The reaction (n_wall, 2) [N/m] on each wall row: the wall's share of m_i dv_i, pair
-    by pair, with the opposite sign: m_i (push + backstop) / gamma_i for boundary pieces
-    (``push`` given: dv is renormalised by gamma), m_i times the pair's momentum terms
-    (``accelerations``: pressure, viscosity, backstop) for volume particles."""
+def _both_ends(idx, own, other):
+    """Per-row sums of pair terms over the half list ``idx`` (nf, K): ``own`` (nf, K), each
+    pair's term for its row, summed along the row; ``other``, its term for the listed
+    neighbour, added to that neighbour's row."""
     nf = idx.shape[0]
-    wall_pair = q.valid & ~q.is_fluid
-    if push is not None:
-        scale = (P.m[:nf] / gamma)[:, None]
-        ox, oy = (scale * jnp.where(wall_pair, (push + backstop) * n, 0.0) for n in (q.nx, q.ny))
+    return jnp.sum(own, axis=1) + jnp.zeros(nf + 1, own.dtype).at[jnp.minimum(idx, nf)].add(other)[:nf]
+
+
+def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_walls, artificial_viscosity):
+    """The fluid-fluid sums of :func:`rates` over the pairs listed once each in ``idx``
+    (nf, K) (the half list of :func:`jaxfsi.sph.neighbors.build`), each pair's share for
+    both ends: ``{continuity, ax, ay[, diffusion][, completeness]}``, each (nf,). The
+    shares follow from the pair's symmetry: v_ji . grad_j W_ji = v_ij . grad_i W_ij,
+    the momentum and diffusion terms change sign (and m_j, V_j become m_i, V_i)."""
+    nf = idx.shape[0]
+    dx = _own(P.x[:nf, 0]) - _gather(idx, P.x[:, 0])
+    dy = _own(P.x[:nf, 1]) - _gather(idx, P.x[:, 1])
+    r, valid, f, r2 = _pair_geometry(kernel, h, dx, dy, _gather(idx, P.active, False))
+    rho_i, rho_j, m_j = _own(P.rho[:nf]), _gather(idx, P.rho, 1.0), _gather(idx, P.m)
+    m_i = _own(P.m[:nf])
+    vol_i, vol_j = m_i / rho_i, m_j / rho_j
+    vx = _own(P.v[:nf, 0]) - _gather(idx, P.v[:, 0])  # v_ij
+    vy = _own(P.v[:nf, 1]) - _gather(idx, P.v[:, 1])
+    tx, ty = _momentum(params, h, f, dx, dy, r2, vx, vy, 1.0, rho_i, rho_j, _own(P.p[:nf]), _gather(idx, P.p),
+                       artificial_viscosity)  # per unit mass of the other end
+    c = f * (vx * dx + vy * dy)  # v_ij . grad_i W_ij
+    shares = {"continuity": (vol_j * c, vol_i * c), "ax": (m_j * tx, -m_i * tx), "ay": (m_j * ty, -m_i * ty)}
+    if delta_sph:
+        with jax.named_scope("delta_sph"):
+            eta2 = 0.01 * h**2
+            hydro = -params.rho0 * (params.gravity[0] * dx + params.gravity[1] * dy) / params.c0**2
+            psi = params.delta * h * params.c0 * 2.0 * (rho_j - rho_i - hydro) * (-f * r2) / (r2 + eta2)
+            shares["diffusion"] = (vol_j * psi, -vol_i * psi)
+    if surface_walls:
+        w = jnp.where(valid, kernel.w(r, h), 0.0)
+        shares["completeness"] = (vol_j * w, vol_i * w)
+    sums = {name: _both_ends(idx, own, other) for name, (own, other) in shares.items()}
+    sums["continuity"] = P.rho[:nf] * sums["continuity"]  # eq. (5)
+    return sums
+
+
+def _wall_pairs(kernel, h, params, P: Particles, nf, idx_wall, gamma, *, spacing, surface_walls, reactions,
+                artificial_viscosity):
+    """The fluid-wall pairs of :func:`rates`, evaluated from the wall rows w (from row nf of
+    ``P``) and their fluid neighbours i = ``idx_wall`` (n_wall, K): ``(on_fluid (nf, 3),
+    reaction, crossing)``, what the walls add to each fluid particle's continuity, ax and
+    ay, the reaction on each wall row (None without ``reactions``) and the crossings
+    (None without ``spacing``).
+
+    Volume particles (dummy) enter eqs. (5)-(6) as neighbours of mass m_w; boundary
+    pieces (``surface_walls``, m_w = 0) through the boundary integrals
+    ``(p_w + p_i)/rho_i W_iw n_w l_w`` and ``-rho_i W_iw (v_i - v_w) . n_w l_w``.
+    """
+    W = jax.tree.map(lambda a: a[nf:], P)
+    dx = _gather(idx_wall, P.x[:, 0]) - _own(W.x[:, 0])  # x_iw = x_i - x_w
+    dy = _gather(idx_wall, P.x[:, 1]) - _own(W.x[:, 1])
+    nx, ny, depth = _own(W.normal[:, 0]), _own(W.normal[:, 1]), _own(W.depth)
+    behind = depth - (dx * nx + dy * ny)
+    valid = _gather(idx_wall, P.active, False) & _own(W.active) & (behind < _own(W.reach))
+    r, valid, f, r2 = _pair_geometry(kernel, h, dx, dy, valid)
+    rho_i, p_i = _gather(idx_wall, P.rho, 1.0), _gather(idx_wall, P.p)
+    vx = _gather(idx_wall, P.v[:, 0]) - _own(W.v[:, 0])  # v_iw
+    vy = _gather(idx_wall, P.v[:, 1]) - _own(W.v[:, 1])
+    zero = jnp.zeros_like(dx)
+    if surface_walls:
+        wl = jnp.where(valid, kernel.w(r, h), 0.0) * _own(W.length)
+        push = (_own(W.p) + p_i) / rho_i * wl  # along the normal
+        continuity, ax, ay = -rho_i * wl * (vx * nx + vy * ny), push * nx, push * ny
     else:
-        ox, oy = (P.m[:nf, None] * jnp.where(wall_pair, a, 0.0) for a in accelerations)
-    n_wall = P.x.shape[0] - nf
-    rows = jnp.where(wall_pair, idx - nf, n_wall)  # n_wall: dropped
-    on_fluid = jnp.stack([ox, oy], axis=-1)
-    return jnp.zeros((n_wall + 1, 2), on_fluid.dtype).at[rows].add(-on_fluid)[:n_wall]
+        rho_w, m_w = _own(W.rho), _own(W.m)
+        continuity = rho_i * m_w / rho_w * f * (vx * dx + vy * dy)
+        ax, ay = _momentum(params, h, f, dx, dy, r2, vx, vy, m_w, rho_i, rho_w, p_i, _own(W.p),
+                           artificial_viscosity)
+        push = zero
+    crossing, backstop = None, zero
+    if spacing is not None:
+        _, along2, face = wall_faces(dx, dy, nx, ny, depth, valid, spacing)
+        crossing = deepest_crossing(behind, along2, face, spacing, idx_wall, nf)
+        hat = jnp.maximum(1.0 - along2 / spacing**2, 0.0)
+        backstop = 2.0 * params.c0**2 / spacing**2 * jnp.where(face, jnp.maximum(behind, 0.0), 0.0) * hat
+        ax, ay = ax + backstop * nx, ay + backstop * ny
+    target = jnp.minimum(idx_wall, nf)  # the padding index: a dropped row
+    on_fluid = jnp.stack([jnp.zeros(nf + 1, dx.dtype).at[target].add(t)[:nf] for t in (continuity, ax, ay)],
+                         axis=1)
+    reaction = None
+    if reactions:
+        # The wall's share of m_i dv_i, with the opposite sign: m_i (push + backstop) / gamma_i
+        # for boundary pieces (dv is renormalised by gamma), m_i (ax, ay) for volume particles.
+        if surface_walls:
+            scale = _gather(idx_wall, P.m[:nf] / gamma) * (push + backstop)
+            ox, oy = scale * nx, scale * ny
+        else:
+            m_i = _gather(idx_wall, P.m)
+            ox, oy = m_i * ax, m_i * ay
+        reaction = -jnp.stack([jnp.sum(jnp.where(valid, ox, 0.0), axis=1),
+                               jnp.sum(jnp.where(valid, oy, 0.0), axis=1)], axis=1)
+    return on_fluid, reaction, crossing
 
 
 def shepard_density(kernel: AbstractKernel, h, particles: Particles, idx):
-    """Particle-regularised density of the fluid rows (Liu, Xie & Liu 2005, zeroth order).
+    """Particle-regularised density of the fluid rows (Liu, Xie & Liu 2005, zeroth order)
+    from their fluid pairs, each listed once in ``idx`` (nf, K) (a half list).
 
     ``rho_i = sum_j m_j W_ij / sum_j (m_j / rho_j) W_ij`` over fluid neighbours and i
     itself; the normalisation keeps free-surface particles at their own density level.
     """
     nf = idx.shape[0]
     P = particles
-    q = gather_pairs(P.x[:nf], idx, P, kernel.support * h)
-    w = jnp.where(q.valid & q.is_fluid, kernel.w(q.r, h), 0.0)
-    w0 = kernel.w(jnp.zeros((), q.r.dtype), h)
-    num = P.m[:nf] * w0 + jnp.sum(q.m * w, axis=1)
-    den = P.m[:nf] / P.rho[:nf] * w0 + jnp.sum(q.m / q.rho * w, axis=1)
+    dx = _own(P.x[:nf, 0]) - _gather(idx, P.x[:, 0])
+    dy = _own(P.x[:nf, 1]) - _gather(idx, P.x[:, 1])
+    r = safe_hypot(dx, dy)
+    w = jnp.where(_gather(idx, P.active, False) & (r < kernel.support * h), kernel.w(r, h), 0.0)
+    m_i, m_j = _own(P.m[:nf]), _gather(idx, P.m)
+    vol_i, vol_j = m_i / _own(P.rho[:nf]), m_j / _gather(idx, P.rho, 1.0)
+    w0 = kernel.w(jnp.zeros((), r.dtype), h)
+    num = P.m[:nf] * w0 + _both_ends(idx, m_j * w, m_i * w)
+    den = P.m[:nf] / P.rho[:nf] * w0 + _both_ends(idx, vol_j * w, vol_i * w)
     return num / den
 
 

@@ -44,7 +44,8 @@ class NeighborSpec(eqx.Module):
 
 
 class NeighborList(NamedTuple):
-    """Padded neighbour indices: row i lists j with |x_i - x_j| < r_cut + skin.
+    """Padded neighbour indices: row i lists fluid particles j with |x_i - x_j| < r_cut + skin
+    (a fluid row those after it, a wall row all: :func:`build`).
 
     ``idx`` (n, max_neighbors) int32 with the padding value n; ``x_ref`` (n, 2) [m] the
     positions at the last build; ``error`` bit flags; ``max_cell`` and ``max_count``
@@ -65,11 +66,26 @@ def _cell_coords(spec, x):
     return jnp.floor((x - jnp.asarray(spec.lower, x.dtype)) / spec.cell_size).astype(jnp.int32)
 
 
+def _running_count(keep):
+    """The inclusive running count of ``keep`` (n, cells, cap) along each row, cell by cell
+    and slot by slot: a chain of adds over the slots and a cumulative sum over the cells
+    (on the CPU several times faster than one cumulative sum along the whole row)."""
+    k = keep.astype(jnp.int32)
+    within = [k[..., 0]]
+    for s in range(1, k.shape[-1]):
+        within.append(within[-1] + k[..., s])
+    within = jnp.stack(within, axis=-1)
+    total = within[..., -1]
+    return within + (jnp.cumsum(total, axis=1) - total)[..., None]
+
+
 @jax.named_scope("neighbors")
 def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None = None):
     """Build the list from positions ``x`` (n, 2) [m].
 
-    Pairs are kept where both ends are ``active`` and at least one end ``is_fluid``
+    Rows list ``active`` neighbours that ``is_fluid``, each pair once: a wall row all the
+    fluid near it, a fluid row the fluid neighbours after it (larger x, then index), so a
+    fluid-fluid pair is in the row of one end and a fluid-wall pair in the wall's row
     (wall-wall pairs are never needed). Inactive particles and particles outside the
     grid take part in no pair.
     """
@@ -93,17 +109,20 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
     slot = jnp.arange(cap, dtype=jnp.int32)
     in_cell = slot < c_count[..., None]
     j = order[jnp.clip(start[ncid][..., None] + slot, 0, n - 1)]
-    j = jnp.where(in_cell, j, n).reshape(n, 9 * cap)
+    j = jnp.where(in_cell, j, n)  # (n, 9 cells, cap)
 
     fluid_pad = jnp.append(is_fluid, False)
     # By components: on the CPU a trailing axis of length 2 does not vectorise.
     x_pad, y_pad = jnp.append(x[:, 0], jnp.inf), jnp.append(x[:, 1], jnp.inf)
-    d2 = (x[:, 0, None] - x_pad[j]) ** 2 + (x[:, 1, None] - y_pad[j]) ** 2
+    d2 = (x[:, 0, None, None] - x_pad[j]) ** 2 + (x[:, 1, None, None] - y_pad[j]) ** 2
     r_list = spec.r_cut + spec.skin
-    rows = jnp.arange(n, dtype=jnp.int32)[:, None]
-    keep = (j < n) & (d2 < r_list**2) & (j != rows) & (is_fluid[:, None] | fluid_pad[j])
-    n_keep = jnp.sum(keep, axis=1)
-    pos = jnp.cumsum(keep, axis=1) - 1
+    rows = jnp.arange(n, dtype=jnp.int32)[:, None, None]
+    # Each fluid pair once: in the row of the end with the smaller x (then index).
+    xj = x_pad[j]
+    after = (xj > x[:, 0, None, None]) | ((xj == x[:, 0, None, None]) & (j > rows))
+    keep = (j < n) & (d2 < r_list**2) & (j != rows) & fluid_pad[j] & (~is_fluid[:, None, None] | after)
+    pos = _running_count(keep) - 1
+    n_keep = pos[:, -1, -1] + 1
     target = jnp.where(keep & (pos < k_max), pos, k_max)
     idx = jnp.full((n, k_max + 1), n, jnp.int32).at[rows, target].set(jnp.where(keep, j, n))
     idx = idx[:, :k_max]
@@ -156,9 +175,10 @@ def allocate(
     The grid spans [lower, upper] (the domain) with cells of side ``r_cut + skin``;
     capacities are the largest counts found, times ``margin`` for a cell (a splash packs
     a cell unevenly) and ``neighbor_margin`` for a neighbour row (a weakly compressible
-    fluid compresses by a few per cent: the dam break's impacts raise the most
-    neighbours seen by 14 %, the elastic gate's by 3 %; every pair slot costs the pair
-    pass the same, used or not). Explicit capacities override.
+    fluid compresses by a few per cent, and a half row's count also moves with the
+    neighbours' arrangement: the dam break's impacts raise the longest row by 18 % at
+    dx 0.06; every pair slot costs the pair pass the same, used or not). Explicit
+    capacities override; a run that outgrows one raises it (:func:`raised`).
     """
     x = np.asarray(x, dtype=np.float64)
     active = np.asarray(active, dtype=bool)

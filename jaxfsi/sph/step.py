@@ -111,8 +111,7 @@ def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wa
     m_f = params.rho0 * volume_f
     zero = jnp.zeros_like(p_f)
     if S.n_wall == 0:
-        return fluid.Particles(x_f, v_f, rho_f, p_f, m_f, active_f, _is_fluid(S), 0.0 * x_f, zero,
-                               zero, zero)
+        return fluid.Particles(x_f, v_f, rho_f, p_f, m_f, active_f, 0.0 * x_f, zero, zero, zero)
     p_w = S.walls.pressure(S.kernel, S.h, params, wall, x_f, p_f, rho_f, active_f, idx_wall,
                            acceleration=wall.a)
     rho_w = S.walls.density(params, p_w)
@@ -123,7 +122,7 @@ def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wa
         m_w, length = rho_w * wall.size, jnp.zeros(S.n_fluid + S.n_wall, p_f.dtype)
     return fluid.Particles(
         cat([x_f, wall.x]), cat([v_f, wall.v]), cat([rho_f, rho_w]), cat([p_f, p_w]),
-        cat([m_f, m_w]), _all_active(S, active_f, wall), _is_fluid(S), cat([0.0 * x_f, wall.normal]),
+        cat([m_f, m_w]), _all_active(S, active_f, wall), cat([0.0 * x_f, wall.normal]),
         length, cat([zero, wall.depth]), cat([zero, wall.reach]),
     )
 
@@ -135,7 +134,8 @@ def _rates(S: FluidStructure, params, volume_f, wall, active_f, nbr, x_f, v_f, r
     nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f, wall),
                            _is_fluid(S))
     P = particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
-    out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], delta_sph=S.delta_sph,
+    idx_wall = nbr.idx[S.n_fluid:] if S.n_wall else None
+    out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], idx_wall, delta_sph=S.delta_sph,
                       artificial_viscosity=S.artificial_viscosity,
                       surface_walls=S.n_wall > 0 and S.walls.surface,
                       spacing=S.dx if S.n_wall else None, reactions=S.reactions)
@@ -196,7 +196,7 @@ def _keep_out(S: FluidStructure, x, v, wall, nbr, crossing):
     dx); ``crossing``: the last rates' (s, row) when they were evaluated at x (None: found
     here). Returns x, v, the velocity change and the row that pushed each particle."""
     if crossing is None:
-        crossing = walls.crossing(x, wall, nbr.idx[:S.n_fluid], S.n_fluid, S.dx)
+        crossing = walls.crossing(x, wall, nbr.idx[S.n_fluid:], S.n_fluid, S.dx)
     s, row = crossing
     x, v, dv = walls.keep_out(x, v, wall, s, row, 1e-3 * S.dx)
     return x, v, dv, row

@@ -181,19 +181,20 @@ def _wall_state(x, normals, size, depth):
                      jnp.asarray(depth, dtype), jnp.zeros_like(x), jnp.full(len(x), jnp.inf, dtype))
 
 
-def crossing(x, wall: WallState, idx, n_fluid, spacing):
-    """The deepest wall-face crossing of each fluid particle at x (nf, 2) among its
-    neighbour rows ``idx`` (nf, K) (wall rows from ``n_fluid``): ``(s (nf,) [m], row (nf,))``,
-    the crossing (:func:`fluid.wall_faces`, within each wall particle's ``reach``; <= 0:
-    none) and the wall row of that face (n_wall for none). The rates' own pairs give the
-    same (``fluid.Rates.crossing``) when they are evaluated at x; this is for when not."""
-    n_wall = wall.x.shape[0]
-    w = jnp.clip(idx - n_fluid, 0, n_wall - 1)
-    dx, dy = x[:, 0, None] - wall.x[w, 0], x[:, 1, None] - wall.x[w, 1]
-    is_wall = (idx >= n_fluid) & (idx < n_fluid + n_wall)
-    behind, along2, face = wall_faces(dx, dy, wall.normal[w, 0], wall.normal[w, 1], wall.depth[w], is_wall,
-                                      spacing)
-    return deepest_crossing(behind, along2, face & (behind < wall.reach[w]), spacing, idx, n_fluid, n_wall)
+def crossing(x, wall: WallState, idx_wall, n_fluid, spacing):
+    """The deepest wall-face crossing of each fluid particle at x (nf, 2) among the wall
+    rows' listed fluid neighbours ``idx_wall`` (n_wall, K) (indices below ``n_fluid``):
+    ``(s (nf,) [m], row (nf,))``, the crossing (:func:`fluid.wall_faces`, within each wall
+    particle's ``reach``; <= 0: none) and the wall row of that face (n_wall for none). The
+    rates' own pairs give the same (``fluid.Rates.crossing``) when they are evaluated at
+    x; this is for when not."""
+    listed = idx_wall < n_fluid
+    i = jnp.where(listed, idx_wall, 0)
+    dx, dy = x[i, 0] - wall.x[:, 0, None], x[i, 1] - wall.x[:, 1, None]
+    nx, ny, depth = wall.normal[:, 0, None], wall.normal[:, 1, None], wall.depth[:, None]
+    behind, along2, face = wall_faces(dx, dy, nx, ny, depth, listed, spacing)
+    return deepest_crossing(behind, along2, face & (behind < wall.reach[:, None]), spacing,
+                            jnp.where(listed, idx_wall, n_fluid), n_fluid)
 
 
 def keep_out(x, v, wall: WallState, s, row, margin):

@@ -82,13 +82,16 @@ def test_each_face_of_a_thin_solid_acts_on_its_own_side_only():
         P = fluid.Particles(
             x=jnp.concatenate([x_f, wall.x[rows]]), v=jnp.zeros((40 + nw, 2)),
             rho=jnp.concatenate([rho_f, jnp.full(nw, 1000.0)]), p=jnp.concatenate([p_f, p_w[rows]]),
-            m=jnp.full(40 + nw, 0.1), active=jnp.ones(40 + nw, bool), is_fluid=jnp.arange(40 + nw) < 40,
+            m=jnp.full(40 + nw, 0.1), active=jnp.ones(40 + nw, bool),
             normal=jnp.concatenate([jnp.zeros((40, 2)), wall.normal[rows]]), length=jnp.zeros(40 + nw),
             depth=jnp.concatenate([jnp.zeros(40), wall.depth[rows]]),
             reach=jnp.concatenate([jnp.zeros(40), wall.reach[rows]]))
-        neighbours = jnp.asarray(np.tile(np.r_[np.arange(20), 40 + np.arange(nw)], (20, 1)))
-        return fluid.rates(kernel, h, params, P, neighbours, delta_sph=False, surface_walls=False,
-                           spacing=dx)[0]  # the rows below (their neighbours: fluid below, walls)
+        # the rows below: their fluid pairs each listed once; the wall rows list the fluid below
+        half = np.array([[j if j > i else 40 + nw for j in range(20)] for i in range(20)])
+        fluid_rows = jnp.asarray(np.concatenate([half, np.full((20, 20), 40 + nw)]))
+        wall_rows = jnp.asarray(np.tile(np.arange(20), (nw, 1)))
+        return fluid.rates(kernel, h, params, P, fluid_rows, wall_rows, delta_sph=False, surface_walls=False,
+                           spacing=dx)[0][:20]
 
     pushed = below_rates(np.ones(iface.n_virtual, bool))
     assert float(jnp.min(pushed[:, 1])) < -1.0  # the lower face pushes its fluid down ...

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from jaxfsi.params import Params
-from jaxfsi.sph import fluid
+from jaxfsi.sph import fluid, neighbors
 from jaxfsi.sph.kernels import ModifiedGaussian
 
 
@@ -27,13 +27,64 @@ def test_reactions_are_the_pair_forces_the_wall_puts_on_the_fluid(surface):
         x=x, v=jnp.zeros((n, 2)).at[:nf, 1].set(-0.1), rho=rho,
         p=jnp.asarray(np.r_[100.0, 200.0, 50.0, np.linspace(150.0, 250.0, 30)]),
         m=jnp.asarray(np.r_[np.full(nf, 0.4), np.full(30, 0.0 if surface else 0.1)]),
-        active=jnp.ones(n, bool), is_fluid=jnp.arange(n) < nf,
+        active=jnp.ones(n, bool),
         normal=jnp.zeros((n, 2)).at[nf:, 1].set(1.0),
         length=jnp.asarray(np.r_[np.zeros(nf), np.full(30, 0.01 if surface else 0.0)]), depth=jnp.zeros(n),
         reach=jnp.full(n, jnp.inf))
-    idx = jnp.asarray(np.tile(np.arange(nf, n), (nf, 1)))  # every wall particle a neighbour
-    dv, _, reaction, _ = fluid.rates(kernel, h, params, P, idx, delta_sph=False, surface_walls=surface,
-                                  spacing=0.01, reactions=True)
+    idx = jnp.full((nf, 1), n)  # no fluid neighbours
+    idx_wall = jnp.asarray(np.tile(np.arange(nf), (30, 1)))  # every fluid particle near every wall particle
+    dv, _, reaction, _ = fluid.rates(kernel, h, params, P, idx, idx_wall, delta_sph=False,
+                                     surface_walls=surface, spacing=0.01, reactions=True)
     on_fluid = 0.4 * (dv - jnp.asarray(params.gravity))
     assert float(jnp.abs(on_fluid).max()) > 1.0  # the wall does push
     np.testing.assert_allclose(jnp.sum(reaction, axis=0), -jnp.sum(on_fluid, axis=0), rtol=1e-12)
+
+
+def _all_pairs(kernel, h, params, x, v, rho, p, m):
+    """Eqs. (5)-(6) with Monaghan's and Morris's viscosities and delta-SPH, summed over every
+    ordered pair within the support (numpy, the equations as written)."""
+    d = x[:, None] - x[None]  # x_ij
+    r = np.linalg.norm(d, axis=2)
+    near = (r < kernel.support * h) & ~np.eye(len(x), dtype=bool)
+    f = np.where(near, np.asarray(kernel.f(jnp.asarray(r), h)), 0.0)
+    grad = f[..., None] * d
+    vij = v[:, None] - v[None]
+    eta2 = 0.01 * h**2
+    rho_i, rho_j, vol_j = rho[:, None], rho[None], (m / rho)[None]
+    drho = rho * np.sum(vol_j * np.sum(vij * grad, axis=2), axis=1)
+    v_dot_x = np.sum(vij * d, axis=2)
+    mu = h * v_dot_x / (r**2 + eta2)
+    pi_ij = np.where(v_dot_x < 0, -params.alpha * params.c0 * mu / (0.5 * (rho_i + rho_j)), 0.0)
+    scalar = m[None] * ((p[:, None] + p[None]) / (rho_i * rho_j) + pi_ij)
+    laminar = m[None] * 4.0 * params.nu * f * r**2 / ((rho_i + rho_j) * (r**2 + eta2))
+    dv = np.sum(-scalar[..., None] * grad + laminar[..., None] * vij, axis=1) + np.asarray(params.gravity)
+    hydro = -params.rho0 * np.sum(np.asarray(params.gravity) * d, axis=2) / params.c0**2
+    psi = 2.0 * (rho_j - rho_i - hydro) * (-f * r**2) / (r**2 + eta2)
+    drho = drho + np.sum(params.delta * h * params.c0 * vol_j * psi, axis=1)
+    return dv, drho
+
+
+def test_rates_from_the_half_list_are_the_sums_over_every_pair():
+    # Each fluid pair is listed once (neighbors.build); the rates add its share to both ends,
+    # and must be the sums over every ordered pair, as eqs. (5)-(6) are written.
+    rng = np.random.default_rng(5)
+    dx = 0.01
+    g = np.arange(12) * dx
+    x = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2) + 0.2 * dx * rng.standard_normal((144, 2))
+    n = len(x)
+    v, rho = 0.3 * rng.standard_normal((n, 2)), 1000.0 + 5.0 * rng.standard_normal(n)
+    params = Params(rho0=1000.0, c0=20.0, alpha=0.1, nu=1e-3, gravity=(0.0, -9.8))
+    p = 20.0**2 * (rho - 1000.0)
+    m = np.full(n, 1000.0 * dx * dx) * (1.0 + 0.1 * rng.random(n))
+    kernel, h = ModifiedGaussian(), dx
+    ones = np.ones(n, bool)
+    spec = neighbors.allocate(x, ones, ones, r_cut=kernel.support * h, lower=(-0.1, -0.1), upper=(0.3, 0.3))
+    idx = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones)).idx
+    assert idx.shape[1] < 0.75 * spec.cell_capacity * 9  # a half list: far fewer slots than candidates
+    P = fluid.Particles(x=jnp.asarray(x), v=jnp.asarray(v), rho=jnp.asarray(rho), p=jnp.asarray(p),
+                        m=jnp.asarray(m), active=jnp.asarray(ones), normal=jnp.zeros((n, 2)),
+                        length=jnp.zeros(n), depth=jnp.zeros(n), reach=jnp.full(n, jnp.inf))
+    out = fluid.rates(kernel, h, params, P, idx, delta_sph=True, surface_walls=False, spacing=None)
+    dv, drho = _all_pairs(kernel, h, params, x, v, rho, p, m)
+    np.testing.assert_allclose(out.dv, dv, rtol=1e-10, atol=1e-10 * np.abs(dv).max())
+    np.testing.assert_allclose(out.drho, drho, rtol=1e-10, atol=1e-10 * np.abs(drho).max())

@@ -15,10 +15,21 @@ _build = jax.jit(neighbors.build, static_argnums=0)  # compiled, as the step run
 
 
 def _brute(x, active, is_fluid, r):
+    """Each row's listed neighbours by brute force: the fluid within r, a fluid row's only
+    after it (larger x, then index), so each pair is listed once."""
     d = np.linalg.norm(x[:, None] - x[None], axis=2)
-    ok = (d < r) & active[:, None] & active[None] & (is_fluid[:, None] | is_fluid[None])
+    n = len(x)
+    after = (x[None, :, 0] > x[:, None, 0]) | ((x[None, :, 0] == x[:, None, 0]) &
+                                                (np.arange(n)[None] > np.arange(n)[:, None]))
+    ok = (d < r) & active[:, None] & active[None] & is_fluid[None] & (~is_fluid[:, None] | after)
     np.fill_diagonal(ok, False)
     return [set(np.nonzero(row)[0].tolist()) for row in ok]
+
+
+def _pairs(rows):
+    """The unordered pairs a list holds, and how many times each."""
+    pairs = [frozenset((i, j)) for i, row in enumerate(rows) for j in row]
+    return set(pairs), len(pairs)
 
 
 def _listed(nl, n):
@@ -58,7 +69,14 @@ def test_cell_list_equals_brute_force(name):
     nl = _build(spec, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
     assert int(nl.error) == 0
     r_list = spec.r_cut + spec.skin
-    assert _listed(nl, n) == _brute(x, active, is_fluid, r_list)
+    listed = _listed(nl, n)
+    assert listed == _brute(x, active, is_fluid, r_list)
+    # every pair with a fluid end, both active, within r_list, listed exactly once
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    near = (d < r_list) & active[:, None] & active[None] & (is_fluid[:, None] | is_fluid[None])
+    truth = {frozenset((i, j)) for i, j in zip(*np.nonzero(np.triu(near, 1)))}
+    held, count = _pairs(listed)
+    assert held == truth and count == len(truth)
 
 
 def test_verlet_list_stays_complete_as_particles_move():
@@ -72,9 +90,9 @@ def test_verlet_list_stays_complete_as_particles_move():
     for _ in range(30):
         x = x + 0.004 * rng.standard_normal(x.shape)
         nl = update(spec, nl, jnp.asarray(x), jnp.asarray(active), jnp.asarray(is_fluid))
-        listed = _listed(nl, 300)
-        truth = _brute(x, active, is_fluid, R_CUT)
-        assert all(t <= s for t, s in zip(truth, listed))
+        held, _ = _pairs(_listed(nl, 300))
+        truth, _ = _pairs(_brute(x, active, is_fluid, R_CUT))
+        assert truth <= held  # every pair within the support, in the row of one end or the other
         builds.append(int(nl.n_builds))
     assert 1 < builds[-1] < 30  # rebuilt when needed, not every step
 
