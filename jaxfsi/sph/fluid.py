@@ -172,12 +172,18 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall
     return Rates(dv + params.gravity, drho, reaction, crossing)
 
 
-def _both_ends(idx, own, other):
-    """Per-row sums of pair terms over the half list ``idx`` (nf, K): ``own`` (nf, K), each
-    pair's term for its row, summed along the row; ``other``, its term for the listed
-    neighbour, added to that neighbour's row."""
+def _both_ends(idx, shares):
+    """Per-row sums of pair terms over the half list ``idx`` (nf, K): ``shares`` maps a
+    name to ``(own, other)`` (nf, K), each pair's term for its row (summed along the row)
+    and for the listed neighbour (added to that neighbour's row). The neighbours' terms
+    are scattered in one pass, made apart first (fused into the scatter they are not
+    vectorised)."""
     nf = idx.shape[0]
-    return jnp.sum(own, axis=1) + jnp.zeros(nf + 1, own.dtype).at[jnp.minimum(idx, nf)].add(other)[:nf]
+    names = list(shares)
+    others = jax.lax.optimization_barrier([shares[k][1] for k in names])
+    scattered = jnp.zeros((nf + 1, len(names)), others[0].dtype).at[jnp.minimum(idx, nf)].add(
+        jnp.stack(others, axis=-1))
+    return {k: jnp.sum(shares[k][0], axis=1) + scattered[:nf, c] for c, k in enumerate(names)}
 
 
 def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_walls, artificial_viscosity):
@@ -208,7 +214,7 @@ def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_wal
     if surface_walls:
         w = jnp.where(valid, kernel.w(r, h), 0.0)
         shares["completeness"] = (vol_j * w, vol_i * w)
-    sums = {name: _both_ends(idx, own, other) for name, (own, other) in shares.items()}
+    sums = _both_ends(idx, shares)
     sums["continuity"] = P.rho[:nf] * sums["continuity"]  # eq. (5)
     return sums
 
@@ -287,9 +293,8 @@ def shepard_density(kernel: AbstractKernel, h, particles: Particles, idx):
     m_i, m_j = _own(P.m[:nf]), _gather(idx, P.m)
     vol_i, vol_j = m_i / _own(P.rho[:nf]), m_j / _gather(idx, P.rho, 1.0)
     w0 = kernel.w(jnp.zeros((), r.dtype), h)
-    num = P.m[:nf] * w0 + _both_ends(idx, m_j * w, m_i * w)
-    den = P.m[:nf] / P.rho[:nf] * w0 + _both_ends(idx, vol_j * w, vol_i * w)
-    return num / den
+    sums = _both_ends(idx, {"mass": (m_j * w, m_i * w), "volume": (vol_j * w, vol_i * w)})
+    return (P.m[:nf] * w0 + sums["mass"]) / (P.m[:nf] / P.rho[:nf] * w0 + sums["volume"])
 
 
 def interpolate_pressure(kernel: AbstractKernel, h, params, points, x_f, p_f, rho_f, active_f,
