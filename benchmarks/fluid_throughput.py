@@ -87,11 +87,11 @@ def whole_run(per_h):
     """The scene to its end through :func:`jaxfsi.simulate`, and its padding at t = 0 and
     at the end."""
     scene = jaxfsi.scenes.dam_break(dx=0.6 / per_h)
-    start = jaxfsi.initial_state(scene)
+    start = jaxfsi.initial_state(scene, scene.params)
     result = jaxfsi.simulate(scene, progress=False)
     s = result.summary
     slots0, pairs0 = padding(scene, start.fluid)
-    slots1, pairs1 = padding(scene, result.state.fluid)
+    slots1, pairs1 = padding(scene, result.final.fluid)
     return {"case": f"dam-break H/{per_h}, whole run", "n_particles": scene.n_fluid,
             "n_wall": scene.fluid.structure.n_wall, "n_steps": s["n_steps"], "t_end_s": scene.t_end,
             "run_s": s["run_s"], "compile_s": s["compile_s"], "step_ms": 1e3 * s["run_s"] / s["n_steps"],
@@ -179,7 +179,9 @@ def main():
     rows = []
     for precision in ("float32", "float64"):
         cmd = [sys.executable, __file__, "--child", precision] + (["--quick"] if args.quick else [])
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=os.environ)
+        out = subprocess.run(cmd, capture_output=True, text=True, env=os.environ)
+        if out.returncode:
+            sys.exit(f"the {precision} measurement failed:\n{out.stderr[-3000:]}")
         rows += json.loads(out.stdout.strip().splitlines()[-1])
     result = {"benchmark": "fluid_throughput", **_results.provenance(), "quick": args.quick,
               "precision": "float32 and float64 (per row)", "rows": rows}

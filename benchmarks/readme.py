@@ -81,9 +81,11 @@ def headline(page: Path = README) -> str:
 
     perf = _docs_link("performance", page)
     fluid = _load("fluid_throughput")
-    whole = [r for r in fluid["rows"] if r.get("table") == "whole run" and r["precision"] == "float32"]
-    fastest = max(whole or [r for r in fluid["rows"] if "rebuild" not in r["case"]],
-                  key=lambda r: r["particle_steps_per_s"])
+    # the main job's resolution, run whole (else the fastest row from rest)
+    main = [r for r in fluid["rows"]
+            if r["case"] == "dam-break H/50, whole run" and r["precision"] == "float32"]
+    fastest = main[0] if main else max((r for r in fluid["rows"] if "rebuild" not in r["case"]),
+                                       key=lambda r: r["particle_steps_per_s"])
     coupled = _load("coupled_step")
     peers = _load("peers")
     finest = min(r["dx"] for r in peers["rows"] if r["outcome"] == "ran")

@@ -156,3 +156,10 @@ def test_a_coupled_solid_weighs_what_the_fluids_gravity_says_unless_set():
                            ).summary["finite"]
     with pytest.raises(ValueError, match="the solid scene 'block' has no dt: give make_solid_scene a dt"):
         jaxfsi.simulate(solid, progress=False)
+
+
+def test_the_dam_breaks_kernel_and_smoothing_length_are_its_to_choose():
+    # PySPH's dam break (benchmarks/peers): Wendland C2 at h = 1.3 dx, not the kernel's own 2.2
+    S = jaxfsi.scenes.dam_break(dx=0.06, kernel="wendland", h_factor=1.3).fluid.structure
+    assert type(S.kernel).__name__ == "WendlandC2" and S.h == pytest.approx(1.3 * 0.06)
+    assert jaxfsi.scenes.dam_break(dx=0.06, kernel="wendland").fluid.structure.h == pytest.approx(2.2 * 0.06)

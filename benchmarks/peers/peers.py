@@ -34,17 +34,26 @@ def peers_root():
     return Path(os.environ.get("JAXFSI_PEERS", Path.home() / ".cache" / "jaxfsi-peers"))
 
 
-def jaxfsi_run(dx, tf, precision):
+#: jaxfsi's kernels in the comparison: (name, h / dx); PySPH's dam break runs Wendland C2
+#: (its WendlandQuintic in 2D) at h = 1.3 dx, with Monaghan's alpha = 0.1
+KERNELS = {"wendland": ("wendland", 1.3), "gaussian": ("gaussian", None)}
+ALPHA = 0.1
+
+
+def jaxfsi_run(dx, tf, precision, kernel):
     """jaxfsi's dam break on the same column, in a process of its own (its precision fixed
-    when JAX starts)."""
+    when JAX starts), with PySPH's artificial viscosity and ``kernel`` (:data:`KERNELS`)."""
+    name, h_factor = KERNELS[kernel]
     code = f"""
 import json, jax
 jax.config.update("jax_enable_x64", {precision == "float64"})
 import numpy as np, jaxfsi
 scene = jaxfsi.scenes.dam_break(H={H}, L={A}, tank_length={TANK}, tank_height={TANK}, dx={dx}, c0={C0},
-                                t_end={tf})
+                                t_end={tf}, alpha={ALPHA}, kernel="{name}", h_factor={h_factor})
+S = scene.fluid.structure
 r = jaxfsi.simulate(scene, progress=False)
 print(json.dumps({{"code": "jaxfsi", "threads": {os.cpu_count()}, "precision": "{precision}",
+                  "kernel": type(S.kernel).__name__, "h_over_dx": S.h / S.dx,
                   "n_fluid": r.summary["n_fluid"], "n_steps": r.summary["n_steps"],
                   "run_s": r.summary["run_s"], "compile_s": r.summary["compile_s"],
                   "t": np.asarray(r.records["t"]).tolist(),
@@ -104,15 +113,17 @@ def markdown(result):
              "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
              "threads: what the code may use (PySPH's OpenMP threads; jaxfsi and jax-sph: the CPUs, "
              "XLA's runtime choosing its own).", "",
-             "| code | precision | threads | dx [m] | fluid particles | steps | run [s] | particle-steps/s "
-             "| front error |", "|---|---|---|---|---|---|---|---|---|"]
+             "| code | kernel, h/dx | precision | threads | dx [m] | fluid particles | steps | run [s] "
+             "| particle-steps/s | front error |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         if r["outcome"] != "ran":
-            lines.append(f"| {r['code']} | | | {r['dx']} | | | | | {r['outcome']}: {r['cause'][:120]} |")
+            lines.append(f"| {r['code']} | | | | {r['dx']} | | | | | {r['outcome']}: {r['cause'][:120]} |")
             continue
         err = "" if r["front_martin_moyce_rel_error"] is None else f"{r['front_martin_moyce_rel_error']:.3g}"
-        lines.append(f"| {r['code']} | {r['precision']} | {r['threads']} | {r['dx']} | {r['n_fluid']} | "
-                     f"{r['n_steps']} | {r['run_s']:.1f} | {r['particle_steps_per_s']:.3g} | {err} |")
+        kernel = f"{r.get('kernel', '?')} {r.get('h_over_dx', float('nan')):.2g}"
+        lines.append(f"| {r['code']} | {kernel} | {r['precision']} | {r['threads']} | {r['dx']} | "
+                     f"{r['n_fluid']} | {r['n_steps']} | {r['run_s']:.1f} | "
+                     f"{r['particle_steps_per_s']:.3g} | {err} |")
     for message in result["skipped"]:
         lines += ["", f"- {message}"]
     return lines
@@ -150,8 +161,10 @@ def main(argv=None):
     parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
     parser.add_argument("--t-end", type=float, default=1.0, help="end time [s] (default 1)")
     parser.add_argument("--threads", type=int, default=os.cpu_count(), help="PySPH OpenMP threads")
-    parser.add_argument("--precision", choices=("float32", "float64"), default="float32",
+    parser.add_argument("--precision", choices=("float32", "float64"), default="float64",
                         help="jaxfsi's and jax-sph's precision (PySPH runs in double)")
+    parser.add_argument("--kernel", choices=tuple(KERNELS), default="wendland",
+                        help="jaxfsi's kernel: PySPH's Wendland C2 at h = 1.3 dx, or the paper's Gaussian")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
     parser.add_argument("--out", type=Path, default=_results.RESULTS, help="results folder")
     args = parser.parse_args(argv)
@@ -166,7 +179,7 @@ def main(argv=None):
     rows, skipped = [], []
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
-            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, args.precision)),
+            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, args.precision, args.kernel)),
                     ("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)),
                     ("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}", args.precision))]
             if args.threads > 1:

@@ -40,14 +40,15 @@ def column_pressure(x, H, L, rho0, g, terms=60):
 
 def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_model="dummy",
               rho0=1000.0, g=9.81, c0=None, alpha=0.02, t_end=None, dt=None, force_dt=False,
-              shepard_every=30, delta_sph=True, kernel="gaussian", max_neighbors=None,
+              shepard_every=30, delta_sph=True, kernel="gaussian", h_factor=None, max_neighbors=None,
               cell_capacity=None, skin=None, walls="rigid", wall=0.1, E=CONCRETE["E"], nu=CONCRETE["nu"],
               rho_s=CONCRETE["rho"], mesh_size=0.05, order=0, load_model="reaction", newmark_gamma=0.6):
     """Water column H x L [m] at the back of a tank ``tank_length`` x ``tank_height`` [m].
 
     dx defaults to H/50 (the paper's 50 x 100 particles); c0 to 10 sqrt(g H); t_end to
     t sqrt(g/H) = 7.5. ``wall_model``: "virtual" (paper, eq. 9) or "dummy" (Adami);
-    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic". ``walls="nmm"``
+    ``kernel``: "gaussian" (the paper's, eq. 2), "wendland" or "cubic", at h = ``h_factor``
+    dx (None: the kernel's, :data:`jaxfsi.sph.kernels.H_FACTORS`). ``walls="nmm"``
     (:func:`dam_break_elastic`): the tank is an NMM solid ``wall`` thick [m] (E [Pa], nu,
     rho_s [kg/m^3], concrete by default; mesh ``mesh_size``, cover ``order``, fixed on
     its outer bottom face) loaded by ``load_model``; its right wall's top displacement
@@ -65,7 +66,8 @@ def dam_break(H=0.6, L=1.2, tank_length=3.22, tank_height=1.8, dx=None, *, wall_
     c0 = 10.0 * math.sqrt(g * H) if c0 is None else c0
     t_ref = math.sqrt(H / g)
     t_end = 7.5 * t_ref if t_end is None else t_end
-    sph = SPHOptions(kernel, wall_model=wall_model, shepard_every=shepard_every, delta_sph=delta_sph)
+    sph = SPHOptions(kernel, h_factor, wall_model=wall_model, shepard_every=shepard_every,
+                     delta_sph=delta_sph)
     margin = max(0.1 * tank_height, 1.5 * wall)
     params = Params(rho0=rho0, c0=c0, alpha=alpha, gravity=(0.0, -g))
     inner = np.array([[0.0, tank_height], [0.0, 0.0], [tank_length, 0.0], [tank_length, tank_height]])
