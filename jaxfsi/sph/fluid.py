@@ -52,6 +52,13 @@ def _own(a):
     return a[:, None]
 
 
+def _offsets(P, idx):
+    """x_ij = x_i - x_j [m], by components, of the fluid rows i to their listed neighbours
+    j = ``idx`` (nf, K)."""
+    nf = idx.shape[0]
+    return _own(P.x[:nf, 0]) - _gather(idx, P.x[:, 0]), _own(P.x[:nf, 1]) - _gather(idx, P.x[:, 1])
+
+
 def wall_faces(dx, dy, nx, ny, depth, candidate, spacing):
     """Where fluid particles stand against the faces of their wall neighbours, from the
     pair offsets (dx, dy) = x_i - x_w [m] and the faces' normals (nx, ny): ``behind``
@@ -162,8 +169,8 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall
         on_fluid, reaction, crossing = _wall_pairs(
             kernel, h, params, P, nf, idx_wall, gamma, spacing=spacing, surface_walls=surface_walls,
             reactions=reactions, artificial_viscosity=artificial_viscosity)
-        sums = {name: sums[name] + on_fluid[:, k] for k, name in enumerate(("continuity", "ax", "ay"))} | {
-            name: value for name, value in sums.items() if name not in ("continuity", "ax", "ay")}
+        for k, name in enumerate(("continuity", "ax", "ay")):
+            sums[name] = sums[name] + on_fluid[:, k]
     drho, dv = sums["continuity"], jnp.stack([sums["ax"], sums["ay"]], axis=1)
     if delta_sph:
         drho = drho + sums["diffusion"]
@@ -193,8 +200,7 @@ def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_wal
     shares follow from the pair's symmetry: v_ji . grad_j W_ji = v_ij . grad_i W_ij,
     the momentum and diffusion terms change sign (and m_j, V_j become m_i, V_i)."""
     nf = idx.shape[0]
-    dx = _own(P.x[:nf, 0]) - _gather(idx, P.x[:, 0])
-    dy = _own(P.x[:nf, 1]) - _gather(idx, P.x[:, 1])
+    dx, dy = _offsets(P, idx)
     r, valid, f, r2 = _pair_geometry(kernel, h, dx, dy, _gather(idx, P.active, False))
     rho_i, rho_j, m_j = _own(P.rho[:nf]), _gather(idx, P.rho, 1.0), _gather(idx, P.m)
     m_i = _own(P.m[:nf])
@@ -286,10 +292,8 @@ def shepard_density(kernel: AbstractKernel, h, particles: Particles, idx):
     """
     nf = idx.shape[0]
     P = particles
-    dx = _own(P.x[:nf, 0]) - _gather(idx, P.x[:, 0])
-    dy = _own(P.x[:nf, 1]) - _gather(idx, P.x[:, 1])
-    r = safe_hypot(dx, dy)
-    w = jnp.where(_gather(idx, P.active, False) & (r < kernel.support * h), kernel.w(r, h), 0.0)
+    r, valid, _, _ = _pair_geometry(kernel, h, *_offsets(P, idx), _gather(idx, P.active, False))
+    w = jnp.where(valid, kernel.w(r, h), 0.0)
     m_i, m_j = _own(P.m[:nf]), _gather(idx, P.m)
     vol_i, vol_j = m_i / _own(P.rho[:nf]), m_j / _gather(idx, P.rho, 1.0)
     w0 = kernel.w(jnp.zeros((), r.dtype), h)

@@ -114,11 +114,11 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
     fluid_pad = jnp.append(is_fluid, False)
     # By components: on the CPU a trailing axis of length 2 does not vectorise.
     x_pad, y_pad = jnp.append(x[:, 0], jnp.inf), jnp.append(x[:, 1], jnp.inf)
-    d2 = (x[:, 0, None, None] - x_pad[j]) ** 2 + (x[:, 1, None, None] - y_pad[j]) ** 2
+    xj = x_pad[j]
+    d2 = (x[:, 0, None, None] - xj) ** 2 + (x[:, 1, None, None] - y_pad[j]) ** 2
     r_list = spec.r_cut + spec.skin
     rows = jnp.arange(n, dtype=jnp.int32)[:, None, None]
     # Each fluid pair once: in the row of the end with the smaller x (then index).
-    xj = x_pad[j]
     after = (xj > x[:, 0, None, None]) | ((xj == x[:, 0, None, None]) & (j > rows))
     keep = (j < n) & (d2 < r_list**2) & (j != rows) & fluid_pad[j] & (~is_fluid[:, None, None] | after)
     pos = _running_count(keep) - 1

@@ -193,8 +193,7 @@ def crossing(x, wall: WallState, idx_wall, n_fluid, spacing):
     dx, dy = x[i, 0] - wall.x[:, 0, None], x[i, 1] - wall.x[:, 1, None]
     nx, ny, depth = wall.normal[:, 0, None], wall.normal[:, 1, None], wall.depth[:, None]
     behind, along2, face = wall_faces(dx, dy, nx, ny, depth, listed, spacing)
-    return deepest_crossing(behind, along2, face & (behind < wall.reach[:, None]), spacing,
-                            jnp.where(listed, idx_wall, n_fluid), n_fluid)
+    return deepest_crossing(behind, along2, face & (behind < wall.reach[:, None]), spacing, idx_wall, n_fluid)
 
 
 def keep_out(x, v, wall: WallState, s, row, margin):
