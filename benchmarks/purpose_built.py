@@ -43,8 +43,6 @@ def fluid_rollout(scene, n_steps, guards=True):
 
     def run(state):
         wall = state.wall
-        is_fluid = jnp.arange(nf + S.n_wall) < nf
-
         def particles(x, v, rho, on, nbr):  # on: the active fluid rows
             p = eos.pressure(rho, params.rho0, params.c0)
             p_w = S.walls.pressure(kernel, h, params, wall, x, p, rho, on, nbr.idx[nf:], acceleration=wall.a)
@@ -61,7 +59,7 @@ def fluid_rollout(scene, n_steps, guards=True):
             v_half, rho_half = v0 + 0.5 * dt * dv, rho0 + 0.5 * dt * drho  # kick, drift
             x = x0 + dt * v_half
             nbr = neighbors.update(S.spec, nbr, jnp.concatenate([x, wall.x]),
-                                   jnp.concatenate([on, wall.size > 0]), is_fluid)
+                                   jnp.concatenate([on, wall.size > 0]), nf)
             P = particles(x, v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho, on, nbr)  # predicted
             out = fluid.rates(kernel, h, params, P, nbr.idx[:nf], nbr.idx[nf:], delta_sph=S.delta_sph,
                               artificial_viscosity=S.artificial_viscosity, surface_walls=False, spacing=S.dx)

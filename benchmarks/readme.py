@@ -89,8 +89,9 @@ def headline(page: Path = README) -> str:
     coupled = _load("coupled_step")
     peers = _load("peers")
     finest = min(r["dx"] for r in peers["rows"] if r["outcome"] == "ran")
-    at_finest = ", ".join(f"{r['code']} {r['particle_steps_per_s']:.2g}" for r in peers["rows"]
-                          if r["outcome"] == "ran" and r["dx"] == finest)
+    at_finest = ", ".join(f"{r['code']} ({r.get('kernel', '?')}, {r['precision']}) "
+                          f"{r['particle_steps_per_s']:.2g}"
+                          for r in peers["rows"] if r["outcome"] == "ran" and r["dx"] == finest)
     solid = _load("solid_solve")
     ratios = [r["spsolve_over_step"] for r in solid["rows"]]
     sizes = [r["n_dof"] for r in solid["rows"]]

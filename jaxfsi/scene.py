@@ -160,8 +160,7 @@ def make_scene(
     wall, iface = _boundary(walls, solid, wetted, dx, r_cut, sph.wall_model, lattice_origin, interface)
     dt, bound = _time_step(params, h, v_ref, sph.artificial_viscosity, dt, force_dt)
     x_all = np.concatenate([x_f, np.asarray(wall.x)]) if wall is not None else x_f
-    is_fluid = np.arange(len(x_all)) < len(x_f)
-    spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), is_fluid, r_cut=r_cut,
+    spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), len(x_f), r_cut=r_cut,
                               lower=lower, upper=upper, skin=search.skin, cell_capacity=search.cell_capacity,
                               max_neighbors=search.max_neighbors)
     p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)

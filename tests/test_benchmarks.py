@@ -62,14 +62,18 @@ def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
 
     env = {**os.environ, "JAXFSI_PEERS": str(tmp_path / "none")}
     done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.1",
-                           "--t-end", "0.1", "--out", str(tmp_path)], capture_output=True, text=True,
-                          timeout=600, env=env)
+                           "--t-end", "0.1", "--jaxfsi", "float32:wendland", "--jax-sph-dx", "0.1",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr
     assert "PySPH skipped: no environment" in done.stderr and "jax-sph skipped: no environment" in done.stderr
     result = json.loads((tmp_path / "peers.json").read_text())
     (row,) = result["rows"]
     assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 10 * 20
     assert row["particle_steps_per_s"] > 0 and (tmp_path / "peers.png").exists()
+    # Wendland C2 at h = 1.3 dx reaches 2.6 dx: 20 neighbours in a square lattice (5 x 5 less
+    # the corners and the particle itself)
+    assert row["kernel"] == "WendlandC2" and row["neighbours"] == 20
+    assert row["pair_interactions_per_s"] == pytest.approx(20 * row["particle_steps_per_s"])
 
 
 def test_peers_refuse_a_bad_spacing(tmp_path):

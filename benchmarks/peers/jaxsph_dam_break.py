@@ -28,6 +28,8 @@ def main():
     parser.add_argument("--out", required=True)
     parser.add_argument("--dtype", default="float32", choices=("float32", "float64"))
     parser.add_argument("--write-every", type=int, default=50)
+    parser.add_argument("--kernel", default="WC2K", choices=("WC2K", "QSK"),
+                        help="Wendland C2 at h = 1.3 dx (PySPH's choice) or jax-sph's quintic at h = dx")
     args = parser.parse_args()
     os.environ["JAX_PLATFORMS"] = "cpu"
     sys.path.insert(0, args.src)
@@ -40,6 +42,7 @@ def main():
         f"config={os.path.join(args.src, 'cases', 'db.yaml')}", "gpu=-1", f"dtype={args.dtype}",
         f"case.dx={args.dx}", f"case.g_ext_magnitude={g}", f"case.u_ref={math.sqrt(2 * g * H)}",
         "case.special.L=1.0", f"case.special.H={H}", "case.special.L_wall=4.0", "case.special.H_wall=4.0",
+        f"kernel.name={args.kernel}",  # WC2K: jax-sph's Wendland C2 at h = 1.3 dx
         "solver.dt=null", f"solver.t_end={args.tf}", "io.write_type=[h5]",
         f"io.write_every={args.write_every}", f"io.data_path={args.out}"])
     cfg = load_embedded_configs(cli)
@@ -67,7 +70,10 @@ def main():
         front.append(float(x[low].max()) if low.any() else 0.0)
         n_fluid = int(fluid.sum())
     n_steps = int(cfg.solver.t_end / dt)
+    support = {"WC2K": 2.0 * 1.3, "QSK": 3.0}[args.kernel]  # in dx
     print(json.dumps({"code": "jax-sph 0.1.0", "threads": os.cpu_count(), "precision": args.dtype,
+                      "kernel": {"WC2K": "WendlandC2", "QSK": "QuinticSpline"}[args.kernel],
+                      "h_over_dx": 1.3 if args.kernel == "WC2K" else 1.0, "support_over_dx": support,
                       "n_fluid": n_fluid, "n_steps": n_steps, "run_s": run_s, "t": t, "front": front}))
 
 

@@ -6,13 +6,18 @@ in a 4 m x 4 m tank) at dx = a / 25 (0.04 m) by default, to t = 1 s. Each code's
 front (the fluid's largest x within 3 dx of the floor) against Martin & Moyce's
 measurement (:func:`jaxfsi.scenes.dam_break.front_against_martin_moyce`, the mean relative
 error over their points before the far wall), its run time and fluid particle-steps per
-second. Writes ``benchmarks/results/peers.{json,md,png}`` (error against run time, one
-point a code and resolution). A peer whose environment is missing is skipped with a
-message; one that fails is a row saying why.
+second, and its pair interactions per second (particle-steps times the neighbours within
+the kernel's support a particle of the initial lattice has: the same for codes with the
+same kernel and support). jaxfsi runs on PySPH's numerics (Wendland C2 at h = 1.3 dx,
+alpha = 0.1, float64), then in float32 and with the paper's Gaussian (``--jaxfsi``);
+jax-sph with its Wendland C2 at h = 1.3 dx, in float64, at the spacings ``--jax-sph-dx``
+(it takes about ten times as long). Writes ``benchmarks/results/peers.{json,md,png}``
+(error against run time, one point a code and resolution). A peer whose environment is
+missing is skipped with a message; one that fails is a row saying why.
 
     bash benchmarks/peers/setup.sh              # once: the peers' environments
     python benchmarks/peers/peers.py            # dx 0.04
-    python benchmarks/peers/peers.py --dx 0.04,0.02 --threads 2
+    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --threads 2   # 1.3k, 5k, 20k particles
 """
 
 import argparse
@@ -54,6 +59,7 @@ S = scene.fluid.structure
 r = jaxfsi.simulate(scene, progress=False)
 print(json.dumps({{"code": "jaxfsi", "threads": {os.cpu_count()}, "precision": "{precision}",
                   "kernel": type(S.kernel).__name__, "h_over_dx": S.h / S.dx,
+                  "support_over_dx": S.kernel.support * S.h / S.dx,
                   "n_fluid": r.summary["n_fluid"], "n_steps": r.summary["n_steps"],
                   "run_s": r.summary["run_s"], "compile_s": r.summary["compile_s"],
                   "t": np.asarray(r.records["t"]).tolist(),
@@ -73,14 +79,14 @@ def pysph_run(dx, tf, out, threads):
     return command, {"OMP_NUM_THREADS": str(threads)}
 
 
-def jax_sph_run(dx, tf, out, precision):
+def jax_sph_run(dx, tf, out):
     env = peers_root() / "jax-sph"
     python = env / "bin" / "python"
     if not python.exists() or not (env / "src" / "cases" / "db.py").exists():
         return None, f"jax-sph skipped: no environment with its v0.1.0 source at {env} " \
                      "(bash benchmarks/peers/setup.sh jax-sph)"
     return [str(python), str(HERE / "jaxsph_dam_break.py"), "--src", str(env / "src"), "--dx", str(dx),
-            "--tf", str(tf), "--out", out, "--dtype", precision], {}
+            "--tf", str(tf), "--out", out, "--dtype", "float64", "--kernel", "WC2K"], {}
 
 
 def measure(command, extra_env, timeout):
@@ -91,8 +97,19 @@ def measure(command, extra_env, timeout):
     return {"outcome": "ran", **rows[-1]}
 
 
+def lattice_neighbours(support_over_dx):
+    """The neighbours within ``support_over_dx`` spacings a particle inside a square lattice
+    has (itself left out)."""
+    import numpy as np
+
+    k = int(support_over_dx) + 1
+    i, j = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1))
+    return int(np.count_nonzero(i**2 + j**2 < support_over_dx**2)) - 1
+
+
 def score(row, dx):
-    """Front error against Martin & Moyce and fluid particle-steps per second."""
+    """Front error against Martin & Moyce, fluid particle-steps and pair interactions per
+    second."""
     import numpy as np
 
     from jaxfsi.scenes.dam_break import front_against_martin_moyce
@@ -101,6 +118,8 @@ def score(row, dx):
     t, front = np.asarray(row.pop("t")), np.asarray(row.pop("front"))
     row.update(available(front_against_martin_moyce(t, front, A, G, TANK))[0])
     row["particle_steps_per_s"] = row["n_fluid"] * row["n_steps"] / row["run_s"]
+    row["neighbours"] = lattice_neighbours(row["support_over_dx"])
+    row["pair_interactions_per_s"] = row["particle_steps_per_s"] * row["neighbours"]
     row["dx"] = dx
     row["front_series"] = {"t_s": t.tolist(), "x_m": front.tolist()}
     return row
@@ -112,18 +131,27 @@ def markdown(result):
              f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t = {result['t_end']} s; front "
              "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
              "threads: what the code may use (PySPH's OpenMP threads; jaxfsi and jax-sph: the CPUs, "
-             "XLA's runtime choosing its own).", "",
-             "| code | kernel, h/dx | precision | threads | dx [m] | fluid particles | steps | run [s] "
-             "| particle-steps/s | front error |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "XLA's runtime choosing its own). neighbours: within the kernel's support of a particle "
+             "inside the initial lattice; pair interactions/s = particle-steps/s x neighbours. "
+             "x OpenMP: this row's particle-steps/s and time to t_end against PySPH OpenMP's at the "
+             "same dx (above 1: faster). Steps: each code's own time-step rule.", "",
+             "| code | kernel, h/dx | neighbours | precision | threads | dx [m] | fluid particles | steps "
+             "| run [s] | particle-steps/s | pair interactions/s | x OpenMP (steps/s, time) | front error |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    openmp = {r["dx"]: r for r in result["rows"] if r["outcome"] == "ran" and r["code"].endswith("OpenMP")}
     for r in result["rows"]:
         if r["outcome"] != "ran":
-            lines.append(f"| {r['code']} | | | | {r['dx']} | | | | | {r['outcome']}: {r['cause'][:120]} |")
+            lines.append(f"| {r['code']} | | | | | {r['dx']} | | | | | | | {r['outcome']}: "
+                         f"{r['cause'][:120]} |")
             continue
         err = "" if r["front_martin_moyce_rel_error"] is None else f"{r['front_martin_moyce_rel_error']:.3g}"
         kernel = f"{r.get('kernel', '?')} {r.get('h_over_dx', float('nan')):.2g}"
-        lines.append(f"| {r['code']} | {kernel} | {r['precision']} | {r['threads']} | {r['dx']} | "
-                     f"{r['n_fluid']} | {r['n_steps']} | {r['run_s']:.1f} | "
-                     f"{r['particle_steps_per_s']:.3g} | {err} |")
+        ref = openmp.get(r["dx"])
+        vs = "" if ref is None else (f"{r['particle_steps_per_s'] / ref['particle_steps_per_s']:.2f}, "
+                                     f"{ref['run_s'] / r['run_s']:.2f}")
+        lines.append(f"| {r['code']} | {kernel} | {r['neighbours']} | {r['precision']} | {r['threads']} | "
+                     f"{r['dx']} | {r['n_fluid']} | {r['n_steps']} | {r['run_s']:.1f} | "
+                     f"{r['particle_steps_per_s']:.3g} | {r['pair_interactions_per_s']:.3g} | {vs} | {err} |")
     for message in result["skipped"]:
         lines += ["", f"- {message}"]
     return lines
@@ -139,7 +167,7 @@ def plot(result, path):
     by_code = {}
     for r in result["rows"]:
         if r["outcome"] == "ran" and r["front_martin_moyce_rel_error"] is not None:
-            by_code.setdefault(f"{r['code']} ({r['precision']})", []).append(r)
+            by_code.setdefault(f"{r['code']} ({r.get('kernel', '?')}, {r['precision']})", []).append(r)
     for label, rows in by_code.items():
         rows.sort(key=lambda r: r["run_s"])
         ax.loglog([r["run_s"] for r in rows], [r["front_martin_moyce_rel_error"] for r in rows], "o-",
@@ -161,30 +189,37 @@ def main(argv=None):
     parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
     parser.add_argument("--t-end", type=float, default=1.0, help="end time [s] (default 1)")
     parser.add_argument("--threads", type=int, default=os.cpu_count(), help="PySPH OpenMP threads")
-    parser.add_argument("--precision", choices=("float32", "float64"), default="float64",
-                        help="jaxfsi's and jax-sph's precision (PySPH runs in double)")
-    parser.add_argument("--kernel", choices=tuple(KERNELS), default="wendland",
-                        help="jaxfsi's kernel: PySPH's Wendland C2 at h = 1.3 dx, or the paper's Gaussian")
+    parser.add_argument("--jaxfsi", default="float64:wendland,float32:wendland,float64:gaussian",
+                        help="jaxfsi's rows, comma-separated precision:kernel (kernel: "
+                             f"{', '.join(KERNELS)}; wendland: PySPH's Wendland C2 at h = 1.3 dx)")
+    parser.add_argument("--jax-sph-dx", default="0.04",
+                        help="the spacings of --dx jax-sph runs at (comma-separated; none: '')")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
     parser.add_argument("--out", type=Path, default=_results.RESULTS, help="results folder")
     args = parser.parse_args(argv)
     try:
         spacings = [float(v) for v in args.dx.split(",")]
+        slow = [float(v) for v in args.jax_sph_dx.split(",") if v.strip()]
     except ValueError:
-        parser.error(f"--dx must be comma-separated numbers, got {args.dx!r}")
+        parser.error(f"--dx and --jax-sph-dx must be comma-separated numbers, got {args.dx!r}, "
+                     f"{args.jax_sph_dx!r}")
     if not all(0 < s <= 0.2 for s in spacings):
         parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
     if args.threads < 1:
         parser.error(f"--threads must be at least 1, got {args.threads}")
+    ours = [tuple(v.split(":")) for v in args.jaxfsi.split(",")]
+    if not all(len(v) == 2 and v[0] in ("float32", "float64") and v[1] in KERNELS for v in ours):
+        parser.error(f"--jaxfsi must be comma-separated precision:kernel, got {args.jaxfsi!r}")
     rows, skipped = [], []
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
-            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, args.precision, args.kernel)),
-                    ("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)),
-                    ("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}", args.precision))]
+            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, precision, kernel)) for precision, kernel in ours]
+            runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)))
             if args.threads > 1:
-                runs.insert(2, ("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
-                                                                 args.threads)))
+                runs.append(("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
+                                                              args.threads)))
+            if dx in slow:
+                runs.append(("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}")))
             for code, command, extra in runs:
                 if command is None:
                     if extra not in skipped:

@@ -50,6 +50,7 @@ def main():
     print(json.dumps({"code": "PySPH 1.0b2" + (" OpenMP" if args.openmp else " serial"),
                       "threads": int(os.environ.get("OMP_NUM_THREADS", os.cpu_count())) if args.openmp else 1,
                       "precision": "float64", "kernel": "WendlandQuintic", "h_over_dx": 1.3,
+                      "support_over_dx": 2.0 * 1.3,
                       "n_fluid": n_fluid, "n_steps": int(app.solver.count),
                       "run_s": run_s, "t": t, "front": front}))
 

@@ -23,6 +23,9 @@ CELL_OVERFLOW = 1
 NEIGHBOR_OVERFLOW = 2
 
 _OFFSETS = np.array([(i, j) for j in (-1, 0, 1) for i in (-1, 0, 1)], dtype=np.int32)
+#: a fluid row's cells: its own column and the next (the columns to its left hold no
+#: neighbour after it)
+_AHEAD = _OFFSETS[_OFFSETS[:, 0] >= 0]
 
 
 class NeighborSpec(eqx.Module):
@@ -79,21 +82,52 @@ def _running_count(keep):
     return within + (jnp.cumsum(total, axis=1) - total)[..., None]
 
 
-@jax.named_scope("neighbors")
-def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None = None):
-    """Build the list from positions ``x`` (n, 2) [m].
+def _rows(spec: NeighborSpec, x, ic, inside, order, start, count, rows, offsets, n_fluid, ahead):
+    """The listed neighbours of ``rows`` (a slice of the particles) among the cells at
+    ``offsets`` from theirs: ``(idx (rows, max_neighbors + 1), counts (rows,))``, the last
+    column the overflow's dump; only fluid after the row's particle where ``ahead``."""
+    n = x.shape[0]
+    nx, ny = spec.n_cells
+    cap, k_max = spec.cell_capacity, spec.max_neighbors
+    ic_r, xr = ic[rows], x[rows]
+    nc = ic_r[:, None, :] + offsets[None]
+    valid_cell = inside[rows, None] & jnp.all((nc >= 0) & (nc < jnp.array([nx, ny])), axis=2)
+    ncid = jnp.where(valid_cell, nc[..., 0] + nx * nc[..., 1], 0)
+    c_count = jnp.where(valid_cell, count[ncid], 0)
+    slot = jnp.arange(cap, dtype=jnp.int32)
+    j = order[jnp.clip(start[ncid][..., None] + slot, 0, n - 1)]
+    j = jnp.where(slot < c_count[..., None], j, n)  # (rows, cells, cap)
 
-    Rows list ``active`` neighbours that ``is_fluid``, each pair once: a wall row all the
-    fluid near it, a fluid row the fluid neighbours after it (larger x, then index), so a
-    fluid-fluid pair is in the row of one end and a fluid-wall pair in the wall's row
-    (wall-wall pairs are never needed). Inactive particles and particles outside the
-    grid take part in no pair.
+    # By components: on the CPU a trailing axis of length 2 does not vectorise.
+    x_pad, y_pad = jnp.append(x[:, 0], jnp.inf), jnp.append(x[:, 1], jnp.inf)
+    xj = x_pad[j]
+    d2 = (xr[:, 0, None, None] - xj) ** 2 + (xr[:, 1, None, None] - y_pad[j]) ** 2
+    r_list = spec.r_cut + spec.skin
+    me = jnp.arange(n, dtype=jnp.int32)[rows][:, None, None]
+    keep = (j < n_fluid) & (d2 < r_list**2) & (j != me)
+    if ahead:  # each fluid pair once: in the row of the end with the smaller x (then index)
+        keep &= (xj > xr[:, 0, None, None]) | ((xj == xr[:, 0, None, None]) & (j > me))
+    pos = _running_count(keep) - 1
+    target = jnp.where(keep & (pos < k_max), pos, k_max)
+    local = jnp.arange(j.shape[0], dtype=jnp.int32)[:, None, None]
+    idx = jnp.full((j.shape[0], k_max + 1), n, jnp.int32).at[local, target].set(jnp.where(keep, j, n))
+    return idx[:, :k_max], pos[:, -1, -1] + 1
+
+
+@jax.named_scope("neighbors")
+def build(spec: NeighborSpec, x, active, n_fluid: int, previous: NeighborList | None = None):
+    """Build the list from positions ``x`` (n, 2) [m], the first ``n_fluid`` (static) fluid.
+
+    Rows list ``active`` fluid neighbours, each pair once: a wall row all the fluid near
+    it, a fluid row the fluid neighbours after it (larger x, then index), so a fluid-fluid
+    pair is in the row of one end and a fluid-wall pair in the wall's row (wall-wall pairs
+    are never needed). Inactive particles and particles outside the grid take part in no
+    pair.
     """
     x = jax.lax.stop_gradient(x)
     n = x.shape[0]
     nx, ny = spec.n_cells
     n_cells = nx * ny
-    cap, k_max = spec.cell_capacity, spec.max_neighbors
 
     ic = _cell_coords(spec, x)
     inside = active & jnp.all((ic >= 0) & (ic < jnp.array([nx, ny])), axis=1)
@@ -102,35 +136,17 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
     start = jnp.searchsorted(cid[order], jnp.arange(n_cells + 1), side="left").astype(jnp.int32)
     count = start[1:] - start[:-1]
 
-    nc = ic[:, None, :] + _OFFSETS[None]
-    valid_cell = inside[:, None] & jnp.all((nc >= 0) & (nc < jnp.array([nx, ny])), axis=2)
-    ncid = jnp.where(valid_cell, nc[..., 0] + nx * nc[..., 1], 0)
-    c_count = jnp.where(valid_cell, count[ncid], 0)
-    slot = jnp.arange(cap, dtype=jnp.int32)
-    in_cell = slot < c_count[..., None]
-    j = order[jnp.clip(start[ncid][..., None] + slot, 0, n - 1)]
-    j = jnp.where(in_cell, j, n)  # (n, 9 cells, cap)
-
-    fluid_pad = jnp.append(is_fluid, False)
-    # By components: on the CPU a trailing axis of length 2 does not vectorise.
-    x_pad, y_pad = jnp.append(x[:, 0], jnp.inf), jnp.append(x[:, 1], jnp.inf)
-    xj = x_pad[j]
-    d2 = (x[:, 0, None, None] - xj) ** 2 + (x[:, 1, None, None] - y_pad[j]) ** 2
-    r_list = spec.r_cut + spec.skin
-    rows = jnp.arange(n, dtype=jnp.int32)[:, None, None]
-    # Each fluid pair once: in the row of the end with the smaller x (then index).
-    after = (xj > x[:, 0, None, None]) | ((xj == x[:, 0, None, None]) & (j > rows))
-    keep = (j < n) & (d2 < r_list**2) & (j != rows) & fluid_pad[j] & (~is_fluid[:, None, None] | after)
-    pos = _running_count(keep) - 1
-    n_keep = pos[:, -1, -1] + 1
-    target = jnp.where(keep & (pos < k_max), pos, k_max)
-    idx = jnp.full((n, k_max + 1), n, jnp.int32).at[rows, target].set(jnp.where(keep, j, n))
-    idx = idx[:, :k_max]
+    grid = (spec, x, ic, inside, order, start, count)
+    parts = [_rows(*grid, slice(0, n_fluid), _AHEAD, n_fluid, True)]
+    if n_fluid < n:
+        parts.append(_rows(*grid, slice(n_fluid, n), _OFFSETS, n_fluid, False))
+    idx = jnp.concatenate([p[0] for p in parts])
+    n_keep = jnp.concatenate([p[1] for p in parts])
 
     max_cell = jnp.max(count)
     max_count = jnp.max(n_keep)
-    error = jnp.where(max_cell > cap, CELL_OVERFLOW, 0) | jnp.where(
-        max_count > k_max, NEIGHBOR_OVERFLOW, 0
+    error = jnp.where(max_cell > spec.cell_capacity, CELL_OVERFLOW, 0) | jnp.where(
+        max_count > spec.max_neighbors, NEIGHBOR_OVERFLOW, 0
     )
     n_builds = jnp.int32(1)
     if previous is not None:
@@ -142,7 +158,7 @@ def build(spec: NeighborSpec, x, active, is_fluid, previous: NeighborList | None
 
 
 @jax.named_scope("neighbors")
-def update(spec: NeighborSpec, neighbors: NeighborList, x, active, is_fluid) -> NeighborList:
+def update(spec: NeighborSpec, neighbors: NeighborList, x, active, n_fluid: int) -> NeighborList:
     """Rebuild the Verlet list if an active particle moved more than skin/2 since the last
     build, or a particle was switched on or off (an excluded fluid particle, a crack face
     that opened)."""
@@ -151,7 +167,7 @@ def update(spec: NeighborSpec, neighbors: NeighborList, x, active, is_fluid) -> 
     stale = moved | jnp.any(active != neighbors.active_ref)
     return jax.lax.cond(
         stale,
-        lambda: build(spec, x, active, is_fluid, neighbors),
+        lambda: build(spec, x, active, n_fluid, neighbors),
         lambda: neighbors,
     )
 
@@ -159,7 +175,7 @@ def update(spec: NeighborSpec, neighbors: NeighborList, x, active, is_fluid) -> 
 def allocate(
     x,
     active,
-    is_fluid,
+    n_fluid: int,
     *,
     r_cut: float,
     lower,
@@ -203,8 +219,7 @@ def allocate(
         int(cell_capacity), 9 * int(cell_capacity),
     )
     # One compiled build (op-by-op dispatch would compile each of its operations).
-    measured = jax.jit(build, static_argnums=0)(probe, jnp.asarray(x), jnp.asarray(active),
-                                                jnp.asarray(is_fluid))
+    measured = jax.jit(build, static_argnums=(0, 3))(probe, jnp.asarray(x), jnp.asarray(active), int(n_fluid))
     most = int(measured.max_count)
     if max_neighbors is None:
         max_neighbors = max(int(math.ceil(neighbor_margin * most)), 8)

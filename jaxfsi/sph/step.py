@@ -101,10 +101,6 @@ def _all_active(S: FluidStructure, active_f, wall):
     return active_f if S.n_wall == 0 else jnp.concatenate([active_f, wall.size > 0])
 
 
-def _is_fluid(S: FluidStructure):
-    return jnp.arange(S.n_fluid + S.n_wall) < S.n_fluid
-
-
 def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wall, idx_wall):
     """All rows (fluid, then wall with the wall model's pressure and density)."""
     p_f = eos.pressure(rho_f, params.rho0, params.c0)
@@ -132,7 +128,7 @@ def _rates(S: FluidStructure, params, volume_f, wall, active_f, nbr, x_f, v_f, r
     boundary)``, the :class:`fluid.Rates` (their crossings at x_f included where there are
     walls) and the :class:`Boundary` rows' pressure and reactions (None without walls)."""
     nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f, wall),
-                           _is_fluid(S))
+                           S.n_fluid)
     P = particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
     idx_wall = nbr.idx[S.n_fluid:] if S.n_wall else None
     out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], idx_wall, delta_sph=S.delta_sph,
@@ -150,7 +146,7 @@ def initial_state(part: Fluid, params, wall: WallState | None) -> tuple[FluidSta
     S = part.structure
     rho = eos.density(part.p, params.rho0, params.c0)
     active = jnp.ones(S.n_fluid, bool)
-    nbr = neighbors.build(S.spec, _all_positions(S, part.x, wall), _all_active(S, active, wall), _is_fluid(S))
+    nbr = neighbors.build(S.spec, _all_positions(S, part.x, wall), _all_active(S, active, wall), S.n_fluid)
     nbr, out, boundary = _rates(S, params, part.volume, wall, active, nbr, part.x, part.v, rho)
     return FluidState(part.x, part.v, rho, active, out.dv, out.drho, nbr), boundary
 

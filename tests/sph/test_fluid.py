@@ -78,8 +78,8 @@ def test_rates_from_the_half_list_are_the_sums_over_every_pair():
     m = np.full(n, 1000.0 * dx * dx) * (1.0 + 0.1 * rng.random(n))
     kernel, h = ModifiedGaussian(), dx
     ones = np.ones(n, bool)
-    spec = neighbors.allocate(x, ones, ones, r_cut=kernel.support * h, lower=(-0.1, -0.1), upper=(0.3, 0.3))
-    idx = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), jnp.asarray(ones)).idx
+    spec = neighbors.allocate(x, ones, n, r_cut=kernel.support * h, lower=(-0.1, -0.1), upper=(0.3, 0.3))
+    idx = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), n).idx
     assert idx.shape[1] < 0.75 * spec.cell_capacity * 9  # a half list: far fewer slots than candidates
     P = fluid.Particles(x=jnp.asarray(x), v=jnp.asarray(v), rho=jnp.asarray(rho), p=jnp.asarray(p),
                         m=jnp.asarray(m), active=jnp.asarray(ones), normal=jnp.zeros((n, 2)),
