@@ -8,8 +8,8 @@ global to a process):
   neighbour list rebuilt every step (skin 0) against the default Verlet list;
 - **whole runs**: the scene run to its end (t sqrt(g/H) = 7.5: the impact, the run-up and
   the splash, every rebuild counted) as a user runs it (:func:`jaxfsi.simulate`, its
-  records, frames and checks included), at H/50 and H/100 in float32 and H/50 in
-  float64;
+  records, frames and checks included), at H/50 (the faster of two runs) and H/100 in
+  float32 and H/50 in float64;
 - **padding**: what the pair passes evaluate against what they need, at the start and
   the end of each whole run: neighbour slots evaluated a step (the fluid rows' once, the
   wall rows' twice: the wall pressure and the fluid-wall pairs) per pair within the
@@ -83,16 +83,18 @@ def padding(scene, fluid_state):
     return nf * k + 2 * nw * k, int(near.sum())
 
 
-def whole_run(per_h):
-    """The scene to its end through :func:`jaxfsi.simulate`, and its padding at t = 0 and
-    at the end."""
+def whole_run(per_h, repeats=1):
+    """The scene to its end through :func:`jaxfsi.simulate`, the fastest of ``repeats``
+    runs, and its padding at t = 0 and at the end."""
     scene = jaxfsi.scenes.dam_break(dx=0.6 / per_h)
     start = jaxfsi.initial_state(scene, scene.params)
-    result = jaxfsi.simulate(scene, progress=False)
+    runs = [jaxfsi.simulate(scene, progress=False) for _ in range(repeats)]
+    result = min(runs, key=lambda r: r.summary["run_s"])
     s = result.summary
     slots0, pairs0 = padding(scene, start.fluid)
     slots1, pairs1 = padding(scene, result.final.fluid)
-    return {"case": f"dam-break H/{per_h}, whole run", "n_particles": scene.n_fluid,
+    return {"case": f"dam-break H/{per_h}, whole run", "n_particles": scene.n_fluid, "repeats": repeats,
+            "run_s_all": [r.summary["run_s"] for r in runs],
             "n_wall": scene.fluid.structure.n_wall, "n_steps": s["n_steps"], "t_end_s": scene.t_end,
             "run_s": s["run_s"], "compile_s": s["compile_s"], "step_ms": 1e3 * s["run_s"] / s["n_steps"],
             "particle_steps_per_s": s["particle_steps_per_s"], "neighbor_builds": s["neighbor_builds"],
@@ -121,7 +123,7 @@ def _plans(quick):
         return {"float32": rest + [("whole run", (25,))], "float64": rest}
     rest = [("from rest", (25, None, 2000, 3)), ("from rest", (50, None, 2000, 3)),
             ("from rest", (50, 0.0, 2000, 3))]
-    return {"float32": rest + [("whole run", (50,)), ("whole run", (100,))],
+    return {"float32": rest + [("whole run", (50, 2)), ("whole run", (100,))],
             "float64": rest + [("whole run", (50,))]}
 
 
@@ -161,9 +163,13 @@ def _tables(result):
         lines.append(f"| {r['case']} | {r['precision']} | {p0['slots']} | {p0['pairs']} | "
                      f"{p0['slots'] / p0['pairs']:.2f} | {p1['pairs']} | {p1['slots'] / p1['pairs']:.2f} | "
                      f"{raised} |")
+    repeated = "; ".join(f"{r['case']} {r['precision']}: the faster of {r['repeats']} runs ("
+                         + ", ".join(f"{t:.1f} s" for t in r["run_s_all"]) + ")"
+                         for r in whole if r.get("repeats", 1) > 1)
     lines += ["", "Particle-steps count fluid particles only. From rest: the first steps of the collapse, "
               "compilation left out, best of the repeats. Whole runs: `jaxfsi.simulate` to t_end (records, "
-              "frames and checks included; compilation apart), one run each."]
+              "frames and checks included; compilation apart), one run each"
+              + (f" but {repeated}." if repeated else ".")]
     return lines
 
 

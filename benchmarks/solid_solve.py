@@ -1,4 +1,4 @@
-"""Solid solve: the NMM solver's static solve and Newmark step against scipy's direct solver.
+"""Solid solve: the NMM solver's static solve and Newmark step against scipy's direct solvers.
 
 A clamped cantilever under a parabolic tip shear (``jaxfsi.scenes.cantilever``) at about
 1e3, 1e4 and 1e5 DOFs, constant covers (order 0, 2 DOF a patch) for the ladder and one
@@ -13,6 +13,10 @@ row a size with first-order covers (order 1, 6 DOF a patch). On each mesh, side 
 * ``scipy_spsolve_s``: ``scipy.sparse.linalg.spsolve`` (SuperLU) of the same static system
   K_ff u_f = f_f, the stiffness assembled from ``elastic.element_matrices``; the call
   only, best of a few repeats (assembly timed apart as ``scipy_assembly_s``);
+* ``splu_solve_s``: the Newmark step's own system (K + M / (beta dt^2)) factorised once by
+  ``scipy.sparse.linalg.splu`` (``splu_factor_s``, apart) and solved with those factors,
+  what a step on a prefactored system pays; ``scipy_spsolve_effective_s`` the same system
+  by ``spsolve`` (a factorisation a call);
 
 and the relative difference of the CG and spsolve static solutions. float64 throughout
 (scipy is a benchmark-only dependency). Writes ``benchmarks/results/solid_solve.{json,md}``.
@@ -66,6 +70,21 @@ def best_of(fn, repeats, budget_s=MIN_TIMING_S):
     return best, out
 
 
+def free_matrix(A, diagonal, elements, n_patches, k, free, np, sp):
+    """The CSC matrix on the ``free`` DOFs of element matrices ``A`` (ne, 3k, 3k) plus a
+    diagonal part (n_patches, k) (None: none)."""
+    n_el = A.shape[0]
+    dof = (elements[:, :, None] * k + np.arange(k)).reshape(n_el, 3 * k)  # slot j*k + c
+    rows = np.repeat(dof, 3 * k, axis=1).ravel()
+    cols = np.tile(dof, (1, 3 * k)).ravel()
+    K = sp.coo_matrix((A.ravel(), (rows, cols)), shape=(n_patches * k, n_patches * k)).tocsc()
+    if diagonal is not None:
+        K = K + sp.diags(np.asarray(diagonal).ravel())
+    K_ff = K[free][:, free].tocsc()
+    K_ff.sort_indices()
+    return K_ff
+
+
 def assemble(scene, jax, jnp, np, sp, elastic, nmm_step):
     """K_ff (CSC) and f_f of the static system on the free DOFs, the free mask, and the
     time [s] of the element matrices (compiled) plus the sparse assembly."""
@@ -78,17 +97,29 @@ def assemble(scene, jax, jnp, np, sp, elastic, nmm_step):
     jax.block_until_ready(fn(scene.params, solid.quadrature, zero))  # compile
     t0 = time.perf_counter()
     A = np.asarray(fn(scene.params, solid.quadrature, zero))  # (ne, 3k, 3k)
-    el = np.asarray(solid.elements)
-    dof = (el[:, :, None] * k + np.arange(k)).reshape(n_el, 3 * k)  # slot j*k + c
-    rows = np.repeat(dof, 3 * k, axis=1).ravel()
-    cols = np.tile(dof, (1, 3 * k)).ravel()
-    K = sp.coo_matrix((A.ravel(), (rows, cols)), shape=(n * k, n * k)).tocsc()
     free = np.asarray(solid.free).ravel() > 0
-    K_ff = K[free][:, free].tocsc()
-    K_ff.sort_indices()
+    K_ff = free_matrix(A, None, np.asarray(solid.elements), n, k, free, np, sp)
     assembly_s = time.perf_counter() - t0
     f = np.asarray(nmm_step.external_force(solid, scene.params)).ravel()
     return K_ff, f[free], free, assembly_s
+
+
+def prefactored(constants, solid, f_f, repeats, np, sp, spla):
+    """scipy on the Newmark step's own system (K + M / (beta dt^2), as the step builds it
+    once a run) on the free DOFs: SuperLU's factorisation (``splu``, timed apart), one solve
+    with those factors (what a step would pay), ``spsolve`` of the same system (a factorisation
+    a call), and the solve's relative residual."""
+    system = constants.solid.system
+    free = np.asarray(solid.free).ravel() > 0
+    k = solid.structure.model.dofs_per_patch
+    A_ff = free_matrix(np.asarray(system.A), None if system.diagonal is None else np.asarray(system.diagonal),
+                       np.asarray(solid.elements), solid.n_patches, k, free, np, sp)
+    factor_s, lu = best_of(lambda: spla.splu(A_ff), repeats)
+    solve_s, x = best_of(lambda: lu.solve(f_f), repeats)
+    spsolve_s, _ = best_of(lambda: spla.spsolve(A_ff, f_f), repeats)
+    residual = float(np.linalg.norm(A_ff @ x - f_f) / np.linalg.norm(f_f))
+    return {"splu_factor_s": factor_s, "splu_solve_s": solve_s, "scipy_spsolve_effective_s": spsolve_s,
+            "splu_relative_residual": residual, "splu_nnz_factors": int(lu.L.nnz + lu.U.nnz)}
 
 
 def measure_case(label, order, length, height, cells, repeats):
@@ -177,7 +208,8 @@ def measure_case(label, order, length, height, cells, repeats):
         converged.append(bool(np.all(records.solid.info.converged)))
     finite = bool(np.all(np.isfinite(np.asarray(state.solid.motion.u))))
     step_s = min(times) / CHUNK
-    log(f"[{tag}] step {step_s:.3g} s, max {max(iters)} CG iterations")
+    log(f"[{tag}] step {step_s:.3g} s, max {max(iters)} CG iterations; splu of the step's system")
+    lu = prefactored(constants, dyn.solid, f_f, repeats, np, sp, spla)
 
     return {
         "case": f"{label} DOFs, order {order}",
@@ -220,6 +252,8 @@ def measure_case(label, order, length, height, cells, repeats):
         "rel_diff_ok": None if rel_diff is None else rel_diff < REL_DIFF_OK,
         "spsolve_over_step": None if spsolve_s is None else spsolve_s / step_s,
         "spsolve_over_static": None if spsolve_s is None else spsolve_s / static_s,
+        **lu,
+        "splu_solve_over_step": lu["splu_solve_s"] / step_s,
         "tip_deflection_m": tip,
         "tip_deflection_timoshenko_m": tip_ref,
     }
@@ -246,8 +280,9 @@ def write_markdown(result, rows):
         "",
         "| case | DOFs | patches | elements | static [s] | CG it. static | step [s] | "
         "CG it. step (max) | system [s] | spsolve [s] | assembly [s] | spsolve / step | "
-        "rel. diff CG vs spsolve | setup [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "rel. diff CG vs spsolve | splu factor [s] | splu solve [s] | spsolve, step's system [s] | "
+        "splu solve / step | setup [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
@@ -255,7 +290,10 @@ def write_markdown(result, rows):
             f"{fmt(r['static_s'])} | {r['cg_iterations_static']} | {fmt(r['step_s'])} | "
             f"{r['cg_iterations_step_max']} | {fmt(r['system_build_s'])} | {fmt(r['scipy_spsolve_s'])} | "
             f"{fmt(r['scipy_assembly_s'])} | {fmt(r['spsolve_over_step'], '.2f')} | "
-            f"{fmt(r['rel_diff_vs_spsolve'], '.1e')} | {r['setup_s']:.1f} |"
+            f"{fmt(r['rel_diff_vs_spsolve'], '.1e')} | {fmt(r['splu_factor_s'])} | "
+            f"{fmt(r['splu_solve_s'])} | "
+            f"{fmt(r['scipy_spsolve_effective_s'])} | {fmt(r['splu_solve_over_step'], '.3f')} | "
+            f"{r['setup_s']:.1f} |"
         )
     lines.append("")
     for order in sorted({r["order"] for r in rows}):
@@ -271,6 +309,16 @@ def write_markdown(result, rows):
             verdict = f"NOT MET (the step is slower than spsolve at {slow} DOFs)"
         lines.append(f"Target, order {order} (Newmark step faster than scipy spsolve at every "
                      f"size, spsolve / step > 1): {verdict}; ratios {sizes}.")
+        lines.append("")
+        big = [r for r in sub if r["size"] in ("1e4", "1e5")]
+        faster = [r["size"] for r in big if r["splu_solve_over_step"] > 1]
+        lines.append(f"Target, order {order} (Newmark step faster than one solve with prefactored splu "
+                     f"factors at 1e4 and 1e5 DOFs, splu solve / step > 1): "
+                     + ("not decided (no 1e4 or 1e5 row)" if not big else
+                        "MET" if len(faster) == len(big) else
+                        "NOT MET" + (f" (faster at {', '.join(faster)} only)" if faster else ""))
+                     + "; ratios " + ", ".join(f"{r['size']}: {r['splu_solve_over_step']:.3f}" for r in sub)
+                     + ".")
         lines.append("")
     for r in rows:
         notes = []
@@ -306,7 +354,11 @@ def write_markdown(result, rows):
         "the projection on the recycled past corrections; CG it. step is the most iterations of any "
         "step run. spsolve: "
         "`scipy.sparse.linalg.spsolve` (SuperLU, COLAMD ordering) of K_ff u_f = f_f on the "
-        "free DOFs, the call only, best of the repeats; assembly: the element matrices "
+        "free DOFs, the call only, best of the repeats; splu: the step's own system (K + M / "
+        "(beta dt^2), built once a run as the step builds it) factorised once by "
+        "`scipy.sparse.linalg.splu` (factor [s]) and one solve with its factors (solve [s], "
+        "what a step on a prefactored system pays), and `spsolve` of that system (factorising "
+        "at every call); assembly: the element matrices "
         "(`elastic.element_matrices`, compiled) and the CSC matrix of the free DOFs. setup: the "
         "host-side scene build (cover, quadrature, loads). Order 0: constant covers, 2 DOF a "
         "patch; order 1: linear covers, 6 DOF a patch. 1e3 and 1e4 DOFs: beam 1 m x 0.1 m; "
@@ -352,7 +404,7 @@ def main():
     import scipy
 
     # Import the solver before reading the work tree's state (it is being worked on).
-    from jaxfsi.nmm import cg, elastic, run  # noqa: F401
+    from jaxfsi.nmm import cg, elastic  # noqa: F401
     from jaxfsi.scenes import cantilever  # noqa: F401
 
     commit, modified, digest = provenance()

@@ -56,18 +56,22 @@ def test_error_vs_runtime_renders_its_results_tables_again(tmp_path):
 
 def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
     """No peer environment: each peer is skipped with a message saying how to set it up, and
-    jaxfsi's own row (the n^2 = 2 column at dx 0.1 to 0.1 s) is measured and scored."""
+    jaxfsi's own rows (the n^2 = 2 column to 0.1 s) are measured and scored: its first row
+    at every spacing, the others at ``--extra-dx`` only."""
     import json
     import os
 
     env = {**os.environ, "JAXFSI_PEERS": str(tmp_path / "none")}
-    done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.1",
-                           "--t-end", "0.1", "--jaxfsi", "float32:wendland", "--jax-sph-dx", "0.1",
-                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=600, env=env)
+    done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.1,0.125",
+                           "--t-end", "0.1", "--jaxfsi", "float32:wendland,float32:gaussian", "--extra-dx",
+                           "0.125", "--jax-sph-dx", "0.1", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr
     assert "PySPH skipped: no environment" in done.stderr and "jax-sph skipped: no environment" in done.stderr
     result = json.loads((tmp_path / "peers.json").read_text())
-    (row,) = result["rows"]
+    assert [(r["dx"], r["kernel"]) for r in result["rows"]] == [
+        (0.1, "WendlandC2"), (0.125, "WendlandC2"), (0.125, "ModifiedGaussian")]
+    row = result["rows"][0]
     assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 10 * 20
     assert row["particle_steps_per_s"] > 0 and (tmp_path / "peers.png").exists()
     # Wendland C2 at h = 1.3 dx reaches 2.6 dx: 20 neighbours in a square lattice (5 x 5 less

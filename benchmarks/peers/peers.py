@@ -17,7 +17,7 @@ missing is skipped with a message; one that fails is a row saying why.
 
     bash benchmarks/peers/setup.sh              # once: the peers' environments
     python benchmarks/peers/peers.py            # dx 0.04
-    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --threads 2   # 1.3k, 5k, 20k particles
+    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --extra-dx 0.04,0.02 --threads 2  # 1.3k, 5k, 20k
 """
 
 import argparse
@@ -127,7 +127,9 @@ def score(row, dx):
 
 def markdown(result):
     lines = ["# jaxfsi against PySPH and jax-sph on the same dam break", "",
-             f"{result['date']}, {result['machine']}; the Martin & Moyce n^2 = 2 column (a = {A} m, "
+             f"{result['date']}, {result['machine']}"
+             + ("" if result.get("complete", True) else " (INCOMPLETE: the run stopped before its last row)")
+             + f"; the Martin & Moyce n^2 = 2 column (a = {A} m, "
              f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t = {result['t_end']} s; front "
              "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
              "threads: what the code may use (PySPH's OpenMP threads; jaxfsi and jax-sph: the CPUs, "
@@ -192,6 +194,9 @@ def main(argv=None):
     parser.add_argument("--jaxfsi", default="float64:wendland,float32:wendland,float64:gaussian",
                         help="jaxfsi's rows, comma-separated precision:kernel (kernel: "
                              f"{', '.join(KERNELS)}; wendland: PySPH's Wendland C2 at h = 1.3 dx)")
+    parser.add_argument("--extra-dx", default=None,
+                        help="the spacings of --dx jaxfsi's rows after the first run at (comma-separated; "
+                             "default: all)")
     parser.add_argument("--jax-sph-dx", default="0.04",
                         help="the spacings of --dx jax-sph runs at (comma-separated; none: '')")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
@@ -200,9 +205,11 @@ def main(argv=None):
     try:
         spacings = [float(v) for v in args.dx.split(",")]
         slow = [float(v) for v in args.jax_sph_dx.split(",") if v.strip()]
+        extras = spacings if args.extra_dx is None else [float(v) for v in args.extra_dx.split(",")
+                                                          if v.strip()]
     except ValueError:
-        parser.error(f"--dx and --jax-sph-dx must be comma-separated numbers, got {args.dx!r}, "
-                     f"{args.jax_sph_dx!r}")
+        parser.error(f"--dx, --extra-dx and --jax-sph-dx must be comma-separated numbers, got {args.dx!r}, "
+                     f"{args.extra_dx!r}, {args.jax_sph_dx!r}")
     if not all(0 < s <= 0.2 for s in spacings):
         parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
     if args.threads < 1:
@@ -213,7 +220,8 @@ def main(argv=None):
     rows, skipped = [], []
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
-            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, precision, kernel)) for precision, kernel in ours]
+            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, precision, kernel))
+                    for k, (precision, kernel) in enumerate(ours) if k == 0 or dx in extras]
             runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)))
             if args.threads > 1:
                 runs.append(("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
@@ -230,8 +238,12 @@ def main(argv=None):
                 row = measure(command, extra, args.timeout)
                 row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
                 rows.append(row)
+                # Written after every run: a long run that is stopped keeps what it measured.
+                result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
+                          "skipped": skipped, "complete": False}
+                _results.save("peers", result, markdown(result), directory=args.out)
     result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
-              "skipped": skipped}
+              "skipped": skipped, "complete": True}
     _results.save("peers", result, markdown(result), directory=args.out)
     plot(result, args.out / "peers.png")
     print("\n".join(markdown(result)))

@@ -1,10 +1,11 @@
 """PySPH 1.0b2's own 2D dam break (``pysph.examples.dam_break_2d``: a column 1 m wide and
 2 m high in a 4 m x 4 m tank, WCSPH, Wendland quintic, the tank as particle layers), run
-in PySPH's environment by ``peers.py``. Prints one JSON line: the fluid particle count,
-the steps taken (adaptive), the run's wall time (after a short run that compiles and
-caches the generated code, so compilation is left out) and the surge front (the largest
-x [m] of the fluid within 3 dx of the floor, measured from the tank's inner wall
-particles at x = 0) at each saved time.
+in PySPH's environment by ``peers.py``, its particles' h = 1.3 dx and mass dx^2 rho0 at
+the ``--dx`` given (the example sets them for its default spacing only). Prints one JSON
+line: the fluid particle count, the steps taken (adaptive), the run's wall time (after a
+short run that compiles and caches the generated code, so compilation is left out) and
+the surge front (the largest x [m] of the fluid within 3 dx of the floor, measured from
+the tank's inner wall particles at x = 0) at each saved time.
 
     python pysph_dam_break.py --dx 0.04 --tf 1.0 --out DIR [--openmp]
 """
@@ -15,7 +16,7 @@ import os
 import time
 
 import numpy as np
-from pysph.examples.dam_break_2d import DamBreak2D
+import pysph.examples.dam_break_2d as example
 from pysph.solver.utils import get_files, load
 
 
@@ -23,7 +24,11 @@ def run(dx, tf, out, openmp, pfreq):
     args = ["--dx", str(dx), "--tf", str(tf), "--pfreq", str(pfreq), "-d", out, "-q"]
     if openmp:
         args.append("--openmp")
-    app = DamBreak2D(fname="dam_break_2d")
+    # The example makes its particles' h and mass, and its scheme's h0, from module constants
+    # set for its default dx = 0.03 whatever --dx says (at dx 0.02 its particles are 2.25
+    # times too heavy and the run blows up by t = 0.07 s); set them for this dx.
+    example.dx, example.h, example.m = dx, example.hdx * dx, dx**2 * example.ro
+    app = example.DamBreak2D(fname="dam_break_2d")
     start = time.perf_counter()
     app.run(args)
     return app, time.perf_counter() - start
