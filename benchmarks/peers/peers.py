@@ -186,6 +186,11 @@ def plot(result, path):
     plt.close(fig)
 
 
+def _numbers(text):
+    """The numbers of a comma-separated list (none for an empty one)."""
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
@@ -204,9 +209,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         spacings = [float(v) for v in args.dx.split(",")]
-        slow = [float(v) for v in args.jax_sph_dx.split(",") if v.strip()]
-        extras = spacings if args.extra_dx is None else [float(v) for v in args.extra_dx.split(",")
-                                                          if v.strip()]
+        slow = _numbers(args.jax_sph_dx)
+        extras = spacings if args.extra_dx is None else _numbers(args.extra_dx)
     except ValueError:
         parser.error(f"--dx, --extra-dx and --jax-sph-dx must be comma-separated numbers, got {args.dx!r}, "
                      f"{args.extra_dx!r}, {args.jax_sph_dx!r}")
@@ -218,6 +222,13 @@ def main(argv=None):
     if not all(len(v) == 2 and v[0] in ("float32", "float64") and v[1] in KERNELS for v in ours):
         parser.error(f"--jaxfsi must be comma-separated precision:kernel, got {args.jaxfsi!r}")
     rows, skipped = [], []
+
+    def save(complete):
+        result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
+                  "skipped": skipped, "complete": complete}
+        _results.save("peers", result, markdown(result), directory=args.out)
+        return result
+
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
             runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, precision, kernel))
@@ -238,13 +249,8 @@ def main(argv=None):
                 row = measure(command, extra, args.timeout)
                 row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
                 rows.append(row)
-                # Written after every run: a long run that is stopped keeps what it measured.
-                result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
-                          "skipped": skipped, "complete": False}
-                _results.save("peers", result, markdown(result), directory=args.out)
-    result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
-              "skipped": skipped, "complete": True}
-    _results.save("peers", result, markdown(result), directory=args.out)
+                save(complete=False)  # after every run: a long run that is stopped keeps what it measured
+    result = save(complete=True)
     plot(result, args.out / "peers.png")
     print("\n".join(markdown(result)))
     return 0

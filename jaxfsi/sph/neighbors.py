@@ -82,10 +82,11 @@ def _running_count(keep):
     return within + (jnp.cumsum(total, axis=1) - total)[..., None]
 
 
-def _rows(spec: NeighborSpec, x, ic, inside, order, start, count, rows, offsets, n_fluid, ahead):
-    """The listed neighbours of ``rows`` (a slice of the particles) among the cells at
-    ``offsets`` from theirs: ``(idx (rows, max_neighbors + 1), counts (rows,))``, the last
-    column the overflow's dump; only fluid after the row's particle where ``ahead``."""
+def _rows(spec: NeighborSpec, x, ic, inside, order, start, count, rows, n_fluid, ahead):
+    """The listed neighbours of ``rows`` (a slice of the particles): ``(idx (rows,
+    max_neighbors), counts (rows,))``; with ``ahead`` (fluid rows) only the fluid after the
+    row's particle, from the cells of :data:`_AHEAD`, else all the fluid of the 9 cells."""
+    offsets = _AHEAD if ahead else _OFFSETS
     n = x.shape[0]
     nx, ny = spec.n_cells
     cap, k_max = spec.cell_capacity, spec.max_neighbors
@@ -137,9 +138,9 @@ def build(spec: NeighborSpec, x, active, n_fluid: int, previous: NeighborList | 
     count = start[1:] - start[:-1]
 
     grid = (spec, x, ic, inside, order, start, count)
-    parts = [_rows(*grid, slice(0, n_fluid), _AHEAD, n_fluid, True)]
+    parts = [_rows(*grid, slice(0, n_fluid), n_fluid, ahead=True)]
     if n_fluid < n:
-        parts.append(_rows(*grid, slice(n_fluid, n), _OFFSETS, n_fluid, False))
+        parts.append(_rows(*grid, slice(n_fluid, n), n_fluid, ahead=False))
     idx = jnp.concatenate([p[0] for p in parts])
     n_keep = jnp.concatenate([p[1] for p in parts])
 
