@@ -16,7 +16,6 @@ import jax
 import numpy as np
 
 from . import compiles, errors, provenance, stops
-from . import params as params_mod
 from . import step as step_mod
 from . import summary as summary_mod
 from .io import checkpoint, folder
@@ -42,7 +41,7 @@ def rollout(scene: Scene, params: Params | Material | None, n_steps: int, state:
     under ``jax.jit``, ``jax.grad``, ``jax.jvp`` and ``jax.vmap`` over params (with
     ``scene`` closed over); no host checks happen here: read ``state.status``.
     """
-    params = params_mod.checked(scene.params, params)
+    params = scene.checked(params)
     constants = step_mod.init(scene, params)
     state = step_mod.initial_state(scene, params, constants) if state is None else state
     parts = scene.parts
@@ -93,7 +92,7 @@ class Chunk(NamedTuple):
 def compiled(scene: Scene, params, n: int) -> Chunk:
     """The scene's :class:`Chunk` of ``n`` steps under ``params`` (checked), its run's
     constants and initial state built once (:func:`jaxfsi.step.start`)."""
-    params = params_mod.checked(scene.params, params)
+    params = scene.checked(params)
     parts = scene.parts
     constants, state = jax.jit(step_mod.start)(scene, params)  # compiled once, not op by op
     executable, compile_s = compiled_chunk(parts, n, params, constants, state)
@@ -174,7 +173,7 @@ def simulate(scene: Scene, *, t_end: float | None = None, n_steps: int | None = 
     terminal only, True log lines too, False nothing). Exclusions above 1 % of the fluid
     and a CG solve that missed its tolerance give warnings.
     """
-    params = params_mod.checked(scene.params, params)
+    params = scene.checked(params)
     asked = None if n_steps is not None else scene.t_end if t_end is None else t_end
     if checkpoint_every is not None and (out is None or not checkpoint_every > 0):
         raise ValueError(f"checkpoint_every must be positive and needs out, got {checkpoint_every} and {out}")
@@ -192,7 +191,7 @@ def resume(out, scene: Scene, *, progress: bool | None = None, command: list[str
     scene, n_steps, chunk = steps(scene, t_end, n_steps)
     if n_steps != meta["n_steps"]:
         raise ValueError(f"{out}: the checkpointed run had {meta['n_steps']} steps, this scene {n_steps}")
-    run = _Run(scene, params_mod.checked(scene.params, None), n_steps, chunk, out, meta["vtk"], meta, command)
+    run = _Run(scene, scene.checked(None), n_steps, chunk, out, meta["vtk"], meta, command)
     return run.go(progress, resumed=True)
 
 

@@ -25,6 +25,9 @@ class SPHOptions:
     ``shepard_every`` steps (0: never); ``delta_sph``: delta-SPH density diffusion
     (coefficient ``params.delta``); ``artificial_viscosity``: Monaghan's (coefficient
     ``params.alpha``; False leaves it out of the step and of the time-step bound);
+    ``laminar_viscosity``: Morris's (coefficient ``params.nu``; None: in the step where the
+    scene's nu is not 0, as PySPH does, so a run of an inviscid scene does not evaluate it;
+    differentiating with respect to nu from nu = 0 needs True);
     ``max_excluded_fraction``: the run stops (``SimulationError``, naming the step and the
     causes) once it has excluded more than this fraction of its fluid particles (left the
     domain, density out of bounds, moved too far in a step): a flow that blew up."""
@@ -36,6 +39,7 @@ class SPHOptions:
     shepard_every: int = 30
     delta_sph: bool = True
     artificial_viscosity: bool = True
+    laminar_viscosity: bool | None = None
     max_excluded_fraction: float = 0.1
 
     def __post_init__(self):

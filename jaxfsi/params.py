@@ -110,7 +110,8 @@ def replace(params, name: str, value):
     return eqx.tree_at(where, params, value)
 
 
-def _concrete(value):
+def concrete(value):
+    """``value`` as a NumPy array, or None where it is traced."""
     try:
         return np.asarray(value)
     except (jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
@@ -132,9 +133,9 @@ def validate(params):
                 continue
             ok = test(value) & jnp.isfinite(value)
             message = f"parameter {prefix}{name} must be finite and {what}"
-            concrete = _concrete(ok)
-            if concrete is not None:
-                if not np.all(concrete):
+            known = concrete(ok)
+            if known is not None:
+                if not np.all(known):
                     raise ValueError(f"{message}, got {np.asarray(value).tolist()}")
                 continue
             params = replace(params, prefix + name, eqx.error_if(value, ~jnp.all(ok), message))

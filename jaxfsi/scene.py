@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import coupling, geometry
+from . import params as params_mod
 from .named import positive
 from .nmm import scene as nmm_scene
 from .nmm.cover import Cover
@@ -81,6 +82,19 @@ class Scene(eqx.Module):
     def get(self, key, default=None):
         """A value of the scene's ``info`` (its geometry, for metrics and plots)."""
         return dict(self.info).get(key, default)
+
+    def checked(self, params):
+        """The parameters a run of the scene uses (:func:`jaxfsi.params.checked`: None gives
+        its defaults); a concrete nonzero nu is refused where its fluid's step leaves the
+        laminar viscosity out (made with nu = 0: :class:`~jaxfsi.options.SPHOptions`)."""
+        params = params_mod.checked(self.params, params)
+        if self.fluid is not None and not self.fluid.structure.laminar_viscosity:
+            nu = params_mod.concrete(params.nu)
+            if nu is not None and np.any(nu != 0):
+                raise ValueError(f"nu = {nu.tolist()} m^2/s, but the scene {self.name!r} was made with "
+                                 "nu = 0 and its step leaves the laminar viscosity out; make it with "
+                                 "SPHOptions(laminar_viscosity=True) to run or differentiate with nu")
+        return params
 
     def with_fluid_structure(self, **changes) -> "Scene":
         """The scene with these fields of its fluid's structure
@@ -170,6 +184,8 @@ def make_scene(
         dx=float(dx), h=float(h), lower=lower, upper=upper, n_fluid=len(x_f), n_wall=n_wall,
         shepard_every=sph.shepard_every, delta_sph=bool(sph.delta_sph), observers=tuple(observers),
         reactions=iface is not None, artificial_viscosity=bool(sph.artificial_viscosity),
+        laminar_viscosity=bool(np.any(np.asarray(params.nu) != 0)) if sph.laminar_viscosity is None
+        else bool(sph.laminar_viscosity),
         max_excluded_fraction=float(sph.max_excluded_fraction),
     )
     dtype = jnp.result_type(float)

@@ -56,28 +56,47 @@ def test_error_vs_runtime_renders_its_results_tables_again(tmp_path):
 
 def test_peers_skip_a_peer_that_is_not_installed_and_run_the_rest(tmp_path):
     """No peer environment: each peer is skipped with a message saying how to set it up, and
-    jaxfsi's own rows (the n^2 = 2 column to 0.1 s) are measured and scored: its first row
-    at every spacing, the others at ``--extra-dx`` only."""
+    jaxfsi's own rows (the n^2 = 2 column to 0.1 s) are measured and scored: its rows on
+    PySPH's numerics (float64, Wendland C2) at every spacing, the others at ``--extra-dx``
+    only; a row at PySPH's step rule takes 0.3 h / (c0 + v_ref)."""
     import json
     import os
 
     env = {**os.environ, "JAXFSI_PEERS": str(tmp_path / "none")}
     done = subprocess.run([sys.executable, str(BENCHMARKS / "peers" / "peers.py"), "--dx", "0.1,0.125",
-                           "--t-end", "0.1", "--jaxfsi", "float32:wendland,float32:gaussian", "--extra-dx",
-                           "0.125", "--jax-sph-dx", "0.1", "--out", str(tmp_path)], capture_output=True,
-                          text=True, timeout=600, env=env)
+                           "--t-end", "0.1", "--jaxfsi", "float64:wendland:pysph,float32:gaussian",
+                           "--extra-dx", "0.125", "--jax-sph-dx", "0.1", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr
     assert "PySPH skipped: no environment" in done.stderr and "jax-sph skipped: no environment" in done.stderr
     result = json.loads((tmp_path / "peers.json").read_text())
     assert [(r["dx"], r["kernel"]) for r in result["rows"]] == [
         (0.1, "WendlandC2"), (0.125, "WendlandC2"), (0.125, "ModifiedGaussian")]
     row = result["rows"][0]
-    assert row["code"] == "jaxfsi" and row["outcome"] == "ran" and row["n_fluid"] == 10 * 20
+    assert row["code"] == "jaxfsi, PySPH's dt" and row["outcome"] == "ran" and row["n_fluid"] == 10 * 20
+    g, column, h = 9.81, 2.0, 1.3 * 0.1
+    c0, v_ref = 10.0 * (2 * g * column) ** 0.5, 2.0 * (g * column) ** 0.5
+    assert row["dt_s"] == pytest.approx(0.3 * h / (c0 + v_ref), rel=1e-12)
     assert row["particle_steps_per_s"] > 0 and (tmp_path / "peers.png").exists()
     # Wendland C2 at h = 1.3 dx reaches 2.6 dx: 20 neighbours in a square lattice (5 x 5 less
     # the corners and the particle itself)
     assert row["kernel"] == "WendlandC2" and row["neighbours"] == 20
     assert row["pair_interactions_per_s"] == pytest.approx(20 * row["particle_steps_per_s"])
+
+
+def test_peers_keep_the_fastest_run_of_a_code_and_every_run_time():
+    sys.path.insert(0, str(BENCHMARKS / "peers"))
+    try:
+        import peers
+    finally:
+        sys.path.pop(0)
+    runs = [{"outcome": "ran", "run_s": 9.0, "n": 1}, {"outcome": "failed", "cause": "x"},
+            {"outcome": "ran", "run_s": 7.0, "n": 3}, {"outcome": "ran", "run_s": 8.0, "n": 4}]
+    kept = None
+    for row in runs:
+        kept = peers.fastest(kept, row)
+    assert kept["n"] == 3 and kept["run_s_all"] == [9.0, 7.0, 8.0]
+    assert peers.fastest(peers.fastest(None, runs[1]), runs[3])["n"] == 4
 
 
 def test_peers_refuse_a_bad_spacing(tmp_path):

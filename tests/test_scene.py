@@ -163,3 +163,24 @@ def test_the_dam_breaks_kernel_and_smoothing_length_are_its_to_choose():
     S = jaxfsi.scenes.dam_break(dx=0.06, kernel="wendland", h_factor=1.3).fluid.structure
     assert type(S.kernel).__name__ == "WendlandC2" and S.h == pytest.approx(1.3 * 0.06)
     assert jaxfsi.scenes.dam_break(dx=0.06, kernel="wendland").fluid.structure.h == pytest.approx(2.2 * 0.06)
+
+
+def test_a_run_with_nu_is_refused_where_the_scene_left_the_laminar_viscosity_out():
+    # The dam break is inviscid (nu = 0): its step leaves Morris's term out, so a run asked
+    # for with nu > 0 would ignore it; it is refused, naming the option that keeps it.
+    scene = jaxfsi.scenes.dam_break(dx=0.06)
+    assert not scene.fluid.structure.laminar_viscosity
+    viscous = scene.params.replace(nu=1e-6)
+    with pytest.raises(ValueError, match="laminar_viscosity=True"):
+        jaxfsi.rollout(scene, viscous, 1)
+    kept = jaxfsi.make_scene("column", **_column_kwargs(sph=jaxfsi.SPHOptions(laminar_viscosity=True)))
+    assert kept.fluid.structure.laminar_viscosity
+    assert jaxfsi.make_scene("column", **_column_kwargs(
+        params=jaxfsi.Params(nu=1e-6))).fluid.structure.laminar_viscosity
+
+
+def _column_kwargs(**overrides):
+    kwargs = dict(dx=0.05, fluid=[jaxfsi.rectangle(0.0, 0.0, 0.2, 0.2)], lower=(-0.1, -0.1), upper=(0.5, 0.5),
+                  v_ref=1.0, t_end=0.1)
+    kwargs.update(overrides)
+    return kwargs

@@ -17,7 +17,8 @@ missing is skipped with a message; one that fails is a row saying why.
 
     bash benchmarks/peers/setup.sh              # once: the peers' environments
     python benchmarks/peers/peers.py            # dx 0.04
-    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --extra-dx 0.04,0.02 --threads 2  # 1.3k, 5k, 20k
+    # 1.3k, 5k and 20k particles, each code twice
+    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --extra-dx 0.04,0.02 --t-end 0.8 --repeats 2
 """
 
 import argparse
@@ -45,21 +46,34 @@ KERNELS = {"wendland": ("wendland", 1.3), "gaussian": ("gaussian", None)}
 ALPHA = 0.1
 
 
-def jaxfsi_run(dx, tf, precision, kernel):
+#: jaxfsi's time-step rules: its own bound (``jaxfsi.sph.timestep.stable_dt``), or PySPH's
+#: CFL number 0.3 on the acoustic bound, 0.3 h / (c0 + v_ref), held fixed (PySPH adapts it
+#: to the flow: 0.3 h / (c0 + max h v_ij.x_ij / r^2), and the force and viscous bounds)
+STEP_RULES = ("own", "pysph")
+V_REF = 2.0 * math.sqrt(G * H)  # the fastest flow jaxfsi's dam break expects [m/s]
+
+
+def jaxfsi_run(dx, tf, precision, kernel, rule="own"):
     """jaxfsi's dam break on the same column, in a process of its own (its precision fixed
-    when JAX starts), with PySPH's artificial viscosity and ``kernel`` (:data:`KERNELS`)."""
+    when JAX starts), with PySPH's artificial viscosity, ``kernel`` (:data:`KERNELS`) and
+    the step of ``rule`` (:data:`STEP_RULES`)."""
     name, h_factor = KERNELS[kernel]
     code = f"""
 import json, jax
 jax.config.update("jax_enable_x64", {precision == "float64"})
 import numpy as np, jaxfsi
-scene = jaxfsi.scenes.dam_break(H={H}, L={A}, tank_length={TANK}, tank_height={TANK}, dx={dx}, c0={C0},
-                                t_end={tf}, alpha={ALPHA}, kernel="{name}", h_factor={h_factor})
+def make(**step):
+    return jaxfsi.scenes.dam_break(H={H}, L={A}, tank_length={TANK}, tank_height={TANK}, dx={dx}, c0={C0},
+                                   t_end={tf}, alpha={ALPHA}, kernel="{name}", h_factor={h_factor}, **step)
+scene = make()
 S = scene.fluid.structure
+if "{rule}" == "pysph":
+    scene = make(dt=0.3 * S.h / ({C0} + {V_REF}), force_dt=True)
 r = jaxfsi.simulate(scene, progress=False)
-print(json.dumps({{"code": "jaxfsi", "threads": {os.cpu_count()}, "precision": "{precision}",
+print(json.dumps({{"code": "jaxfsi" + (", PySPH's dt" if "{rule}" == "pysph" else ""),
+                  "threads": {os.cpu_count()}, "precision": "{precision}",
                   "kernel": type(S.kernel).__name__, "h_over_dx": S.h / S.dx,
-                  "support_over_dx": S.kernel.support * S.h / S.dx,
+                  "support_over_dx": S.kernel.support * S.h / S.dx, "dt_s": scene.dt,
                   "n_fluid": r.summary["n_fluid"], "n_steps": r.summary["n_steps"],
                   "run_s": r.summary["run_s"], "compile_s": r.summary["compile_s"],
                   "t": np.asarray(r.records["t"]).tolist(),
@@ -95,6 +109,17 @@ def measure(command, extra_env, timeout):
     if why is not None or not rows:
         return {"outcome": "failed", "cause": (why or "no output")[:300]}
     return {"outcome": "ran", **rows[-1]}
+
+
+def fastest(kept, row):
+    """Of two runs of one code (``kept`` None: the first), the faster that ran, with the run
+    times of all its runs that ran."""
+    if kept is None:
+        return {**row, "run_s_all": [row["run_s"]] if row["outcome"] == "ran" else []}
+    if row["outcome"] != "ran":
+        return kept
+    times = kept["run_s_all"] + [row["run_s"]]
+    return {**(row if kept["outcome"] != "ran" or row["run_s"] < kept["run_s"] else kept), "run_s_all": times}
 
 
 def lattice_neighbours(support_over_dx):
@@ -136,7 +161,11 @@ def markdown(result):
              "XLA's runtime choosing its own). neighbours: within the kernel's support of a particle "
              "inside the initial lattice; pair interactions/s = particle-steps/s x neighbours. "
              "x OpenMP: this row's particle-steps/s and time to t_end against PySPH OpenMP's at the "
-             "same dx (above 1: faster). Steps: each code's own time-step rule.", "",
+             "same dx (above 1: faster). Steps: each code's own time-step rule, but jaxfsi's PySPH's dt "
+             "rows: 0.3 h / (c0 + v_ref), PySPH's CFL number on jaxfsi's fixed bound (v_ref = 2 sqrt(g H)); "
+             "PySPH adapts its dt to the flow. "
+             + (f"Run: the fastest of {result['repeats']} runs, one code after another (all in "
+                "peers.json's run_s_all); jax-sph once." if result.get("repeats", 1) > 1 else ""), "",
              "| code | kernel, h/dx | neighbours | precision | threads | dx [m] | fluid particles | steps "
              "| run [s] | particle-steps/s | pair interactions/s | x OpenMP (steps/s, time) | front error |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -196,12 +225,17 @@ def main(argv=None):
     parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
     parser.add_argument("--t-end", type=float, default=1.0, help="end time [s] (default 1)")
     parser.add_argument("--threads", type=int, default=os.cpu_count(), help="PySPH OpenMP threads")
-    parser.add_argument("--jaxfsi", default="float64:wendland,float32:wendland,float64:gaussian",
-                        help="jaxfsi's rows, comma-separated precision:kernel (kernel: "
-                             f"{', '.join(KERNELS)}; wendland: PySPH's Wendland C2 at h = 1.3 dx)")
+    parser.add_argument("--jaxfsi", default="float64:wendland,float64:wendland:pysph,float32:wendland,"
+                        "float64:gaussian",
+                        help="jaxfsi's rows, comma-separated precision:kernel[:step rule] (kernel: "
+                             f"{', '.join(KERNELS)}; wendland: PySPH's Wendland C2 at h = 1.3 dx; step rule: "
+                             f"{', '.join(STEP_RULES)}, default own)")
     parser.add_argument("--extra-dx", default=None,
-                        help="the spacings of --dx jaxfsi's rows after the first run at (comma-separated; "
-                             "default: all)")
+                        help="the spacings of --dx jaxfsi's extra rows (float32, the Gaussian) run at "
+                             "(comma-separated; default: all); its float64 Wendland rows run at every --dx")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="runs of each code but jax-sph at each dx, one code after another; a row keeps "
+                             "the fastest (all run times listed)")
     parser.add_argument("--jax-sph-dx", default="0.04",
                         help="the spacings of --dx jax-sph runs at (comma-separated; none: '')")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a run may take")
@@ -216,40 +250,47 @@ def main(argv=None):
                      f"{args.extra_dx!r}, {args.jax_sph_dx!r}")
     if not all(0 < s <= 0.2 for s in spacings):
         parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
-    if args.threads < 1:
-        parser.error(f"--threads must be at least 1, got {args.threads}")
-    ours = [tuple(v.split(":")) for v in args.jaxfsi.split(",")]
-    if not all(len(v) == 2 and v[0] in ("float32", "float64") and v[1] in KERNELS for v in ours):
-        parser.error(f"--jaxfsi must be comma-separated precision:kernel, got {args.jaxfsi!r}")
-    rows, skipped = [], []
+    if args.threads < 1 or args.repeats < 1:
+        parser.error(f"--threads and --repeats must be at least 1, got {args.threads}, {args.repeats}")
+    ours = [tuple(v.split(":")) + ("own",) * (v.count(":") == 1) for v in args.jaxfsi.split(",")]
+    if not all(len(v) == 3 and v[0] in ("float32", "float64") and v[1] in KERNELS and v[2] in STEP_RULES
+               for v in ours):
+        parser.error(f"--jaxfsi must be comma-separated precision:kernel[:step rule], got {args.jaxfsi!r}")
+    best, skipped = {}, []  # (dx, run) -> the fastest of its runs
 
     def save(complete):
-        result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end, "rows": rows,
+        result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end,
+                  "repeats": args.repeats, "rows": list(best.values()),
                   "skipped": skipped, "complete": complete}
         _results.save("peers", result, markdown(result), directory=args.out)
         return result
 
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
-            runs = [("jaxfsi", *jaxfsi_run(dx, args.t_end, precision, kernel))
-                    for k, (precision, kernel) in enumerate(ours) if k == 0 or dx in extras]
+            runs = [("jaxfsi" + (", PySPH's dt" if row[2] == "pysph" else ""),
+                     *jaxfsi_run(dx, args.t_end, *row)) for row in ours
+                    if row[:2] == ("float64", "wendland") or dx in extras]
             runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)))
             if args.threads > 1:
                 runs.append(("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
                                                               args.threads)))
             if dx in slow:
                 runs.append(("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}")))
-            for code, command, extra in runs:
-                if command is None:
-                    if extra not in skipped:
-                        print(extra, file=sys.stderr)
-                        skipped.append(extra)
-                    continue
-                print(f"{code}, dx {dx} ...", file=sys.stderr, flush=True)
-                row = measure(command, extra, args.timeout)
-                row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
-                rows.append(row)
-                save(complete=False)  # after every run: a long run that is stopped keeps what it measured
+            for _, command, extra in runs:
+                if command is None and extra not in skipped:
+                    print(extra, file=sys.stderr)
+                    skipped.append(extra)
+            runs = [run for run in runs if run[1] is not None]
+            for repeat in range(args.repeats):
+                for k, (code, command, extra) in enumerate(runs):
+                    if repeat and code.startswith("jax-sph"):
+                        continue
+                    print(f"{code}, dx {dx} (run {repeat + 1} of {args.repeats}) ...", file=sys.stderr,
+                          flush=True)
+                    row = measure(command, extra, args.timeout)
+                    row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
+                    best[dx, k] = fastest(best.get((dx, k)), row)
+                    save(complete=False)  # after every run: a long run that is stopped keeps what it measured
     result = save(complete=True)
     plot(result, args.out / "peers.png")
     print("\n".join(markdown(result)))

@@ -107,10 +107,12 @@ def _pair_geometry(kernel, h, dx, dy, listed):
     return r, valid, jnp.where(valid, kernel.f(r, h), 0.0), r * r
 
 
-def _momentum(params, h, f, dx, dy, r2, vx, vy, m_j, rho_i, rho_j, p_i, p_j, artificial_viscosity):
+def _momentum(params, h, f, dx, dy, r2, vx, vy, m_j, rho_i, rho_j, p_i, p_j, artificial_viscosity,
+              laminar_viscosity):
     """Eq. (6)'s pair terms for particle i, ``(ax, ay)`` [m/s^2]: pressure and Monaghan's
     artificial viscosity ``-m_j ((p_i + p_j)/(rho_i rho_j) + Pi_ij) grad_i W_ij`` and the
-    laminar viscosity of Morris et al. (1997), for offsets x_ij = (dx, dy), v_ij = (vx, vy)."""
+    laminar viscosity of Morris et al. (1997), for offsets x_ij = (dx, dy), v_ij = (vx, vy);
+    either viscosity left out (not traced) where its flag is off."""
     eta2 = 0.01 * h**2
     gx, gy = f * dx, f * dy  # grad_i W_ij
     scalar = (p_i + p_j) / (rho_i * rho_j)
@@ -120,14 +122,17 @@ def _momentum(params, h, f, dx, dy, r2, vx, vy, m_j, rho_i, rho_j, p_i, p_j, art
             mu = h * v_dot_x / (r2 + eta2)
             viscous = -params.alpha * params.c0 * mu / (0.5 * (rho_i + rho_j))
             scalar = scalar + jnp.where(v_dot_x < 0, viscous, 0.0)
-    # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
-    laminar = 4.0 * params.nu * f * r2 / ((rho_i + rho_j) * (r2 + eta2))
-    return m_j * (-scalar * gx + laminar * vx), m_j * (-scalar * gy + laminar * vy)
+    ax, ay = -scalar * gx, -scalar * gy
+    if laminar_viscosity:
+        # Morris: x_ij . grad W = f r^2 <= 0, so the laminar term damps the relative velocity.
+        laminar = 4.0 * params.nu * f * r2 / ((rho_i + rho_j) * (r2 + eta2))
+        ax, ay = ax + laminar * vx, ay + laminar * vy
+    return m_j * ax, m_j * ay
 
 
 def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall=None, *, delta_sph: bool,
           surface_walls: bool, spacing: float | None, reactions: bool = False,
-          artificial_viscosity: bool = True) -> Rates:
+          artificial_viscosity: bool = True, laminar_viscosity: bool = True) -> Rates:
     """Time derivatives of the ``nf = idx.shape[0]`` fluid rows, a :class:`Rates`, from
     each fluid row's fluid neighbours ``idx`` (nf, K) and each wall row's fluid
     neighbours ``idx_wall`` (n_wall, K_w) (the fluid-wall pairs are evaluated from the
@@ -137,7 +142,7 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall
     - momentum, eq. (6) with sigma = -p I: ``-sum_j m_j (p_i + p_j)/(rho_i rho_j) grad_i W_ij``,
       plus Monaghan's artificial viscosity ``Pi_ij = -alpha c0 mu_ij / rho_ij`` (approaching
       pairs only; not traced without ``artificial_viscosity``), the laminar viscosity of
-      Morris et al. (1997) and gravity;
+      Morris et al. (1997) (not traced without ``laminar_viscosity``) and gravity;
     - with ``delta_sph``, the density diffusion of Molteni & Colagrossi (2009) between fluid
       pairs, ``delta h c0 sum_j V_j psi_ij . grad_i W_ij``, with the hydrostatic part of the
       density difference removed (Fourtakas et al. 2019) so a resting column stays at rest;
@@ -159,7 +164,7 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall
     """
     nf, P = idx.shape[0], particles
     sums = _fluid_pairs(kernel, h, params, P, idx, delta_sph=delta_sph, surface_walls=surface_walls,
-                        artificial_viscosity=artificial_viscosity)
+                        artificial_viscosity=artificial_viscosity, laminar_viscosity=laminar_viscosity)
     gamma = None
     if surface_walls:
         w0 = kernel.w(jnp.zeros((), P.x.dtype), h)
@@ -168,7 +173,8 @@ def rates(kernel: AbstractKernel, h, params, particles: Particles, idx, idx_wall
     if idx_wall is not None:
         on_fluid, reaction, crossing = _wall_pairs(
             kernel, h, params, P, nf, idx_wall, gamma, spacing=spacing, surface_walls=surface_walls,
-            reactions=reactions, artificial_viscosity=artificial_viscosity)
+            reactions=reactions, artificial_viscosity=artificial_viscosity,
+            laminar_viscosity=laminar_viscosity)
         for k, name in enumerate(("continuity", "ax", "ay")):
             sums[name] = sums[name] + on_fluid[:, k]
     drho, dv = sums["continuity"], jnp.stack([sums["ax"], sums["ay"]], axis=1)
@@ -193,7 +199,8 @@ def _both_ends(idx, shares):
     return {k: jnp.sum(shares[k][0], axis=1) + scattered[:nf, c] for c, k in enumerate(names)}
 
 
-def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_walls, artificial_viscosity):
+def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_walls, artificial_viscosity,
+                 laminar_viscosity):
     """The fluid-fluid sums of :func:`rates` over the pairs listed once each in ``idx``
     (nf, K) (the half list of :func:`jaxfsi.sph.neighbors.build`), each pair's share for
     both ends: ``{continuity, ax, ay[, diffusion][, completeness]}``, each (nf,). The
@@ -208,7 +215,7 @@ def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_wal
     vx = _own(P.v[:nf, 0]) - _gather(idx, P.v[:, 0])  # v_ij
     vy = _own(P.v[:nf, 1]) - _gather(idx, P.v[:, 1])
     tx, ty = _momentum(params, h, f, dx, dy, r2, vx, vy, 1.0, rho_i, rho_j, _own(P.p[:nf]), _gather(idx, P.p),
-                       artificial_viscosity)  # per unit mass of the other end
+                       artificial_viscosity, laminar_viscosity)  # per unit mass of the other end
     c = f * (vx * dx + vy * dy)  # v_ij . grad_i W_ij
     shares = {"continuity": (vol_j * c, vol_i * c), "ax": (m_j * tx, -m_i * tx), "ay": (m_j * ty, -m_i * ty)}
     if delta_sph:
@@ -226,7 +233,7 @@ def _fluid_pairs(kernel, h, params, P: Particles, idx, *, delta_sph, surface_wal
 
 
 def _wall_pairs(kernel, h, params, P: Particles, nf, idx_wall, gamma, *, spacing, surface_walls, reactions,
-                artificial_viscosity):
+                artificial_viscosity, laminar_viscosity):
     """The fluid-wall pairs of :func:`rates`, evaluated from the wall rows w (from row nf of
     ``P``) and their fluid neighbours i = ``idx_wall`` (n_wall, K): ``(on_fluid (nf, 3),
     reaction, crossing)``, what the walls add to each fluid particle's continuity, ax and
@@ -256,7 +263,7 @@ def _wall_pairs(kernel, h, params, P: Particles, nf, idx_wall, gamma, *, spacing
         rho_w, m_w = _own(W.rho), _own(W.m)
         continuity = rho_i * m_w / rho_w * f * (vx * dx + vy * dy)
         ax, ay = _momentum(params, h, f, dx, dy, r2, vx, vy, m_w, rho_i, rho_w, p_i, _own(W.p),
-                           artificial_viscosity)
+                           artificial_viscosity, laminar_viscosity)
         push = zero
     crossing, backstop = None, zero
     if spacing is not None:

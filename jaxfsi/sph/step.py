@@ -47,6 +47,8 @@ class FluidStructure:
     reactions: bool = False
     #: Monaghan's artificial viscosity traced (alpha), or left out of the step
     artificial_viscosity: bool = True
+    #: the laminar viscosity traced (nu), or left out of the step
+    laminar_viscosity: bool = True
     #: a run that has excluded more than this fraction of its fluid stops (a blow-up)
     max_excluded_fraction: float = 0.1
 
@@ -132,7 +134,7 @@ def _rates(S: FluidStructure, params, volume_f, wall, active_f, nbr, x_f, v_f, r
     P = particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
     idx_wall = nbr.idx[S.n_fluid:] if S.n_wall else None
     out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], idx_wall, delta_sph=S.delta_sph,
-                      artificial_viscosity=S.artificial_viscosity,
+                      artificial_viscosity=S.artificial_viscosity, laminar_viscosity=S.laminar_viscosity,
                       surface_walls=S.n_wall > 0 and S.walls.surface,
                       spacing=S.dx if S.n_wall else None, reactions=S.reactions)
     if not S.n_wall:

@@ -88,3 +88,35 @@ def test_rates_from_the_half_list_are_the_sums_over_every_pair():
     dv, drho = _all_pairs(kernel, h, params, x, v, rho, p, m)
     np.testing.assert_allclose(out.dv, dv, rtol=1e-10, atol=1e-10 * np.abs(dv).max())
     np.testing.assert_allclose(out.drho, drho, rtol=1e-10, atol=1e-10 * np.abs(drho).max())
+
+
+def test_the_laminar_viscosity_left_out_changes_nothing_where_nu_is_zero():
+    # A scene made with nu = 0 leaves Morris's term out of its step (SPHOptions): its rates
+    # must be those of the step with the term traced at nu = 0, to the bit, fluid and wall
+    # pairs alike; at nu > 0 the term is there.
+    rng = np.random.default_rng(2)
+    dx, nf = 0.01, 64
+    g = np.arange(8) * dx
+    x_f = np.stack(np.meshgrid(g, g + 2 * dx), -1).reshape(-1, 2) + 0.1 * dx * rng.standard_normal((nf, 2))
+    x_w = np.stack([np.arange(-0.02, 0.1, dx), np.zeros(12)], axis=1)
+    x = np.concatenate([x_f, x_w])
+    n = len(x)
+    v = jnp.asarray(0.3 * rng.standard_normal((n, 2))).at[nf:].set(0.0)
+    P = fluid.Particles(x=jnp.asarray(x), v=v, rho=jnp.asarray(1000.0 + rng.standard_normal(n)),
+                        p=jnp.asarray(rng.random(n) * 100.0), m=jnp.full(n, 0.1), active=jnp.ones(n, bool),
+                        normal=jnp.zeros((n, 2)).at[nf:, 1].set(1.0), length=jnp.zeros(n), depth=jnp.zeros(n),
+                        reach=jnp.full(n, jnp.inf))
+    ones = np.ones(n, bool)
+    kernel, h = ModifiedGaussian(), dx
+    spec = neighbors.allocate(x, ones, nf, r_cut=kernel.support * h, lower=(-0.1, -0.1), upper=(0.2, 0.2))
+    idx = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), nf).idx
+
+    def rates(nu, laminar):
+        params = Params(rho0=1000.0, c0=20.0, alpha=0.1, nu=nu, gravity=(0.0, -9.8))
+        out = fluid.rates(kernel, h, params, P, idx[:nf], idx[nf:], delta_sph=True, surface_walls=False,
+                          spacing=dx, laminar_viscosity=laminar)
+        return np.asarray(out.dv), np.asarray(out.drho)
+
+    for with_term, without in zip(rates(0.0, True), rates(0.0, False)):
+        np.testing.assert_array_equal(with_term, without)
+    assert not np.allclose(rates(1e-2, True)[0], rates(1e-2, False)[0], rtol=1e-6, atol=0.0)
