@@ -12,7 +12,7 @@ global to a process):
   float32 and H/50 in float64;
 - **padding**: what the pair passes evaluate against what they need, at the start and
   the end of each whole run: neighbour slots evaluated a step (the fluid rows' once, the
-  wall rows' twice: the wall pressure and the fluid-wall pairs) per pair within the
+  wet wall rows' twice: the wall pressure and the fluid-wall pairs) per pair within the
   kernel's support.
 
 Writes ``benchmarks/results/fluid_throughput.{json,md}``.
@@ -66,7 +66,8 @@ def from_rest(per_h, skin, n_steps, repeats):
 def padding(scene, fluid_state):
     """Neighbour slots evaluated a step and the pairs within the support at ``fluid_state``:
     ``(slots, pairs)``, fluid-fluid pairs once each (the list's half rows) and fluid-wall
-    pairs once (their wall rows)."""
+    pairs once (their wall rows); the slots of the fluid rows once and of the wet wall rows
+    the passes evaluate (``wet_capacity``) twice."""
     import numpy as np
 
     S = scene.fluid.structure
@@ -80,7 +81,7 @@ def padding(scene, fluid_state):
     r = np.linalg.norm(x[:, None, :] - x[j], axis=2)
     near = listed & (r < S.kernel.support * S.h) & active[:, None] & active[j]
     k = idx.shape[1]
-    return nf * k + 2 * nw * k, int(near.sum())
+    return nf * k + 2 * S.spec.wet_capacity * k, int(near.sum())
 
 
 def whole_run(per_h, repeats=1):
@@ -154,7 +155,8 @@ def _tables(result):
                       f"{precision}: {by['dam-break H/50'] / every:.2f}x the throughput."]
     whole = [r for r in rows if r["table"] == "whole run"]
     lines += ["", "Padding of the whole runs: neighbour slots the pair passes evaluate a step (fluid rows "
-              "once, wall rows twice) per pair within the kernel's support.", "",
+              "once, the wall rows with fluid near them twice, as many as the wet-row capacity) per pair "
+              "within the kernel's support.", "",
               "| case | precision | slots a step | pairs at t = 0 | slots per pair | pairs at the end | "
               "slots per pair | capacity raised |", "|---|---|---|---|---|---|---|---|"]
     for r in whole:

@@ -62,7 +62,8 @@ def fluid_rollout(scene, n_steps, guards=True):
                                    jnp.concatenate([on, wall.size > 0]), nf)
             P = particles(x, v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho, on, nbr)  # predicted
             out = fluid.rates(kernel, h, params, P, nbr.idx[:nf], nbr.idx[nf:], delta_sph=S.delta_sph,
-                              artificial_viscosity=S.artificial_viscosity, surface_walls=False, spacing=S.dx)
+                              artificial_viscosity=S.artificial_viscosity,
+                              laminar_viscosity=S.laminar_viscosity, surface_walls=False, spacing=S.dx)
             dv, drho = out.dv, out.drho
             v, rho = v_half + 0.5 * dt * dv, rho_half + 0.5 * dt * drho  # kick
             s, row = out.crossing

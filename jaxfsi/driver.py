@@ -239,7 +239,8 @@ class _Run:
         self.meta["capacity_raised"], self.meta["capacities"] = self.raised, capacities
         self.compile(_with_capacities(self.scene, capacities))
         spec = self.scene.fluid.structure.spec
-        fluid = state.fluid._replace(neighbors=neighbors.padded(spec, state.fluid.neighbors))
+        fluid = state.fluid._replace(neighbors=neighbors.padded(spec, state.fluid.neighbors,
+                                                                self.scene.fluid.structure.n_fluid))
         return state._replace(fluid=fluid)
 
     def keep(self, writer, state, rec=None):

@@ -62,17 +62,19 @@ class SPHOptions:
 class SearchOptions:
     """The neighbour search's: the Verlet-list ``skin`` [m] (None: a quarter of the
     kernel support; 0 rebuilds the list every step); ``cell_capacity`` and
-    ``max_neighbors``, the particles a cell and a neighbour row hold (None: measured on
+    ``max_neighbors``, the particles a cell and a neighbour row hold, ``wet_capacity``
+    the wall rows with fluid near them that the pair passes evaluate (None: measured on
     the initial state, with a margin: :func:`jaxfsi.sph.neighbors.allocate`)."""
 
     skin: float | None = None
     cell_capacity: int | None = None
     max_neighbors: int | None = None
+    wet_capacity: int | None = None
 
     def __post_init__(self):
         if self.skin is not None and not (math.isfinite(self.skin) and self.skin >= 0):
             raise ValueError(f"skin must be a non-negative number of metres, got {self.skin!r}")
-        for name in ("cell_capacity", "max_neighbors"):
+        for name in ("cell_capacity", "max_neighbors", "wet_capacity"):
             value = getattr(self, name)
             if value is not None and not (float(value).is_integer() and value > 0):
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")

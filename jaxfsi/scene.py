@@ -176,7 +176,7 @@ def make_scene(
     x_all = np.concatenate([x_f, np.asarray(wall.x)]) if wall is not None else x_f
     spec = neighbors.allocate(x_all, np.ones(len(x_all), bool), len(x_f), r_cut=r_cut,
                               lower=lower, upper=upper, skin=search.skin, cell_capacity=search.cell_capacity,
-                              max_neighbors=search.max_neighbors)
+                              max_neighbors=search.max_neighbors, wet_capacity=search.wet_capacity)
     p0 = np.zeros(len(x_f)) if initial_pressure is None else np.asarray(initial_pressure(x_f), np.float64)
     n_wall = 0 if wall is None else int(wall.x.shape[0])
     structure = FluidStructure(

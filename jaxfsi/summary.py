@@ -197,7 +197,8 @@ def _fluid_entries(scene: Scene, state, n_steps, run_s):
             "particle_steps_per_s": S.n_fluid * n_steps / run_s,
             "excluded": excluded, "neighbor_builds": int(nbr.n_builds),
             "capacities": {"cell_capacity": S.spec.cell_capacity, "max_neighbors": S.spec.max_neighbors,
-                           "max_cell_seen": int(nbr.max_cell), "max_neighbors_seen": int(nbr.max_count)}}
+                           "wet_capacity": S.spec.wet_capacity, "max_cell_seen": int(nbr.max_cell),
+                           "max_neighbors_seen": int(nbr.max_count), "wet_rows_seen": int(nbr.max_wet)}}
 
 
 def _solid_entries(scene: Scene, records):

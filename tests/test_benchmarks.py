@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import jaxfsi
@@ -99,6 +100,22 @@ def test_peers_keep_the_fastest_run_of_a_code_and_every_run_time():
     assert peers.fastest(peers.fastest(None, runs[1]), runs[3])["n"] == 4
 
 
+def test_step_profile_counts_the_elements_a_program_gathers():
+    # The gather limit of benchmarks/step_profile.py reads the elements fetched from the
+    # compiled program's HLO: two fields gathered at (50, 7) indices fetch 700.
+    import jax.numpy as jnp
+
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import step_profile
+    finally:
+        sys.path.pop(0)
+    idx = jnp.asarray(np.random.default_rng(0).integers(0, 40, (50, 7)), dtype=jnp.int32)
+    a, b = jnp.arange(40.0), jnp.arange(40.0) ** 2
+    _, cost = step_profile.timer(lambda a, b, i: jnp.sum(a[i] * b[i], axis=1), a, b, idx)
+    assert cost["gathered"] == 2 * 50 * 7 and cost["flops"] > 0
+
+
 def test_peers_refuse_a_bad_spacing(tmp_path):
     done = _run("peers/peers.py", "--dx", "0.04,-1", "--out", str(tmp_path))
     assert done.returncode == 2 and "--dx must lie in (0, 0.2]" in done.stderr
@@ -130,7 +147,6 @@ def test_purpose_built_steps_reproduce_the_builders_runs():
     and solid step (the dynamic cantilever: 200 steps) reproduce ``jaxfsi.rollout``'s run
     and records to round-off, from the same state."""
     import jax
-    import numpy as np
 
 
     sys.path.insert(0, str(BENCHMARKS))

@@ -21,6 +21,7 @@ from ..errors import CapacityError
 
 CELL_OVERFLOW = 1
 NEIGHBOR_OVERFLOW = 2
+WET_OVERFLOW = 4
 
 _OFFSETS = np.array([(i, j) for j in (-1, 0, 1) for i in (-1, 0, 1)], dtype=np.int32)
 #: a fluid row's cells: its own column and the next (the columns to its left hold no
@@ -38,29 +39,36 @@ class NeighborSpec(eqx.Module):
     skin: float = eqx.field(static=True)
     cell_capacity: int = eqx.field(static=True)
     max_neighbors: int = eqx.field(static=True)
+    #: the wall rows the pair passes evaluate: those with a listed fluid neighbour
+    wet_capacity: int = eqx.field(static=True, default=0)
 
     def __check_init__(self):
         if self.cell_size < self.r_cut + self.skin - 1e-12:
             raise ValueError("cell_size must be at least r_cut + skin")
-        if self.cell_capacity < 1 or self.max_neighbors < 1:
-            raise ValueError("cell_capacity and max_neighbors must be positive")
+        if self.cell_capacity < 1 or self.max_neighbors < 1 or self.wet_capacity < 0:
+            raise ValueError("cell_capacity and max_neighbors must be positive, wet_capacity non-negative")
 
 
 class NeighborList(NamedTuple):
     """Padded neighbour indices: row i lists fluid particles j with |x_i - x_j| < r_cut + skin
     (a fluid row those after it, a wall row all: :func:`build`).
 
-    ``idx`` (n, max_neighbors) int32 with the padding value n; ``x_ref`` (n, 2) [m] the
-    positions at the last build; ``error`` bit flags; ``max_cell`` and ``max_count``
-    the largest cell occupancy and neighbour count seen; ``n_builds`` builds so far;
-    ``active_ref`` (n,) the particles active at the last build.
+    ``idx`` (n, max_neighbors) int32 with the padding value n; ``wet`` (wet_capacity,)
+    int32 the wall rows (counted from the first wall row) that list a fluid neighbour, in
+    order, padded with n_wall: the only wall rows the pair passes need; ``x_ref`` (n, 2)
+    [m] the positions at the last build; ``error`` bit flags; ``max_cell``,
+    ``max_count`` and ``max_wet`` the largest cell occupancy, neighbour count and number
+    of wet wall rows seen; ``n_builds`` builds so far; ``active_ref`` (n,) the particles
+    active at the last build.
     """
 
     idx: jax.Array
+    wet: jax.Array
     x_ref: jax.Array
     error: jax.Array
     max_cell: jax.Array
     max_count: jax.Array
+    max_wet: jax.Array
     n_builds: jax.Array
     active_ref: jax.Array
 
@@ -143,19 +151,23 @@ def build(spec: NeighborSpec, x, active, n_fluid: int, previous: NeighborList | 
         parts.append(_rows(*grid, slice(n_fluid, n), n_fluid, ahead=False))
     idx = jnp.concatenate([p[0] for p in parts])
     n_keep = jnp.concatenate([p[1] for p in parts])
+    wet_rows = n_keep[n_fluid:] > 0
+    wet = jnp.nonzero(wet_rows, size=spec.wet_capacity, fill_value=n - n_fluid)[0].astype(jnp.int32)
 
     max_cell = jnp.max(count)
     max_count = jnp.max(n_keep)
-    error = jnp.where(max_cell > spec.cell_capacity, CELL_OVERFLOW, 0) | jnp.where(
-        max_count > spec.max_neighbors, NEIGHBOR_OVERFLOW, 0
-    )
+    max_wet = jnp.sum(wet_rows, dtype=jnp.int32)
+    error = (jnp.where(max_cell > spec.cell_capacity, CELL_OVERFLOW, 0)
+             | jnp.where(max_count > spec.max_neighbors, NEIGHBOR_OVERFLOW, 0)
+             | jnp.where(max_wet > spec.wet_capacity, WET_OVERFLOW, 0))
     n_builds = jnp.int32(1)
     if previous is not None:
         error = error | previous.error
         max_cell = jnp.maximum(max_cell, previous.max_cell)
         max_count = jnp.maximum(max_count, previous.max_count)
+        max_wet = jnp.maximum(max_wet, previous.max_wet)
         n_builds = previous.n_builds + 1
-    return NeighborList(idx, x, error.astype(jnp.int32), max_cell, max_count, n_builds, active)
+    return NeighborList(idx, wet, x, error.astype(jnp.int32), max_cell, max_count, max_wet, n_builds, active)
 
 
 @jax.named_scope("neighbors")
@@ -184,8 +196,10 @@ def allocate(
     skin: float | None = None,
     margin: float = 1.5,
     neighbor_margin: float = 1.25,
+    wet_margin: float = 2.5,
     cell_capacity: int | None = None,
     max_neighbors: int | None = None,
+    wet_capacity: int | None = None,
 ) -> NeighborSpec:
     """Choose grid and capacities on the host from an initial state.
 
@@ -194,8 +208,11 @@ def allocate(
     a cell unevenly) and ``neighbor_margin`` for a neighbour row (a weakly compressible
     fluid compresses by a few per cent, and a half row's count also moves with the
     neighbours' arrangement: the dam break's impacts raise the longest row by 18 % at
-    dx 0.06; every pair slot costs the pair pass the same, used or not). Explicit
-    capacities override; a run that outgrows one raises it (:func:`raised`).
+    dx 0.06; every pair slot costs the pair pass the same, used or not), and
+    ``wet_margin`` for the wall rows with fluid near them, at most all (a flow spreads
+    along its walls: the paper's dam break comes to wet 2.2 times the wall rows its column
+    stands against at t = 0, the Martin & Moyce column 1.5 times). Explicit capacities
+    override; a run that outgrows one raises it (:func:`raised`).
     """
     x = np.asarray(x, dtype=np.float64)
     active = np.asarray(active, dtype=bool)
@@ -215,9 +232,10 @@ def allocate(
     elif cell_capacity < densest:
         raise ValueError(f"cell_capacity={cell_capacity} is too small: a cell holds {densest} particles at "
                          f"t = 0; use cell_capacity >= {int(math.ceil(margin * densest))} (None: chosen)")
+    n_wall = len(x) - int(n_fluid)
     probe = NeighborSpec(
         tuple(float(v) for v in lower), size, n_cells, float(r_cut), skin,
-        int(cell_capacity), 9 * int(cell_capacity),
+        int(cell_capacity), 9 * int(cell_capacity), n_wall,
     )
     # One compiled build (op-by-op dispatch would compile each of its operations).
     measured = jax.jit(build, static_argnums=(0, 3))(probe, jnp.asarray(x), jnp.asarray(active), int(n_fluid))
@@ -228,8 +246,16 @@ def allocate(
         need = int(math.ceil(neighbor_margin * most))
         raise ValueError(f"max_neighbors={max_neighbors} is too small: a particle has {most} neighbours at "
                          f"t = 0; use max_neighbors >= {need} (None: chosen)")
+    wet = int(measured.max_wet)
+    if wet_capacity is None:
+        wet_capacity = min(int(math.ceil(wet_margin * wet)), n_wall)
+    elif wet_capacity < wet:
+        raise ValueError(f"wet_capacity={wet_capacity} is too small: {wet} wall rows have fluid near them at "
+                         f"t = 0; use wet_capacity >= {min(int(math.ceil(wet_margin * wet)), n_wall)} (None: "
+                         "chosen)")
     return NeighborSpec(
-        probe.lower, size, n_cells, float(r_cut), skin, int(cell_capacity), int(max_neighbors)
+        probe.lower, size, n_cells, float(r_cut), skin, int(cell_capacity), int(max_neighbors),
+        int(wet_capacity),
     )
 
 
@@ -238,14 +264,16 @@ def _overflows(spec: NeighborSpec, neighbors: NeighborList) -> dict[str, tuple[i
     each capacity of ``spec`` that ``neighbors`` exceeded."""
     error = int(neighbors.error)
     seen = {"cell_capacity": (CELL_OVERFLOW, neighbors.max_cell),
-            "max_neighbors": (NEIGHBOR_OVERFLOW, neighbors.max_count)}
+            "max_neighbors": (NEIGHBOR_OVERFLOW, neighbors.max_count),
+            "wet_capacity": (WET_OVERFLOW, neighbors.max_wet)}
     return {name: (getattr(spec, name), int(count), int(math.ceil(1.25 * int(count))))
             for name, (bit, count) in seen.items() if error & bit}
 
 
 def check(spec: NeighborSpec, neighbors: NeighborList) -> None:
     """Raise on the host if a capacity was exceeded, naming it and the value to use."""
-    what = {"cell_capacity": "a cell held {} particles", "max_neighbors": "a particle had {} neighbors"}
+    what = {"cell_capacity": "a cell held {} particles", "max_neighbors": "a particle had {} neighbors",
+            "wet_capacity": "{} wall rows had fluid near them"}
     for name, (value, count, use) in _overflows(spec, neighbors).items():
         raise CapacityError(f"{name}={value} is too small: {what[name].format(count)}; "
                             f"rerun with {name} >= {use}")
@@ -261,20 +289,26 @@ def raised(spec: NeighborSpec, overflowed: NeighborList,
            start: NeighborSpec | None = None) -> dict[str, tuple[int, int]] | None:
     """``{capacity: (old, new)}``: each capacity of ``spec`` that ``overflowed`` exceeded,
     raised to the value :func:`check` names (1.25 times the largest count seen); None
-    where that is more than :data:`RAISE_LIMIT` times the capacity of ``start`` (the spec
-    the run started with; default ``spec``)."""
+    where a particle capacity would be more than :data:`RAISE_LIMIT` times that of
+    ``start`` (the spec the run started with; default ``spec``); the wet wall rows are
+    raised as far as the wall goes (they count wall rows, which cannot collapse)."""
     start = spec if start is None else start
     changes = {name: (value, use) for name, (value, _, use) in _overflows(spec, overflowed).items()}
-    if any(new > RAISE_LIMIT * getattr(start, name) for name, (_, new) in changes.items()):
+    if any(new > RAISE_LIMIT * getattr(start, name) for name, (_, new) in changes.items()
+           if name != "wet_capacity"):
         return None
     return changes
 
 
-def padded(spec: NeighborSpec, neighbors: NeighborList) -> NeighborList:
-    """A list that did not overflow, its rows padded to ``spec.max_neighbors`` (>= its own):
-    the list a search with ``spec``'s capacities would have built."""
+def padded(spec: NeighborSpec, neighbors: NeighborList, n_fluid: int) -> NeighborList:
+    """A list that did not overflow, its rows padded to ``spec.max_neighbors`` and its wet
+    rows to ``spec.wet_capacity`` (each >= its own; the first ``n_fluid`` rows fluid): the
+    list a search with ``spec``'s capacities would have built."""
     n, k = neighbors.idx.shape
-    if spec.max_neighbors < k:
-        raise ValueError(f"cannot pad a list of {k} neighbours a row to {spec.max_neighbors}")
+    w = neighbors.wet.shape[0]
+    if spec.max_neighbors < k or spec.wet_capacity < w:
+        raise ValueError(f"cannot pad a list of {k} neighbours a row and {w} wet wall rows to "
+                         f"{spec.max_neighbors} and {spec.wet_capacity}")
     idx = jnp.pad(neighbors.idx, ((0, 0), (0, spec.max_neighbors - k)), constant_values=n)
-    return neighbors._replace(idx=idx)
+    wet = jnp.pad(neighbors.wet, (0, spec.wet_capacity - w), constant_values=n - n_fluid)
+    return neighbors._replace(idx=idx, wet=wet)

@@ -104,11 +104,12 @@ def _all_active(S: FluidStructure, active_f, wall):
 
 
 def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wall, idx_wall):
-    """All rows (fluid, then wall with the wall model's pressure and density)."""
+    """All rows (fluid, then the rows of ``wall`` with the wall model's pressure and density
+    from their fluid neighbours ``idx_wall``; the fluid's alone where ``wall`` is None)."""
     p_f = eos.pressure(rho_f, params.rho0, params.c0)
     m_f = params.rho0 * volume_f
     zero = jnp.zeros_like(p_f)
-    if S.n_wall == 0:
+    if wall is None:
         return fluid.Particles(x_f, v_f, rho_f, p_f, m_f, active_f, 0.0 * x_f, zero, zero, zero)
     p_w = S.walls.pressure(S.kernel, S.h, params, wall, x_f, p_f, rho_f, active_f, idx_wall,
                            acceleration=wall.a)
@@ -117,7 +118,7 @@ def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wa
     if S.walls.surface:
         m_w, length = jnp.zeros_like(p_w), cat([zero, wall.size])
     else:
-        m_w, length = rho_w * wall.size, jnp.zeros(S.n_fluid + S.n_wall, p_f.dtype)
+        m_w, length = rho_w * wall.size, jnp.zeros(S.n_fluid + wall.x.shape[0], p_f.dtype)
     return fluid.Particles(
         cat([x_f, wall.x]), cat([v_f, wall.v]), cat([rho_f, rho_w]), cat([p_f, p_w]),
         cat([m_f, m_w]), _all_active(S, active_f, wall), cat([0.0 * x_f, wall.normal]),
@@ -125,21 +126,44 @@ def particles(S: FluidStructure, params, x_f, v_f, rho_f, active_f, volume_f, wa
     )
 
 
+def wet_rows(S: FluidStructure, nbr: neighbors.NeighborList, wall: WallState):
+    """What the pair passes evaluate: the fluid rows' neighbours (nf, K), and of the wall
+    only its rows that list a fluid neighbour (``nbr.wet``; a dry row adds nothing), their
+    :class:`WallState` and neighbours (wet_capacity, K); the padding index of both the
+    number of rows they make, nf + wet_capacity (a padding wet row: no size, inactive)."""
+    nf, n = S.n_fluid, S.n_fluid + S.spec.wet_capacity
+    padding = nf + S.n_wall
+    idx_f = nbr.idx[:nf]
+    idx_w = fluid.pad(nbr.idx[nf:], padding)[nbr.wet]
+    wet = jax.tree.map(lambda a: fluid.pad(a, 0)[nbr.wet], wall)
+    return jnp.where(idx_f < nf, idx_f, n), jnp.where(idx_w < nf, idx_w, n), wet
+
+
+def _to_all_rows(S: FluidStructure, nbr, values):
+    """Per wet wall row ``values`` (wet_capacity, ...) as per wall row (n_wall, ...), 0 on
+    the dry rows."""
+    return jnp.zeros((S.n_wall,) + values.shape[1:], values.dtype).at[nbr.wet].set(values, mode="drop")
+
+
 def _rates(S: FluidStructure, params, volume_f, wall, active_f, nbr, x_f, v_f, rho_f):
     """Refresh the neighbour list at x_f, then the fluid rates (eqs. 5-6): ``(nbr, rates,
     boundary)``, the :class:`fluid.Rates` (their crossings at x_f included where there are
-    walls) and the :class:`Boundary` rows' pressure and reactions (None without walls)."""
+    walls, by wall row) and the :class:`Boundary` rows' pressure and reactions (None
+    without walls)."""
     nbr = neighbors.update(S.spec, nbr, _all_positions(S, x_f, wall), _all_active(S, active_f, wall),
                            S.n_fluid)
-    P = particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wall, nbr.idx[S.n_fluid:])
-    idx_wall = nbr.idx[S.n_fluid:] if S.n_wall else None
-    out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:S.n_fluid], idx_wall, delta_sph=S.delta_sph,
+    idx_f, idx_w, wet = (nbr.idx, None, None) if not S.n_wall else wet_rows(S, nbr, wall)
+    P = particles(S, params, x_f, v_f, rho_f, active_f, volume_f, wet, idx_w)
+    out = fluid.rates(S.kernel, S.h, params, P, idx_f, idx_w, delta_sph=S.delta_sph,
                       artificial_viscosity=S.artificial_viscosity, laminar_viscosity=S.laminar_viscosity,
                       surface_walls=S.n_wall > 0 and S.walls.surface,
                       spacing=S.dx if S.n_wall else None, reactions=S.reactions)
     if not S.n_wall:
         return nbr, out, None
-    return nbr, out, Boundary(P.p[S.n_fluid:], out.reaction)
+    s, row = out.crossing
+    out = out._replace(crossing=(s, fluid.pad(nbr.wet, S.n_wall)[row]))
+    reaction = None if out.reaction is None else _to_all_rows(S, nbr, out.reaction)
+    return nbr, out, Boundary(_to_all_rows(S, nbr, P.p[S.n_fluid:]), reaction)
 
 
 def initial_state(part: Fluid, params, wall: WallState | None) -> tuple[FluidState, Boundary | None]:
@@ -220,8 +244,8 @@ def step(part: Fluid, params, state: FluidState, status: Status, wall: WallState
         boundary = boundary._replace(pushed=pushed, row=row)
     if S.shepard_every:
         def regularise(rho):
-            P = particles(S, params, x, v, rho, state.active, volume, wall, nbr.idx[S.n_fluid:])
-            return fluid.shepard_density(S.kernel, S.h, P, nbr.idx[:S.n_fluid])
+            P = particles(S, params, x, v, rho, state.active, volume, None, None)  # the fluid's alone
+            return fluid.shepard_density(S.kernel, S.h, P, jnp.minimum(nbr.idx[:S.n_fluid], S.n_fluid))
 
         with jax.named_scope("shepard"):
             due = n % S.shepard_every == 0

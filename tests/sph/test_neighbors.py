@@ -79,6 +79,26 @@ def test_cell_list_equals_brute_force(name):
     truth = {frozenset((i, j)) for i, j in zip(*np.nonzero(np.triu(near, 1)))}
     held, count = _pairs(listed)
     assert held == truth and count == len(truth)
+    # the wet wall rows: those that list a fluid neighbour, in order, then the padding
+    wet, n_wall = np.asarray(nl.wet), n - n_fluid
+    expected = [k for k, row in enumerate(listed[n_fluid:]) if row]
+    assert wet[:len(expected)].tolist() == expected and np.all(wet[len(expected):] == n_wall)
+
+
+def test_wet_rows_past_their_capacity_are_reported_with_the_value_to_use():
+    # Fluid spread along the whole floor wets every wall row: a search sized for a third
+    # of them flags the overflow, and the run raises the capacity to 1.25 x the need seen
+    # (past twice the capacity it started with: wall rows do not collapse).
+    g = (np.arange(40) + 0.5) / 40
+    fluid = np.stack([g, np.full(40, 0.05)], axis=1)
+    wall = np.stack([g, np.full(40, 0.0)], axis=1)
+    x, ones = np.concatenate([fluid, wall]), np.ones(80, bool)
+    spec = dataclasses.replace(_spec(x, ones, 40), wet_capacity=13)
+    nl = _build(spec, jnp.asarray(x), jnp.asarray(ones), 40)
+    assert int(nl.error) == neighbors.WET_OVERFLOW and int(nl.max_wet) == 40
+    with pytest.raises(CapacityError, match=r"wet_capacity=13 is too small: 40 wall rows"):
+        neighbors.check(spec, nl)
+    assert neighbors.raised(spec, nl) == {"wet_capacity": (13, 50)}
 
 
 def test_verlet_list_stays_complete_as_particles_move():
@@ -131,7 +151,7 @@ def test_neighbor_overflow_is_reported_with_the_value_to_use():
     full = _build(wide, jnp.asarray(x), jnp.asarray(ones), len(ones))
     assert int(full.error) == 0 and _listed(full, 50) == _brute(x, ones, 50, R_CUT + spec.skin)
     calm = _build(spec, jnp.asarray(_spread(50)), jnp.asarray(ones), len(ones))
-    grown = neighbors.padded(wide, calm)
+    grown = neighbors.padded(wide, calm, len(ones))
     assert np.array_equal(grown.idx, _build(wide, jnp.asarray(_spread(50)), jnp.asarray(ones),
                                             len(ones)).idx)
 

@@ -1,12 +1,16 @@
 """Walls as boundary particles (:mod:`jaxfsi.sph.walls`): a particle that crossed a wall's
 face is put back out through it, one beside a body's convex corner is not; the rates' own
-pairs find the same crossings."""
+pairs find the same crossings; the passes over the wet wall rows alone are those over
+all."""
 
 import jax.numpy as jnp
 import numpy as np
 
+import jaxfsi
+from jaxfsi import driver
 from jaxfsi.params import Params
 from jaxfsi.sph import fluid
+from jaxfsi.sph import step as sph_step
 from jaxfsi.sph.kernels import ModifiedGaussian
 from jaxfsi.sph.walls import WallState, crossing, keep_out
 
@@ -39,3 +43,36 @@ def test_keep_out_puts_back_a_crossing_but_not_a_particle_beside_a_convex_corner
                         idx_wall, delta_sph=False, surface_walls=False, spacing=dx).crossing
     np.testing.assert_allclose(found[0], s, atol=1e-15)
     np.testing.assert_array_equal(found[1], row)
+
+
+def test_the_pair_passes_over_the_wet_wall_rows_alone_change_nothing():
+    # The step evaluates only the wall rows that list a fluid neighbour (the dam break's
+    # walls are mostly dry): its rates, wall pressure, reactions and crossings must be
+    # those of the passes over every wall row, to the bit.
+    scene = jaxfsi.scenes.dam_break(dx=0.06)
+    S, params = scene.fluid.structure, scene.params
+    run, _, state, _ = driver.compiled(scene, None, 150)
+    state = run(state)[0]  # the surge on the floor
+    f, wall, nf = state.fluid, state.wall, S.n_fluid
+    nbr = f.neighbors
+    assert S.spec.wet_capacity < S.n_wall and 0 < int(nbr.max_wet) <= S.spec.wet_capacity
+
+    def rates(P, idx_f, idx_w):
+        return fluid.rates(S.kernel, S.h, params, P, idx_f, idx_w, delta_sph=S.delta_sph, surface_walls=False,
+                           spacing=S.dx, reactions=True, laminar_viscosity=S.laminar_viscosity)
+
+    every = sph_step.particles(S, params, f.x, f.v, f.rho, f.active, scene.fluid.volume, wall, nbr.idx[nf:])
+    full = rates(every, nbr.idx[:nf], nbr.idx[nf:])
+    idx_f, idx_w, wet = sph_step.wet_rows(S, nbr, wall)
+    P = sph_step.particles(S, params, f.x, f.v, f.rho, f.active, scene.fluid.volume, wet, idx_w)
+    out = rates(P, idx_f, idx_w)
+    np.testing.assert_array_equal(out.dv, full.dv)
+    np.testing.assert_array_equal(out.drho, full.drho)
+    rows = np.asarray(nbr.wet)[np.asarray(nbr.wet) < S.n_wall]
+    dry = np.setdiff1d(np.arange(S.n_wall), rows)
+    for mine, theirs in ((P.p[nf:], every.p[nf:]), (out.reaction, full.reaction)):
+        np.testing.assert_array_equal(np.asarray(mine)[:len(rows)], np.asarray(theirs)[rows])
+        assert not np.any(np.asarray(theirs)[dry])  # a dry row adds nothing
+    s, row = out.crossing
+    np.testing.assert_array_equal(s, full.crossing[0])
+    np.testing.assert_array_equal(np.append(rows, S.n_wall)[np.minimum(row, len(rows))], full.crossing[1])
