@@ -43,7 +43,7 @@ def json_lines(command, timeout, env=None):
         out, why = done.stdout, None
         if done.returncode:
             tail = (done.stderr or done.stdout).strip().splitlines()[-1:]
-            why = tail[0] if tail else f"exit code {done.returncode}"
+            why = f"exit code {done.returncode}" + (f" ({tail[0]})" if tail else "")
     except subprocess.TimeoutExpired as exc:
         out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
         why = f"timed out after {timeout} s"

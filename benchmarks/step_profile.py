@@ -8,13 +8,15 @@ repeats, the parts called in turn): the neighbour build and the check that decid
 the wall pressure (the wall model's interpolation), the rates (the fluid and wall pair
 passes, eqs. 5-6), the keep-out and guards, the Shepard filter; then whole steps (a
 compiled chunk, its rebuilds and records included). Beside each: XLA's own count of the
-flops and bytes of the part's compiled program (``cost_analysis``) and the time they
-take at the machine's measured limits, so each part reads as how far it sits from what
-this machine could do:
+flops and bytes of the part's compiled program (``cost_analysis``), the elements its
+gathers fetch (from its HLO), and the time its flops and its gathers take at the
+machine's measured limits, so each part reads as how far it sits from what this machine
+could do:
 
-- memory bandwidth: a streaming ``a + s b`` over arrays far larger than the caches;
-- arithmetic: a chain of fused multiply-adds over a cache-resident array (the peak
-  for elementwise code, on every core);
+- memory bandwidth: a streaming ``a + s b`` over arrays far larger than the caches (for
+  reference: a step's arrays stay in the caches, so it bounds no part);
+- arithmetic: eight independent chains of fused multiply-adds over a cache-resident
+  array (the peak for elementwise code, on every core);
 - gathers: ``a[idx]`` of a particle field at neighbour-like indices, elements a second
   (XLA's CPU gathers are a scalar loop, so a pair pass that gathers is bound by this
   rate before either of the others).
@@ -69,28 +71,27 @@ def timer(f, *args):
 
 
 def machine_limits(repeats):
-    """Measured: streaming bandwidth [B/s], fused multiply-add rate [flop/s] and the rate of
-    a gather at neighbour-like indices [elements/s] (5k particles, 28 slots a row)."""
-    n = 1 << 23  # 64 MiB a float64 array: far past the caches
-    a, b = jnp.ones(n), jnp.full(n, 0.5)
-    stream, _ = timer(lambda a, b: a + 1.5 * b, a, b)
-
-    def chain(x):
-        for _ in range(64):
-            x = x * 0.999 + 0.001
-        return x
-
-    small = jnp.ones(1 << 18)  # 2 MiB: cache resident
-    fma, _ = timer(chain, small)
+    """Measured: streaming bandwidth [B/s] from memory (arrays far past the caches), fused
+    multiply-adds [flop/s] (eight independent chains, cache resident) and the rate of a
+    gather at neighbour-like indices [elements/s] (a 5k-particle row of 28 slots)."""
     rng = np.random.default_rng(0)
-    rows, k = 5000, 28
+    rows, k, n = 5000, 28, 1 << 23  # 64 MiB a float64 array
+    timers = {"memory": timer(lambda a, b: a + 1.5 * b, jnp.ones(n), jnp.full(n, 0.5))[0]}
+
+    def chains(x):
+        ys = [x * (1.0 + 1e-3 * c) for c in range(8)]
+        for _ in range(16):
+            ys = [y * 0.999 + 0.001 for y in ys]
+        return sum(ys)
+
+    small = jnp.ones(1 << 16)  # 512 KiB: cache resident
+    timers["fma"], _ = timer(chains, small)
     near = (np.arange(rows)[:, None] + rng.integers(-150, 150, (rows, k))) % rows  # a few lattice rows away
-    field, idx = jnp.asarray(rng.random(rows)), jnp.asarray(near, dtype=jnp.int32)
-    gather, _ = timer(lambda f, i: f[i], field, idx)
-    t = {name: float(np.median(v)) for name, v in
-         _results.interleaved({"stream": stream, "fma": fma, "gather": gather}, repeats).items()}
-    return {"bandwidth_B_per_s": 3 * 8 * n / t["stream"], "flops_per_s": 2 * 64 * small.size / t["fma"],
-            "gathers_per_s": rows * k / t["gather"]}
+    timers["gather"], _ = timer(lambda f, i: f[i], jnp.asarray(rng.random(rows)),
+                                jnp.asarray(near, dtype=jnp.int32))
+    t = {name: float(np.median(v)) for name, v in _results.interleaved(timers, repeats).items()}
+    return {"memory_bandwidth_B_per_s": 3 * 8 * n / t["memory"],
+            "flops_per_s": (8 + 8 * 16 * 2) * small.size / t["fma"], "gathers_per_s": rows * k / t["gather"]}
 
 
 def mid_run_state(dx):
@@ -120,14 +121,15 @@ def parts(scene, state):
         moved2 = jnp.sum((x - nbr.x_ref) ** 2, axis=1)
         return jnp.max(jnp.where(active, moved2, 0.0)) > (0.5 * S.spec.skin) ** 2
 
+    idx_f, idx_w, wet = sph_step.wet_rows(S, nbr, wall)  # what the step's passes evaluate
+
     def wall_pressure(x, rho):
         p = eos.pressure(rho, params.rho0, params.c0)
-        return S.walls.pressure(S.kernel, S.h, params, wall, x, p, rho, f.active, nbr.idx[nf:],
-                                acceleration=wall.a)
+        return S.walls.pressure(S.kernel, S.h, params, wet, x, p, rho, f.active, idx_w, acceleration=wet.a)
 
     def rates(x, v, rho):
-        P = sph_step.particles(S, params, x, v, rho, f.active, volume, wall, nbr.idx[nf:])
-        out = fluid.rates(S.kernel, S.h, params, P, nbr.idx[:nf], nbr.idx[nf:], delta_sph=S.delta_sph,
+        P = sph_step.particles(S, params, x, v, rho, f.active, volume, wet, idx_w)
+        out = fluid.rates(S.kernel, S.h, params, P, idx_f, idx_w, delta_sph=S.delta_sph,
                           artificial_viscosity=S.artificial_viscosity, laminar_viscosity=S.laminar_viscosity,
                           surface_walls=S.walls.surface, spacing=S.dx, reactions=S.reactions)
         return out.dv, out.drho
@@ -135,12 +137,12 @@ def parts(scene, state):
     def keep_out_and_guard(x, v, rho):
         s, row = walls.crossing(x, wall, nbr.idx[nf:], nf, S.dx)
         x, v, _ = walls.keep_out(x, v, wall, s, row, 1e-3 * S.dx)
-        new, status = sph_step.guard(S, params, f, f._replace(x=x, v=v, rho=rho), state.status, state.n)
+        new, status = sph_step.guard(S, params, f, f._replace(x=x, v=v, rho=rho), state.status, state.step)
         return new.x, new.v, new.rho, status.excluded
 
     def shepard(x, v, rho):
-        P = sph_step.particles(S, params, x, v, rho, f.active, volume, wall, nbr.idx[nf:])
-        return fluid.shepard_density(S.kernel, S.h, P, nbr.idx[:nf])
+        P = sph_step.particles(S, params, x, v, rho, f.active, volume, None, None)
+        return fluid.shepard_density(S.kernel, S.h, P, jnp.minimum(nbr.idx[:nf], nf))
 
     fields = (f.x, f.v, f.rho)
     return {"neighbour build": (build, (x_all, active_all)), "rebuild check": (check, (x_all, active_all)),
@@ -171,7 +173,6 @@ def profile(dx, limits, repeats):
         if name in costs:
             c = costs[name]
             each = {"arithmetic": c["flops"] / limits["flops_per_s"],
-                    "bandwidth": c["bytes"] / limits["bandwidth_B_per_s"],
                     "gathers": c["gathered"] / limits["gathers_per_s"]}
             bound = max(each, key=each.get)
             row.update(flops=c["flops"], bytes=c["bytes"], gathered=c["gathered"],
@@ -179,8 +180,9 @@ def profile(dx, limits, repeats):
                        limits_ms={k: 1e3 * v for k, v in each.items()}, bound=bound,
                        limit_ms=1e3 * each[bound], over_limit=t / each[bound])
         rows.append(row)
-    slots = S.spec.max_neighbors * (S.n_fluid + 2 * S.n_wall)
-    return {"dx": dx, "n_fluid": S.n_fluid, "n_wall": S.n_wall, "max_neighbors": S.spec.max_neighbors,
+    slots = S.spec.max_neighbors * (S.n_fluid + 2 * S.spec.wet_capacity)
+    return {"dx": dx, "n_fluid": S.n_fluid, "n_wall": S.n_wall, "wet_capacity": S.spec.wet_capacity,
+            "max_neighbors": S.spec.max_neighbors,
             "t_state_s": float(state.t), "builds_per_step": builds / chunk, "pair_slots_per_step": slots,
             "parts": rows}
 
@@ -190,17 +192,21 @@ def markdown(result):
     lines = ["# The fluid step, part by part, against the machine's limits", "",
              f"{result['date']}, {result['machine']}, jax {result['jax_version']}, float64; the peers' dam "
              "break (Martin & Moyce column, Wendland C2 at h = 1.3 dx) at its state at t = "
-             f"{T_STATE} s. Measured limits: streaming bandwidth {lim['bandwidth_B_per_s'] / 1e9:.2f} GB/s, "
-             f"fused multiply-adds {lim['flops_per_s'] / 1e9:.1f} GFLOP/s, gathers at neighbour-like indices "
-             f"{lim['gathers_per_s'] / 1e6:.0f} M elements/s.", "",
+             f"{T_STATE} s. Measured limits: streaming from memory "
+             f"{lim['memory_bandwidth_B_per_s'] / 1e9:.1f} GB/s, fused multiply-adds "
+             f"{lim['flops_per_s'] / 1e9:.1f} GFLOP/s, gathers at neighbour-like "
+             f"indices {lim['gathers_per_s'] / 1e6:.0f} M elements/s.", "",
              "flops, bytes: XLA's count for the part's compiled program; gathered: the elements its gathers "
-             "fetch (its HLO); limit: the largest of flops / peak, bytes / bandwidth and gathered / gather "
-             "rate, and which it is; x limit: the part's time over it. Whole step: a compiled chunk's time a "
+             "fetch (its HLO); limit: the larger of flops / peak and gathered / gather rate, and which it is "
+             "(the bytes XLA counts are mostly its fusions' reads of arrays that stay in the caches, so the "
+             "GB/s column may pass the memory's: not a bound); x limit: the part's time over it. Whole step: "
+             "a compiled chunk's time a "
              "step (rebuilds as they fall, records included).", ""]
     for case in result["cases"]:
         c = case
         lines += [f"## {c['n_fluid']} fluid particles, {c['n_wall']} wall particles (dx {c['dx']} m)", "",
-                  f"{c['max_neighbors']} neighbour slots a row, {c['pair_slots_per_step']} slots a step; "
+                  f"{c['max_neighbors']} neighbour slots a row; {c['wet_capacity']} wet wall rows evaluated; "
+                  f"{c['pair_slots_per_step']} slots a step (the wet rows' twice); "
                   f"{c['builds_per_step']:.3f} builds a step.", "",
                   "| part | ms | MFLOP | MB | M gathered | GFLOP/s | GB/s | limit [ms] (bound) | x limit |",
                   "|---|---|---|---|---|---|---|---|---|"]

@@ -17,8 +17,8 @@ missing is skipped with a message; one that fails is a row saying why.
 
     bash benchmarks/peers/setup.sh              # once: the peers' environments
     python benchmarks/peers/peers.py            # dx 0.04
-    # 1.3k, 5k and 20k particles, each code twice
-    python benchmarks/peers/peers.py --dx 0.04,0.02,0.01 --extra-dx 0.04,0.02 --t-end 0.8 --repeats 2
+    # 5k, 20k and 1.3k particles, each code twice (PySPH blows up at 20k by t = 0.41 s)
+    python benchmarks/peers/peers.py --dx 0.02,0.01,0.04 --t-end 0.8,0.35,0.8 --extra-dx 0.04,0.02 --repeats 2
 """
 
 import argparse
@@ -155,7 +155,7 @@ def markdown(result):
              f"{result['date']}, {result['machine']}"
              + ("" if result.get("complete", True) else " (INCOMPLETE: the run stopped before its last row)")
              + f"; the Martin & Moyce n^2 = 2 column (a = {A} m, "
-             f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t = {result['t_end']} s; front "
+             f"H = {H} m, tank {TANK} m x {TANK} m, c = {C0:.3g} m/s) to t_end; front "
              "error: mean relative error against Martin & Moyce (1952) before the far wall.", "",
              "threads: what the code may use (PySPH's OpenMP threads; jaxfsi and jax-sph: the CPUs, "
              "XLA's runtime choosing its own). neighbours: within the kernel's support of a particle "
@@ -166,14 +166,15 @@ def markdown(result):
              "PySPH adapts its dt to the flow. "
              + (f"Run: the fastest of {result['repeats']} runs, one code after another (all in "
                 "peers.json's run_s_all); jax-sph once." if result.get("repeats", 1) > 1 else ""), "",
-             "| code | kernel, h/dx | neighbours | precision | threads | dx [m] | fluid particles | steps "
-             "| run [s] | particle-steps/s | pair interactions/s | x OpenMP (steps/s, time) | front error |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| code | kernel, h/dx | neighbours | precision | threads | dx [m] | t_end [s] | fluid "
+             "particles | steps | run [s] | particle-steps/s | pair interactions/s | x OpenMP (steps/s, "
+             "time) | front error |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     openmp = {r["dx"]: r for r in result["rows"] if r["outcome"] == "ran" and r["code"].endswith("OpenMP")}
     for r in result["rows"]:
         if r["outcome"] != "ran":
-            lines.append(f"| {r['code']} | | | | | {r['dx']} | | | | | | | {r['outcome']}: "
-                         f"{r['cause'][:120]} |")
+            lines.append(f"| {r['code']} | | | | | {r['dx']} | {r.get('t_end', '')} | | | | | | | "
+                         f"{r['outcome']}: {r['cause'][:120]} |")
             continue
         err = "" if r["front_martin_moyce_rel_error"] is None else f"{r['front_martin_moyce_rel_error']:.3g}"
         kernel = f"{r.get('kernel', '?')} {r.get('h_over_dx', float('nan')):.2g}"
@@ -181,7 +182,8 @@ def markdown(result):
         vs = "" if ref is None else (f"{r['particle_steps_per_s'] / ref['particle_steps_per_s']:.2f}, "
                                      f"{ref['run_s'] / r['run_s']:.2f}")
         lines.append(f"| {r['code']} | {kernel} | {r['neighbours']} | {r['precision']} | {r['threads']} | "
-                     f"{r['dx']} | {r['n_fluid']} | {r['n_steps']} | {r['run_s']:.1f} | "
+                     f"{r['dx']} | {r.get('t_end', '')} | {r['n_fluid']} | {r['n_steps']} | "
+                     f"{r['run_s']:.1f} | "
                      f"{r['particle_steps_per_s']:.3g} | {r['pair_interactions_per_s']:.3g} | {vs} | {err} |")
     for message in result["skipped"]:
         lines += ["", f"- {message}"]
@@ -223,7 +225,8 @@ def _numbers(text):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dx", default="0.04", help="comma-separated spacings [m] (default 0.04)")
-    parser.add_argument("--t-end", type=float, default=1.0, help="end time [s] (default 1)")
+    parser.add_argument("--t-end", default="1.0",
+                        help="end time [s] (default 1), or one a spacing of --dx (comma-separated)")
     parser.add_argument("--threads", type=int, default=os.cpu_count(), help="PySPH OpenMP threads")
     parser.add_argument("--jaxfsi", default="float64:wendland,float64:wendland:pysph,float32:wendland,"
                         "float64:gaussian",
@@ -243,6 +246,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         spacings = [float(v) for v in args.dx.split(",")]
+        ends = _numbers(args.t_end)
         slow = _numbers(args.jax_sph_dx)
         extras = spacings if args.extra_dx is None else _numbers(args.extra_dx)
     except ValueError:
@@ -250,6 +254,9 @@ def main(argv=None):
                      f"{args.extra_dx!r}, {args.jax_sph_dx!r}")
     if not all(0 < s <= 0.2 for s in spacings):
         parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
+    if len(ends) not in (1, len(spacings)) or not all(t > 0 for t in ends):
+        parser.error(f"--t-end must be one positive time or one a spacing, got {args.t_end}")
+    t_end = dict(zip(spacings, ends * len(spacings) if len(ends) == 1 else ends))
     if args.threads < 1 or args.repeats < 1:
         parser.error(f"--threads and --repeats must be at least 1, got {args.threads}, {args.repeats}")
     ours = [tuple(v.split(":")) + ("own",) * (v.count(":") == 1) for v in args.jaxfsi.split(",")]
@@ -259,8 +266,9 @@ def main(argv=None):
     best, skipped = {}, []  # (dx, run) -> the fastest of its runs
 
     def save(complete):
-        result = {"benchmark": "peers", **_results.provenance(), "t_end": args.t_end,
-                  "repeats": args.repeats, "rows": list(best.values()),
+        result = {"benchmark": "peers", **_results.provenance(),
+                  "t_end": {str(k): v for k, v in t_end.items()}, "repeats": args.repeats,
+                  "rows": list(best.values()),
                   "skipped": skipped, "complete": complete}
         _results.save("peers", result, markdown(result), directory=args.out)
         return result
@@ -268,14 +276,14 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
             runs = [("jaxfsi" + (", PySPH's dt" if row[2] == "pysph" else ""),
-                     *jaxfsi_run(dx, args.t_end, *row)) for row in ours
+                     *jaxfsi_run(dx, t_end[dx], *row)) for row in ours
                     if row[:2] == ("float64", "wendland") or dx in extras]
-            runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, args.t_end, f"{scratch}/pysph1-{dx}", 1)))
+            runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, t_end[dx], f"{scratch}/pysph1-{dx}", 1)))
             if args.threads > 1:
-                runs.append(("PySPH 1.0b2 OpenMP", *pysph_run(dx, args.t_end, f"{scratch}/pysphN-{dx}",
+                runs.append(("PySPH 1.0b2 OpenMP", *pysph_run(dx, t_end[dx], f"{scratch}/pysphN-{dx}",
                                                               args.threads)))
             if dx in slow:
-                runs.append(("jax-sph 0.1.0", *jax_sph_run(dx, args.t_end, f"{scratch}/jaxsph-{dx}")))
+                runs.append(("jax-sph 0.1.0", *jax_sph_run(dx, t_end[dx], f"{scratch}/jaxsph-{dx}")))
             for _, command, extra in runs:
                 if command is None and extra not in skipped:
                     print(extra, file=sys.stderr)
@@ -289,6 +297,7 @@ def main(argv=None):
                           flush=True)
                     row = measure(command, extra, args.timeout)
                     row = score(row, dx) if row["outcome"] == "ran" else {"code": code, "dx": dx, **row}
+                    row["t_end"] = t_end[dx]
                     best[dx, k] = fastest(best.get((dx, k)), row)
                     save(complete=False)  # after every run: a long run that is stopped keeps what it measured
     result = save(complete=True)

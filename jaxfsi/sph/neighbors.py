@@ -131,7 +131,8 @@ def build(spec: NeighborSpec, x, active, n_fluid: int, previous: NeighborList | 
     it, a fluid row the fluid neighbours after it (larger x, then index), so a fluid-fluid
     pair is in the row of one end and a fluid-wall pair in the wall's row (wall-wall pairs
     are never needed). Inactive particles and particles outside the grid take part in no
-    pair.
+    pair. The wall rows that list a fluid neighbour, the only ones the pair passes need,
+    are listed in ``wet`` (at most ``spec.wet_capacity``).
     """
     x = jax.lax.stop_gradient(x)
     n = x.shape[0]

@@ -1,7 +1,11 @@
 """The WCSPH rates (:mod:`jaxfsi.sph.fluid`): the reactions they return are the pair forces
 the wall puts on the fluid, for boundary pieces (virtual particles) and volume particles
-(dummy) alike."""
+(dummy) alike; the half list's rates are the sums over every pair; the laminar viscosity
+left out changes nothing where nu is 0."""
 
+import functools
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -92,8 +96,8 @@ def test_rates_from_the_half_list_are_the_sums_over_every_pair():
 
 def test_the_laminar_viscosity_left_out_changes_nothing_where_nu_is_zero():
     # A scene made with nu = 0 leaves Morris's term out of its step (SPHOptions): its rates
-    # must be those of the step with the term traced at nu = 0, to the bit, fluid and wall
-    # pairs alike; at nu > 0 the term is there.
+    # must be those of the step with the term traced at nu = 0 (to round-off: the compiler
+    # may fuse the sums differently), fluid and wall pairs alike; at nu > 0 the term is there.
     rng = np.random.default_rng(2)
     dx, nf = 0.01, 64
     g = np.arange(8) * dx
@@ -111,12 +115,14 @@ def test_the_laminar_viscosity_left_out_changes_nothing_where_nu_is_zero():
     spec = neighbors.allocate(x, ones, nf, r_cut=kernel.support * h, lower=(-0.1, -0.1), upper=(0.2, 0.2))
     idx = neighbors.build(spec, jnp.asarray(x), jnp.asarray(ones), nf).idx
 
+    @functools.partial(jax.jit, static_argnums=1)  # one compile a flag, not one an operation
     def rates(nu, laminar):
         params = Params(rho0=1000.0, c0=20.0, alpha=0.1, nu=nu, gravity=(0.0, -9.8))
         out = fluid.rates(kernel, h, params, P, idx[:nf], idx[nf:], delta_sph=True, surface_walls=False,
                           spacing=dx, laminar_viscosity=laminar)
-        return np.asarray(out.dv), np.asarray(out.drho)
+        return out.dv, out.drho
 
-    for with_term, without in zip(rates(0.0, True), rates(0.0, False)):
-        np.testing.assert_array_equal(with_term, without)
+    for with_term, without in zip(rates(0.0, True), rates(0.0, False)):  # compiled: to round-off
+        scale = float(jnp.abs(with_term).max())
+        np.testing.assert_allclose(without, with_term, rtol=1e-13, atol=1e-13 * scale)
     assert not np.allclose(rates(1e-2, True)[0], rates(1e-2, False)[0], rtol=1e-6, atol=0.0)
