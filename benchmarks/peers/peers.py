@@ -53,6 +53,11 @@ STEP_RULES = ("own", "pysph")
 V_REF = 2.0 * math.sqrt(G * H)  # the fastest flow jaxfsi's dam break expects [m/s]
 
 
+def jaxfsi_code(rule):
+    """The name of jaxfsi's row at the step ``rule``."""
+    return "jaxfsi" + (", PySPH's dt" if rule == "pysph" else "")
+
+
 def jaxfsi_run(dx, tf, precision, kernel, rule="own"):
     """jaxfsi's dam break on the same column, in a process of its own (its precision fixed
     when JAX starts), with PySPH's artificial viscosity, ``kernel`` (:data:`KERNELS`) and
@@ -70,7 +75,7 @@ S = scene.fluid.structure
 if "{rule}" == "pysph":
     scene = make(dt=0.3 * S.h / ({C0} + {V_REF}), force_dt=True)
 r = jaxfsi.simulate(scene, progress=False)
-print(json.dumps({{"code": "jaxfsi" + (", PySPH's dt" if "{rule}" == "pysph" else ""),
+print(json.dumps({{"code": "{jaxfsi_code(rule)}",
                   "threads": {os.cpu_count()}, "precision": "{precision}",
                   "kernel": type(S.kernel).__name__, "h_over_dx": S.h / S.dx,
                   "support_over_dx": S.kernel.support * S.h / S.dx, "dt_s": scene.dt,
@@ -250,8 +255,8 @@ def main(argv=None):
         slow = _numbers(args.jax_sph_dx)
         extras = spacings if args.extra_dx is None else _numbers(args.extra_dx)
     except ValueError:
-        parser.error(f"--dx, --extra-dx and --jax-sph-dx must be comma-separated numbers, got {args.dx!r}, "
-                     f"{args.extra_dx!r}, {args.jax_sph_dx!r}")
+        parser.error(f"--dx, --t-end, --extra-dx and --jax-sph-dx must be comma-separated numbers, got "
+                     f"{args.dx!r}, {args.t_end!r}, {args.extra_dx!r}, {args.jax_sph_dx!r}")
     if not all(0 < s <= 0.2 for s in spacings):
         parser.error(f"--dx must lie in (0, 0.2] m, got {args.dx}")
     if len(ends) not in (1, len(spacings)) or not all(t > 0 for t in ends):
@@ -275,8 +280,7 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as scratch:
         for dx in spacings:
-            runs = [("jaxfsi" + (", PySPH's dt" if row[2] == "pysph" else ""),
-                     *jaxfsi_run(dx, t_end[dx], *row)) for row in ours
+            runs = [(jaxfsi_code(row[2]), *jaxfsi_run(dx, t_end[dx], *row)) for row in ours
                     if row[:2] == ("float64", "wendland") or dx in extras]
             runs.append(("PySPH 1.0b2 serial", *pysph_run(dx, t_end[dx], f"{scratch}/pysph1-{dx}", 1)))
             if args.threads > 1:

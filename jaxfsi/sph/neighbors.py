@@ -248,12 +248,12 @@ def allocate(
         raise ValueError(f"max_neighbors={max_neighbors} is too small: a particle has {most} neighbours at "
                          f"t = 0; use max_neighbors >= {need} (None: chosen)")
     wet = int(measured.max_wet)
+    wet_need = min(int(math.ceil(wet_margin * wet)), n_wall)
     if wet_capacity is None:
-        wet_capacity = min(int(math.ceil(wet_margin * wet)), n_wall)
+        wet_capacity = wet_need
     elif wet_capacity < wet:
         raise ValueError(f"wet_capacity={wet_capacity} is too small: {wet} wall rows have fluid near them at "
-                         f"t = 0; use wet_capacity >= {min(int(math.ceil(wet_margin * wet)), n_wall)} (None: "
-                         "chosen)")
+                         f"t = 0; use wet_capacity >= {wet_need} (None: chosen)")
     return NeighborSpec(
         probe.lower, size, n_cells, float(r_cut), skin, int(cell_capacity), int(max_neighbors),
         int(wet_capacity),

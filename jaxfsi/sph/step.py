@@ -132,9 +132,8 @@ def wet_rows(S: FluidStructure, nbr: neighbors.NeighborList, wall: WallState):
     :class:`WallState` and neighbours (wet_capacity, K); the padding index of both the
     number of rows they make, nf + wet_capacity (a padding wet row: no size, inactive)."""
     nf, n = S.n_fluid, S.n_fluid + S.spec.wet_capacity
-    padding = nf + S.n_wall
     idx_f = nbr.idx[:nf]
-    idx_w = fluid.pad(nbr.idx[nf:], padding)[nbr.wet]
+    idx_w = fluid.pad(nbr.idx[nf:], n)[nbr.wet]
     wet = jax.tree.map(lambda a: fluid.pad(a, 0)[nbr.wet], wall)
     return jnp.where(idx_f < nf, idx_f, n), jnp.where(idx_w < nf, idx_w, n), wet
 
